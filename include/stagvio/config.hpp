@@ -1,0 +1,69 @@
+#pragma once
+/// \file config.hpp
+/// The configuration of a whole pipeline, loaded from a YAML file with
+/// cv::FileStorage.
+///
+/// Top-level keys use VINS-Mono / VINS-Fusion names so existing VINS camera
+/// configs load unchanged: model_type, image_width, image_height,
+/// distortion_parameters {k1 k2 p1 p2}, projection_parameters {fx fy cx cy}
+/// (KANNALA_BRANDT: {k2 k3 k4 k5 mu mv u0 v0}), extrinsicRotation and
+/// extrinsicTranslation (camera-to-IMU, i.e. T_body_cam) or VINS-Fusion's
+/// body_T_cam0 (4x4), cam0_calib (a camera file relative to this one),
+/// acc_n, gyr_n, acc_w, gyr_w, g_norm, max_cnt, min_dist, td. Other VINS keys
+/// are ignored. Everything new lives in a `stagvio:` map whose unknown keys
+/// are errors (to catch typos); see docs/configuration.md.
+
+#include <string>
+
+#include "stagvio/box_segmenter.hpp"
+#include "stagvio/camera.hpp"
+#include "stagvio/export.hpp"
+#include "stagvio/imu.hpp"
+#include "stagvio/klt_feature_tracker.hpp"
+#include "stagvio/passthrough_prompt_tracker.hpp"
+#include "stagvio/pipeline.hpp"
+#include "stagvio/pose.hpp"
+#include "stagvio/strapdown_estimator.hpp"
+#include "stagvio/vins_redistributor.hpp"
+
+namespace stagvio {
+
+struct STAGVIO_EXPORT Config {
+  CameraOptions camera;
+  Pose3 T_body_cam;  ///< camera-to-body (IMU) extrinsic
+  ImuNoiseOptions imu;
+  Duration td = 0;   ///< camera clock offset: t_imu = t_cam + td, ns (YAML: seconds)
+
+  // Stage selection (stagvio: <stage>: type). The types known to
+  // stage_factory.hpp are listed there.
+  std::string detector_type = "none";
+  std::string prompt_tracker_type = "passthrough";
+  std::string segmenter_type = "box";
+  std::string mask_refiner_type = "identity";
+  std::string feature_tracker_type = "klt";
+  std::string redistributor_type = "vins";
+  std::string estimator_type = "strapdown";
+
+  // Options of each stage type.
+  PassthroughPromptTrackerOptions passthrough_prompt_tracker;
+  BoxSegmenterOptions box_segmenter;
+  KltFeatureTrackerOptions klt_feature_tracker;
+  VinsRedistributorOptions vins_redistributor;  ///< max_cnt, min_dist at top level
+  StrapdownEstimatorOptions strapdown_estimator;
+  PipelineOptions pipeline;  ///< image size is taken from the camera
+
+  std::string source_path;  ///< file it was loaded from, for messages
+
+  /// Validates every options struct; the message names the field.
+  Status validate() const;
+};
+
+/// Loads and validates a config file. Throws ConfigError naming the file and
+/// the offending key (unreadable file, wrong type, unknown stagvio key,
+/// invalid value).
+STAGVIO_EXPORT Config loadConfig(const std::string& path);
+
+/// Parses a config from YAML text (`source_name` is used in messages).
+STAGVIO_EXPORT Config parseConfig(const std::string& yaml, const std::string& source_name = "<string>");
+
+}  // namespace stagvio

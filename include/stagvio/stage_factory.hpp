@@ -1,0 +1,34 @@
+#pragma once
+/// \file stage_factory.hpp
+/// Builds stages by type name from a `Config`. Known types:
+///  - detector:        none
+///  - prompt_tracker:  passthrough
+///  - segmenter:       box
+///  - mask_refiner:    identity
+///  - feature_tracker: klt
+///  - redistributor:   vins
+///  - estimator:       strapdown
+/// Unknown names throw ConfigError listing the known ones.
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "stagvio/config.hpp"
+
+namespace stagvio {
+
+STAGVIO_EXPORT std::unique_ptr<IDetector> makeDetector(const Config& config);
+STAGVIO_EXPORT std::unique_ptr<IPromptTracker> makePromptTracker(const Config& config);
+STAGVIO_EXPORT std::unique_ptr<ISegmenter> makeSegmenter(const Config& config);
+STAGVIO_EXPORT std::unique_ptr<IMaskRefiner> makeMaskRefiner(const Config& config);
+STAGVIO_EXPORT std::unique_ptr<IFeatureTracker> makeFeatureTracker(const Config& config);
+STAGVIO_EXPORT std::unique_ptr<IFeatureRedistributor> makeRedistributor(const Config& config);
+STAGVIO_EXPORT std::unique_ptr<IEstimator> makeEstimator(const Config& config);
+/// All seven.
+STAGVIO_EXPORT PipelineStages makeStages(const Config& config);
+
+/// Type names accepted for a stage ("detector", "prompt_tracker", ...).
+STAGVIO_EXPORT std::vector<std::string> knownStageTypes(const std::string& stage);
+
+}  // namespace stagvio

@@ -1,0 +1,60 @@
+# The stagvio library. Sources are listed explicitly (no globbing) so that
+# adding a file is a visible change to the build.
+add_library(stagvio
+  box.cpp
+  box_segmenter.cpp
+  camera.cpp
+  config.cpp
+  detector.cpp
+  diagnostics.cpp
+  estimator.cpp
+  feature_gating.cpp
+  feature_redistributor.cpp
+  feature_tracker.cpp
+  identity_mask_refiner.cpp
+  imu.cpp
+  klt_feature_tracker.cpp
+  mask.cpp
+  mask_refiner.cpp
+  passthrough_prompt_tracker.cpp
+  pipeline.cpp
+  prompt.cpp
+  prompt_tracker.cpp
+  segmenter.cpp
+  stage_factory.cpp
+  status.cpp
+  strapdown_estimator.cpp
+  vins_redistributor.cpp
+)
+add_library(stagvio::stagvio ALIAS stagvio)
+
+stagvio_target_defaults(stagvio)
+set_target_properties(stagvio PROPERTIES
+  VERSION ${PROJECT_VERSION}
+  SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR}
+  CXX_VISIBILITY_PRESET hidden
+  VISIBILITY_INLINES_HIDDEN ON
+  EXPORT_NAME stagvio)
+
+generate_export_header(stagvio
+  BASE_NAME STAGVIO
+  EXPORT_FILE_NAME "${PROJECT_BINARY_DIR}/include/stagvio/export.hpp")
+configure_file("${PROJECT_SOURCE_DIR}/cmake/version.hpp.in"
+  "${PROJECT_BINARY_DIR}/include/stagvio/version.hpp" @ONLY)
+
+target_include_directories(stagvio
+  PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+    $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE
+    ${CMAKE_CURRENT_SOURCE_DIR})
+
+target_link_libraries(stagvio
+  PUBLIC
+    Eigen3::Eigen
+    opencv_core opencv_imgproc opencv_features2d opencv_video opencv_calib3d opencv_dnn
+    opencv_imgcodecs opencv_videoio
+  PRIVATE
+    Ceres::ceres
+    Threads::Threads)

@@ -1,0 +1,10 @@
+# The `stagvio` command: git-style subcommands over the library.
+add_executable(stagvio_cli
+  main.cpp
+  demo_command.cpp
+  demo_sequence.cpp
+)
+set_target_properties(stagvio_cli PROPERTIES OUTPUT_NAME stagvio RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}")
+stagvio_target_defaults(stagvio_cli)
+target_link_libraries(stagvio_cli PRIVATE stagvio::stagvio CLI11::CLI11)
+install(TARGETS stagvio_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,12 @@
+#pragma once
+// Subcommands of the `stagvio` command. Each registers itself on the app and
+// returns the exit code through the callback it installs.
+
+#include <CLI/CLI.hpp>
+
+namespace stagvio::cli {
+
+/// `stagvio demo`: the pipeline on a short generated sequence.
+void registerDemoCommand(CLI::App& app, int* exit_code);
+
+}  // namespace stagvio::cli

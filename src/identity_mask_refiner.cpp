@@ -1,0 +1,14 @@
+#include "stagvio/identity_mask_refiner.hpp"
+
+#include "stagvio/status.hpp"
+
+namespace stagvio {
+
+cv::Mat IdentityMaskRefiner::refine(const cv::Mat& mask) {
+  if (!mask.empty() && mask.type() != CV_8UC1) {
+    throw InvalidArgumentError("IdentityMaskRefiner::refine: mask must be CV_8UC1");
+  }
+  return mask.clone();
+}
+
+}  // namespace stagvio
