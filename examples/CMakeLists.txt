@@ -1,1 +1,3 @@
-
+add_executable(example_custom_detector custom_detector.cpp)
+stagvio_target_defaults(example_custom_detector)
+target_link_libraries(example_custom_detector PRIVATE stagvio::stagvio)

@@ -5,10 +5,6 @@
 
 namespace stagvio {
 
-bool Box::allFinite() const {
-  return std::isfinite(cx) && std::isfinite(cy) && std::isfinite(w) && std::isfinite(h);
-}
-
 double iou(const Box& a, const Box& b) {
   const double ix = std::min(a.right(), b.right()) - std::max(a.left(), b.left());
   const double iy = std::min(a.bottom(), b.bottom()) - std::max(a.top(), b.top());

@@ -3,6 +3,7 @@
 /// Axis-aligned boxes in pixel coordinates (x right, y down, origin at the
 /// top-left corner of the top-left pixel).
 
+#include <cmath>
 #include <opencv2/core.hpp>
 
 #include "stagvio/export.hpp"
@@ -27,7 +28,9 @@ struct Box {
   double right() const { return cx + 0.5 * w; }
   double bottom() const { return cy + 0.5 * h; }
   double area() const { return (w > 0.0 && h > 0.0) ? w * h : 0.0; }
-  bool allFinite() const;
+  bool allFinite() const {
+    return std::isfinite(cx) && std::isfinite(cy) && std::isfinite(w) && std::isfinite(h);
+  }
   cv::Rect2d toRect() const { return {left(), top(), w, h}; }
 };
 

@@ -1,0 +1,36 @@
+#pragma once
+// Helpers shared by the unit tests.
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+#include <random>
+
+namespace stagvio::test {
+
+/// A random, corner-rich texture (blurred blobs and rectangles).
+inline cv::Mat texturedImage(cv::Size size, unsigned seed = 1) {
+  std::mt19937 rng(seed);
+  cv::Mat img(size, CV_8UC1, cv::Scalar(100));
+  std::uniform_int_distribution<int> ux(0, size.width - 1), uy(0, size.height - 1), ur(3, 14), ug(0, 255);
+  const int blobs = size.area() / 300;
+  for (int i = 0; i < blobs; ++i) {
+    const cv::Point c(ux(rng), uy(rng));
+    if (i % 2 == 0) {
+      cv::circle(img, c, ur(rng), cv::Scalar(ug(rng)), cv::FILLED, cv::LINE_AA);
+    } else {
+      cv::rectangle(img, c, c + cv::Point(ur(rng), ur(rng)), cv::Scalar(ug(rng)), cv::FILLED);
+    }
+  }
+  cv::GaussianBlur(img, img, cv::Size(3, 3), 0.8);
+  return img;
+}
+
+/// `img` shifted by an integer (dx, dy): out(x, y) = img(x - dx, y - dy).
+inline cv::Mat shifted(const cv::Mat& img, int dx, int dy) {
+  cv::Mat out(img.size(), img.type(), cv::Scalar(100));
+  const cv::Rect src = cv::Rect(-dx, -dy, img.cols, img.rows) & cv::Rect(0, 0, img.cols, img.rows);
+  img(src).copyTo(out(cv::Rect(src.x + dx, src.y + dy, src.width, src.height)));
+  return out;
+}
+
+}  // namespace stagvio::test
