@@ -17,7 +17,9 @@ gtest_discover_tests(stagvio_tests
   DISCOVERY_TIMEOUT 60)
 
 # The installed package is usable by a separate project through
-# find_package(stagvio CONFIG REQUIRED).
+# find_package(stagvio CONFIG REQUIRED). Not in sanitized builds: the
+# consumer would need the sanitizer runtimes linked first.
+if(NOT STAGVIO_SANITIZE)
 add_test(NAME install.consumer_builds_against_installed_package
   COMMAND ${CMAKE_COMMAND}
     -DSTAGVIO_BINARY_DIR=${PROJECT_BINARY_DIR}
@@ -26,6 +28,7 @@ add_test(NAME install.consumer_builds_against_installed_package
     -DCONFIG=$<CONFIG>
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
 set_tests_properties(install.consumer_builds_against_installed_package PROPERTIES TIMEOUT 600)
+endif()
 
 if(STAGVIO_BUILD_CLI)
   add_test(NAME cli.version COMMAND stagvio_cli --version)
