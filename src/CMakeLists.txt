@@ -21,6 +21,12 @@ add_library(stagvio
   prompt.cpp
   prompt_tracker.cpp
   segmenter.cpp
+  sim/detector_model.cpp
+  sim/imu_simulator.cpp
+  sim/renderer.cpp
+  sim/scene.cpp
+  sim/simulation.cpp
+  sim/trajectory.cpp
   stage_factory.cpp
   status.cpp
   strapdown_estimator.cpp

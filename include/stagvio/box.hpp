@@ -1,7 +1,11 @@
 #pragma once
 /// \file box.hpp
 /// Axis-aligned boxes in pixel coordinates (x right, y down, origin at the
-/// top-left corner of the top-left pixel).
+/// top-left corner of the top-left pixel), the convention of detector
+/// outputs: pixel (i, j) covers [i, i+1) x [j, j+1) and the image spans
+/// [0, width] x [0, height]. Camera and feature coordinates (camera.hpp) put
+/// pixel centres at integers instead, so a feature at (u, v) lies at
+/// (u + 0.5, v + 0.5) in box coordinates.
 
 #include <cmath>
 #include <opencv2/core.hpp>

@@ -9,4 +9,7 @@ namespace stagvio::cli {
 /// `stagvio demo`: the pipeline on a short generated sequence.
 void registerDemoCommand(CLI::App& app, int* exit_code);
 
+/// `stagvio sim`: a simulated dynamic-scene sequence with ground truth.
+void registerSimCommand(CLI::App& app, int* exit_code);
+
 }  // namespace stagvio::cli

@@ -1,0 +1,64 @@
+#pragma once
+/// \file sim/simulation.hpp
+/// Generates a whole simulated sequence on disk in the EuRoC/ASL layout
+/// (so that any EuRoC reader can use it) plus stagvio's extras. The output
+/// is a pure function of (SimulationOptions, seed): the same inputs give
+/// byte-identical files. See docs/simulator.md for the layout and formats.
+
+#include <functional>
+#include <string>
+
+#include "stagvio/camera.hpp"
+#include "stagvio/export.hpp"
+#include "stagvio/pose.hpp"
+#include "stagvio/sim/detector_model.hpp"
+#include "stagvio/sim/imu_simulator.hpp"
+#include "stagvio/sim/scene.hpp"
+#include "stagvio/sim/trajectory.hpp"
+
+namespace stagvio::sim {
+
+/// VIODE's camera-to-body rotation (body x forward, y right, z down; camera
+/// z forward, x right, y down) with a small lever arm.
+STAGVIO_EXPORT Pose3 defaultBodyTCam();
+
+/// 752x480 pinhole, f = 376 px (VIODE's) with mild barrel distortion.
+STAGVIO_EXPORT CameraOptions defaultSimCamera();
+
+struct STAGVIO_EXPORT SimulationOptions {
+  SceneOptions scene;  ///< environment, dynamic level, duration, seed
+  TrajectoryOptions trajectory;
+  CameraOptions camera = defaultSimCamera();
+  double camera_rate_hz = 20.0;  ///< Hz, in [1, 200]
+  ImuSimOptions imu;
+  SimulatedDetectorOptions detector;
+  Pose3 T_body_cam = defaultBodyTCam();
+  /// Camera clock offset td (VINS convention t_imu = t_cam + td): image
+  /// stamps are written as true time - td. s, |td| < 0.1.
+  double time_offset_s = 0.0;
+  Timestamp start_stamp = 1'600'000'000'000'000'000LL;  ///< ns of t = 0
+  bool write_images = true;  ///< false: ground truth, IMU and detections only (fast)
+
+  Status validate() const;
+};
+
+struct SimulationSummary {
+  int frames = 0;
+  int imu_samples = 0;
+  double path_length_m = 0.0;
+  double dynamic_fraction_mean = 0.0;
+  double dynamic_fraction_max = 0.0;
+  double render_ms_mean = 0.0;  ///< wall-clock, not written to disk
+  int detections = 0;
+};
+
+/// Per-frame progress: (frame index, frame count).
+using SimulationProgress = std::function<void(int, int)>;
+
+/// Writes the sequence into `out_dir` (created if needed; existing files
+/// there are overwritten). Throws IoError when a file cannot be written and
+/// InvalidArgumentError for invalid options.
+STAGVIO_EXPORT SimulationSummary writeSimulation(const SimulationOptions& options, const std::string& out_dir,
+                                                 const SimulationProgress& progress = {});
+
+}  // namespace stagvio::sim

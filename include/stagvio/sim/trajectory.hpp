@@ -1,0 +1,69 @@
+#pragma once
+/// \file sim/trajectory.hpp
+/// The simulator's camera-platform trajectory: a closed drive around a city
+/// block, analytic and infinitely differentiable, so that the IMU is computed
+/// exactly from its derivatives.
+///
+/// The path is an ellipse x = a cos(theta), y = b sin(theta) at height z(t),
+/// travelled with a varying speed theta(t) = w t + alpha sin(2 w t) (so the
+/// accelerometer sees longitudinal acceleration, needed for scale), heading
+/// along the velocity plus a yaw wiggle, and small pitch/roll/height
+/// oscillations that excite every IMU axis for initialization.
+///
+/// Frames: world z up (gravity (0, 0, -g)); the vehicle frame is x forward,
+/// y left, z up; the body (IMU) frame is VIODE's: x forward, y right, z down
+/// (the vehicle frame rotated by pi about x).
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "stagvio/export.hpp"
+#include "stagvio/pose.hpp"
+#include "stagvio/status.hpp"
+
+namespace stagvio::sim {
+
+struct STAGVIO_EXPORT TrajectoryOptions {
+  double semi_axis_x_m = 45.0;     ///< ellipse semi-axis along world x, m, > 0
+  double semi_axis_y_m = 30.0;     ///< ellipse semi-axis along world y, m, > 0
+  double lap_time_s = 60.0;        ///< time for one lap, s, > 0 (about 240 m at the defaults)
+  double speed_modulation = 0.15;  ///< alpha / 1 in theta(t); in [0, 0.45) keeps the speed positive
+  double height_m = 1.6;           ///< mean camera-platform height, m, > 0
+  double height_amplitude_m = 0.25;
+  double yaw_wiggle_rad = 0.08;
+  double pitch_amplitude_rad = 0.04;
+  double roll_amplitude_rad = 0.04;
+  double start_phase_rad = 0.0;    ///< theta at t = 0
+
+  Status validate() const;
+};
+
+/// Kinematics of the body at one instant.
+struct KinematicState {
+  Eigen::Vector3d p_world = Eigen::Vector3d::Zero();
+  Eigen::Vector3d v_world = Eigen::Vector3d::Zero();
+  Eigen::Vector3d a_world = Eigen::Vector3d::Zero();  ///< second derivative of position
+  Eigen::Quaterniond q_world_body = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d omega_body = Eigen::Vector3d::Zero();  ///< angular rate in the body frame, rad/s
+  Pose3 T_world_body() const { return Pose3(q_world_body, p_world); }
+};
+
+class STAGVIO_EXPORT Trajectory {
+ public:
+  explicit Trajectory(const TrajectoryOptions& options = {});
+  /// State at time t seconds from the start.
+  KinematicState at(double t) const;
+  /// Ellipse point, outward unit normal and unit tangent at parameter theta
+  /// (at ground level); used to lay the scene out along the road.
+  void frameAtPhase(double theta, Eigen::Vector2d* point, Eigen::Vector2d* normal, Eigen::Vector2d* tangent) const;
+  /// Path parameter theta at time t and its rate.
+  double phase(double t) const;
+  double phaseRate(double t) const;
+  const TrajectoryOptions& options() const { return options_; }
+
+ private:
+  TrajectoryOptions options_;
+  double w_;  ///< 2 pi / lap time
+};
+
+}  // namespace stagvio::sim

@@ -1,0 +1,97 @@
+// `stagvio sim`: writes a simulated dynamic-scene sequence (EuRoC layout).
+
+#include <iomanip>
+#include <iostream>
+
+#include "commands.hpp"
+#include "stagvio/sim/simulation.hpp"
+
+namespace stagvio::cli {
+
+namespace {
+
+struct SimArgs {
+  std::string env = "day";
+  std::string level = "mid";
+  std::string out;
+  sim::SimulationOptions options;
+  std::uint64_t seed = 1;
+  int width = 752, height = 480;
+  bool quiet = false;
+};
+
+int runSim(SimArgs& a) {
+  sim::SimulationOptions& o = a.options;
+  if (!sim::parseEnvironment(a.env, &o.scene.environment)) {
+    throw InvalidArgumentError("--env must be day, night or parking (got '" + a.env + "')");
+  }
+  if (!sim::parseDynamicLevel(a.level, &o.scene.level)) {
+    throw InvalidArgumentError("--level must be none, low, mid or high (got '" + a.level + "')");
+  }
+  o.scene.seed = a.seed;
+  // Resolution: keep the field of view, scale the intrinsics.
+  const double sx = static_cast<double>(a.width) / o.camera.image_width;
+  const double sy = static_cast<double>(a.height) / o.camera.image_height;
+  o.camera.image_width = a.width;
+  o.camera.image_height = a.height;
+  o.camera.fx *= sx;
+  o.camera.cx *= sx;
+  o.camera.fy *= sy;
+  o.camera.cy *= sy;
+  throwIfError(o.validate());
+
+  const auto progress = [&](int i, int n) {
+    if (!a.quiet && (i % 50 == 0 || i + 1 == n)) std::cerr << "\rstagvio sim: frame " << i + 1 << '/' << n << std::flush;
+  };
+  const sim::SimulationSummary s = sim::writeSimulation(o, a.out, progress);
+  if (!a.quiet) std::cerr << '\n';
+  std::cout << std::fixed << std::setprecision(3) << "stagvio sim: wrote " << a.out << ": env=" << a.env
+            << " level=" << a.level << " seed=" << a.seed << " frames=" << s.frames << " imu=" << s.imu_samples
+            << " path=" << std::setprecision(1) << s.path_length_m << " m"
+            << " dynamic_fraction mean=" << std::setprecision(3) << s.dynamic_fraction_mean
+            << " max=" << s.dynamic_fraction_max << " detections=" << s.detections << std::setprecision(1)
+            << " render_ms/frame=" << s.render_ms_mean << '\n';
+  return 0;
+}
+
+}  // namespace
+
+void registerSimCommand(CLI::App& app, int* exit_code) {
+  auto a = std::make_shared<SimArgs>();
+  sim::SimulationOptions& o = a->options;
+  CLI::App* cmd = app.add_subcommand("sim", "Generate a simulated dynamic-scene sequence with ground truth (EuRoC layout)");
+  cmd->add_option("--env", a->env, "Environment: day, night or parking")->capture_default_str();
+  cmd->add_option("--level", a->level, "Dynamic level: none, low, mid or high")->capture_default_str();
+  cmd->add_option("--duration", o.scene.duration_s, "Duration, s")->check(CLI::Range(0.05, 3600.0))->capture_default_str();
+  cmd->add_option("--seed", a->seed, "Seed: the output is a pure function of the options and the seed")
+      ->capture_default_str();
+  cmd->add_option("--out", a->out, "Output directory (created; files in it are overwritten)")->required();
+  cmd->add_option("--rate", o.camera_rate_hz, "Camera rate, Hz")->check(CLI::Range(1.0, 200.0))->capture_default_str();
+  cmd->add_option("--imu-rate", o.imu.rate_hz, "IMU rate, Hz")->check(CLI::Range(10.0, 10000.0))->capture_default_str();
+  cmd->add_option("--width", a->width, "Image width, px (intrinsics scale with it)")->check(CLI::Range(32, 4096))
+      ->capture_default_str();
+  cmd->add_option("--height", a->height, "Image height, px")->check(CLI::Range(32, 4096))->capture_default_str();
+  cmd->add_option("--gyro-noise", o.imu.gyro_noise_density, "Gyro white noise, rad/s/sqrt(Hz)")->capture_default_str();
+  cmd->add_option("--gyro-walk", o.imu.gyro_random_walk, "Gyro bias random walk, rad/s^2/sqrt(Hz)")->capture_default_str();
+  cmd->add_option("--accel-noise", o.imu.accel_noise_density, "Accel white noise, m/s^2/sqrt(Hz)")->capture_default_str();
+  cmd->add_option("--accel-walk", o.imu.accel_random_walk, "Accel bias random walk, m/s^3/sqrt(Hz)")->capture_default_str();
+  cmd->add_option("--time-offset", o.time_offset_s, "Camera-IMU time offset td, s (t_imu = t_cam + td)")
+      ->capture_default_str();
+  cmd->add_option("--det-center-jitter", o.detector.center_jitter, "Detector centre noise, box heights")
+      ->capture_default_str();
+  cmd->add_option("--det-size-jitter", o.detector.size_jitter, "Detector log-size noise")->capture_default_str();
+  cmd->add_option("--det-miss-rate", o.detector.miss_rate, "Detector miss rate without occlusion")->capture_default_str();
+  cmd->add_option("--det-occlusion-start", o.detector.occlusion_miss_start, "Occlusion where misses start to rise")
+      ->capture_default_str();
+  cmd->add_option("--det-occlusion-full", o.detector.occlusion_miss_full, "Occlusion where everything is missed")
+      ->capture_default_str();
+  cmd->add_option("--det-false-positives", o.detector.false_positives_per_frame, "False positives per frame (mean)")
+      ->capture_default_str();
+  cmd->add_option("--det-duplicates", o.detector.duplicate_rate, "Duplicate-box rate")->capture_default_str();
+  cmd->add_flag("--no-images", [a](std::int64_t) { a->options.write_images = false; },
+                "Skip writing images (ground truth, IMU and detections only)");
+  cmd->add_flag("--quiet", a->quiet, "No progress output");
+  cmd->callback([a, exit_code] { *exit_code = runSim(*a); });
+}
+
+}  // namespace stagvio::cli

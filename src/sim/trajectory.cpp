@@ -1,0 +1,95 @@
+#include "stagvio/sim/trajectory.hpp"
+
+#include <cmath>
+
+#include "internal/validation.hpp"
+
+namespace stagvio::sim {
+
+Status TrajectoryOptions::validate() const {
+  constexpr const char* kOwner = "TrajectoryOptions";
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(semi_axis_x_m), kOwner, "semi_axis_x_m", "> 0 m", semi_axis_x_m);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(semi_axis_y_m), kOwner, "semi_axis_y_m", "> 0 m", semi_axis_y_m);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(lap_time_s), kOwner, "lap_time_s", "> 0 s", lap_time_s);
+  STAGVIO_REQUIRE_FIELD(speed_modulation >= 0.0 && speed_modulation < 0.45, kOwner, "speed_modulation",
+                        "in [0, 0.45)", speed_modulation);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(height_m), kOwner, "height_m", "> 0 m", height_m);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(height_amplitude_m) && std::abs(height_amplitude_m) < height_m, kOwner,
+                        "height_amplitude_m", "smaller than height_m", height_amplitude_m);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(yaw_wiggle_rad) && std::abs(yaw_wiggle_rad) < 0.5, kOwner, "yaw_wiggle_rad",
+                        "in (-0.5, 0.5) rad", yaw_wiggle_rad);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(pitch_amplitude_rad) && std::abs(pitch_amplitude_rad) < 0.5, kOwner,
+                        "pitch_amplitude_rad", "in (-0.5, 0.5) rad", pitch_amplitude_rad);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(roll_amplitude_rad) && std::abs(roll_amplitude_rad) < 0.5, kOwner,
+                        "roll_amplitude_rad", "in (-0.5, 0.5) rad", roll_amplitude_rad);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(start_phase_rad), kOwner, "start_phase_rad", "finite", start_phase_rad);
+  return Status::Ok();
+}
+
+Trajectory::Trajectory(const TrajectoryOptions& options) : options_(options) {
+  throwIfError(options_.validate());
+  w_ = 2.0 * M_PI / options_.lap_time_s;
+}
+
+double Trajectory::phase(double t) const {
+  return options_.start_phase_rad + w_ * t + options_.speed_modulation * std::sin(2.0 * w_ * t);
+}
+
+double Trajectory::phaseRate(double t) const {
+  return w_ * (1.0 + 2.0 * options_.speed_modulation * std::cos(2.0 * w_ * t));
+}
+
+void Trajectory::frameAtPhase(double theta, Eigen::Vector2d* point, Eigen::Vector2d* normal,
+                              Eigen::Vector2d* tangent) const {
+  const double a = options_.semi_axis_x_m, b = options_.semi_axis_y_m;
+  const double c = std::cos(theta), s = std::sin(theta);
+  if (point) *point = {a * c, b * s};
+  const Eigen::Vector2d tan = Eigen::Vector2d(-a * s, b * c).normalized();
+  if (tangent) *tangent = tan;
+  if (normal) *normal = {tan.y(), -tan.x()};  // right of the direction of travel = outward (CCW loop)
+}
+
+KinematicState Trajectory::at(double t) const {
+  const TrajectoryOptions& o = options_;
+  const double a = o.semi_axis_x_m, b = o.semi_axis_y_m, w = w_;
+  // Path parameter and its derivatives.
+  const double th = phase(t);
+  const double th1 = phaseRate(t);
+  const double th2 = -4.0 * o.speed_modulation * w * w * std::sin(2.0 * w * t);
+  const double c = std::cos(th), s = std::sin(th);
+
+  KinematicState k;
+  const double x1 = -a * s * th1, y1 = b * c * th1;
+  const double x2 = -a * (c * th1 * th1 + s * th2), y2 = b * (-s * th1 * th1 + c * th2);
+  const double z = o.height_m + o.height_amplitude_m * std::sin(3.0 * w * t);
+  const double z1 = 3.0 * w * o.height_amplitude_m * std::cos(3.0 * w * t);
+  const double z2 = -9.0 * w * w * o.height_amplitude_m * std::sin(3.0 * w * t);
+  k.p_world = {a * c, b * s, z};
+  k.v_world = {x1, y1, z1};
+  k.a_world = {x2, y2, z2};
+
+  // Attitude: Z-Y-X Euler angles of the vehicle frame (x forward, y left, z up).
+  const double heading = std::atan2(y1, x1);
+  const double heading1 = (x1 * y2 - y1 * x2) / (x1 * x1 + y1 * y1);
+  const double yaw = heading + o.yaw_wiggle_rad * std::sin(5.0 * w * t);
+  const double yaw1 = heading1 + 5.0 * w * o.yaw_wiggle_rad * std::cos(5.0 * w * t);
+  const double pitch = o.pitch_amplitude_rad * std::sin(4.0 * w * t + 1.0);
+  const double pitch1 = 4.0 * w * o.pitch_amplitude_rad * std::cos(4.0 * w * t + 1.0);
+  const double roll = o.roll_amplitude_rad * std::sin(3.0 * w * t + 0.5);
+  const double roll1 = 3.0 * w * o.roll_amplitude_rad * std::cos(3.0 * w * t + 0.5);
+
+  const Eigen::Matrix3d Rz = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d Ry = Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const Eigen::Matrix3d Rx = Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  // R^T dR/dt for R = Rz Ry Rx, as a vector in the vehicle frame.
+  const Eigen::Vector3d omega_vehicle = (Ry * Rx).transpose() * Eigen::Vector3d(0, 0, yaw1) +
+                                        Rx.transpose() * Eigen::Vector3d(0, pitch1, 0) +
+                                        Eigen::Vector3d(roll1, 0, 0);
+  // Body = vehicle rotated by pi about x (x forward, y right, z down).
+  const Eigen::Matrix3d R_vehicle_body = Eigen::Vector3d(1, -1, -1).asDiagonal();
+  k.q_world_body = Eigen::Quaterniond(Rz * Ry * Rx * R_vehicle_body).normalized();
+  k.omega_body = R_vehicle_body.transpose() * omega_vehicle;
+  return k;
+}
+
+}  // namespace stagvio::sim
