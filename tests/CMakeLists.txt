@@ -6,6 +6,7 @@ add_executable(stagvio_tests
   unit/test_config.cpp
   unit/test_default_stages.cpp
   unit/test_pipeline.cpp
+  unit/test_sim.cpp
   unit/test_so3_pose.cpp
   unit/test_stage_contracts.cpp
   unit/test_time_status.cpp

@@ -39,7 +39,7 @@ struct RenderedFrame {
   cv::Mat instance_ids;  ///< CV_16UC1, 0 = static world
   cv::Mat depth;         ///< CV_32FC1, ray length to the hit, m (0 for sky)
   std::vector<ObjectVisibility> objects;  ///< every moving object with silhouette_px > 0
-  double dynamicFraction() const;         ///< share of pixels with a non-zero id
+  STAGVIO_EXPORT double dynamicFraction() const;  ///< share of pixels with a non-zero id
 };
 
 class STAGVIO_EXPORT Renderer {
