@@ -8,6 +8,13 @@ add_library(stagvio
   detector.cpp
   diagnostics.cpp
   estimator.cpp
+  eval/alignment.cpp
+  eval/association.cpp
+  eval/evaluation.cpp
+  eval/metrics.cpp
+  eval/plot.cpp
+  eval/report.cpp
+  eval/trajectory_io.cpp
   feature_gating.cpp
   feature_redistributor.cpp
   feature_tracker.cpp

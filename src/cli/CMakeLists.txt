@@ -3,6 +3,7 @@ add_executable(stagvio_cli
   main.cpp
   demo_command.cpp
   demo_sequence.cpp
+  eval_command.cpp
 )
 set_target_properties(stagvio_cli PROPERTIES OUTPUT_NAME stagvio RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}")
 stagvio_target_defaults(stagvio_cli)

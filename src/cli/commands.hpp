@@ -9,4 +9,7 @@ namespace stagvio::cli {
 /// `stagvio demo`: the pipeline on a short generated sequence.
 void registerDemoCommand(CLI::App& app, int* exit_code);
 
+/// `stagvio eval`: trajectory evaluation (ATE, RPE, Correct Rate, plots).
+void registerEvalCommand(CLI::App& app, int* exit_code);
+
 }  // namespace stagvio::cli

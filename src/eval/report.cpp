@@ -1,0 +1,186 @@
+// Terminal table, JSON and Markdown reports of EvalResults.
+#include "stagvio/eval/report.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <functional>
+#include <iomanip>
+#include <sstream>
+
+namespace stagvio::eval {
+
+namespace {
+
+std::string fmt(double v, int precision = 4) {
+  if (!std::isfinite(v)) return std::isnan(v) ? "nan" : (v > 0 ? "inf" : "-inf");
+  std::ostringstream os;
+  os << std::fixed << std::setprecision(precision) << v;
+  return os.str();
+}
+
+struct Row {
+  std::string label;
+  std::function<std::string(const EvalResult&)> value;
+};
+
+std::vector<Row> rows() {
+  std::vector<Row> r;
+  r.push_back({"poses (est / gt)", [](const EvalResult& e) { return std::to_string(e.est_poses) + " / " + std::to_string(e.gt_poses); }});
+  r.push_back({"matched", [](const EvalResult& e) { return std::to_string(e.ate.n) + (e.matched_by_index ? " (by index)" : ""); }});
+  r.push_back({"alignment scale", [](const EvalResult& e) { return fmt(e.alignment.scale, 6); }});
+  r.push_back({"ATE RMSE [m]", [](const EvalResult& e) { return fmt(e.ate.rmse); }});
+  r.push_back({"ATE mean [m]", [](const EvalResult& e) { return fmt(e.ate.mean); }});
+  r.push_back({"ATE median [m]", [](const EvalResult& e) { return fmt(e.ate.median); }});
+  r.push_back({"ATE std [m]", [](const EvalResult& e) { return fmt(e.ate.std); }});
+  r.push_back({"ATE IQR [m]", [](const EvalResult& e) { return fmt(e.ate.iqr); }});
+  r.push_back({"ATE p95 [m]", [](const EvalResult& e) { return fmt(e.ate.p95); }});
+  r.push_back({"ATE min [m]", [](const EvalResult& e) { return fmt(e.ate.min); }});
+  r.push_back({"ATE max [m]", [](const EvalResult& e) { return fmt(e.ate.max); }});
+  r.push_back({"ATE > 1 m [%]", [](const EvalResult& e) { return fmt(100.0 * e.ate.share_above, 2); }});
+  r.push_back({"AOE RMSE [deg]", [](const EvalResult& e) { return fmt(e.aoe.rmse, 3); }});
+  r.push_back({"RPE trans RMSE [m]", [](const EvalResult& e) { return fmt(e.rpe_translation.rmse); }});
+  r.push_back({"RPE trans mean [m]", [](const EvalResult& e) { return fmt(e.rpe_translation.mean); }});
+  r.push_back({"RPE rot RMSE [deg]", [](const EvalResult& e) { return fmt(e.rpe_rotation.rmse, 3); }});
+  r.push_back({"RPE pairs", [](const EvalResult& e) { return std::to_string(e.rpe_translation.n); }});
+  r.push_back({"correct time [s]", [](const EvalResult& e) { return fmt(e.correct_rate.correct_time_s, 3); }});
+  r.push_back({"correct rate CR [%]", [](const EvalResult& e) { return fmt(100.0 * e.correct_rate.cr, 2); }});
+  return r;
+}
+
+std::string rpeDescription(const RpeOptions& o) {
+  std::ostringstream os;
+  os << "delta " << o.delta << (o.unit == RpeDeltaUnit::kFrames ? " frame(s)" : " m") << (o.all_pairs ? ", all pairs" : "");
+  return os.str();
+}
+
+std::string settings(const EvalOptions& o) {
+  std::ostringstream os;
+  os << "alignment " << toString(o.alignment.method);
+  if (o.alignment.first_n > 0) os << " (first " << o.alignment.first_n << " pairs)";
+  os << ", max diff " << o.association.max_diff_s << " s, offset " << o.association.offset_s << " s, RPE "
+     << rpeDescription(o.rpe) << ", CR thresholds " << fmt(o.correct_rate.ate_threshold_m, 3) << " m / "
+     << fmt(o.correct_rate.aoe_threshold_deg, 2) << " deg, lost after " << o.correct_rate.max_pose_interval_s << " s";
+  return os.str();
+}
+
+std::string jsonNumber(double v) {
+  if (!std::isfinite(v)) return "null";
+  std::ostringstream os;
+  os << std::setprecision(17) << v;
+  return os.str();
+}
+
+std::string jsonString(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    switch (c) {
+      case '"': out += "\\\""; break;
+      case '\\': out += "\\\\"; break;
+      case '\n': out += "\\n"; break;
+      case '\t': out += "\\t"; break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20) {
+          char buf[8];
+          std::snprintf(buf, sizeof buf, "\\u%04x", c);
+          out += buf;
+        } else {
+          out += c;
+        }
+    }
+  }
+  return out + "\"";
+}
+
+std::string jsonStats(const ErrorStats& s) {
+  std::ostringstream os;
+  os << "{\"n\": " << s.n << ", \"rmse\": " << jsonNumber(s.rmse) << ", \"mean\": " << jsonNumber(s.mean)
+     << ", \"median\": " << jsonNumber(s.median) << ", \"std\": " << jsonNumber(s.std) << ", \"min\": " << jsonNumber(s.min)
+     << ", \"max\": " << jsonNumber(s.max) << ", \"iqr\": " << jsonNumber(s.iqr) << ", \"p95\": " << jsonNumber(s.p95)
+     << ", \"share_above\": " << jsonNumber(s.share_above) << ", \"share_threshold\": " << jsonNumber(s.share_threshold)
+     << "}";
+  return os.str();
+}
+
+}  // namespace
+
+std::string formatTable(const std::vector<EvalResult>& results, const EvalOptions& options) {
+  const std::vector<Row> rs = rows();
+  std::size_t w0 = 0;
+  for (const Row& r : rs) w0 = std::max(w0, r.label.size());
+  std::vector<std::size_t> w;
+  for (const EvalResult& e : results) {
+    std::size_t m = e.name.size();
+    for (const Row& r : rs) m = std::max(m, r.value(e).size());
+    w.push_back(m);
+  }
+  std::ostringstream os;
+  os << settings(options) << '\n';
+  os << std::left << std::setw(static_cast<int>(w0)) << "" << std::right;
+  for (std::size_t i = 0; i < results.size(); ++i) os << "  " << std::setw(static_cast<int>(w[i])) << results[i].name;
+  os << '\n';
+  for (const Row& r : rs) {
+    os << std::left << std::setw(static_cast<int>(w0)) << r.label << std::right;
+    for (std::size_t i = 0; i < results.size(); ++i) os << "  " << std::setw(static_cast<int>(w[i])) << r.value(results[i]);
+    os << '\n';
+  }
+  return os.str();
+}
+
+std::string toMarkdown(const std::vector<EvalResult>& results, const EvalOptions& options) {
+  std::ostringstream os;
+  os << "Settings: " << settings(options) << ".\n\n| metric |";
+  for (const EvalResult& e : results) os << ' ' << e.name << " |";
+  os << "\n|---|";
+  for (std::size_t i = 0; i < results.size(); ++i) os << "---:|";
+  os << '\n';
+  for (const Row& r : rows()) {
+    os << "| " << r.label << " |";
+    for (const EvalResult& e : results) os << ' ' << r.value(e) << " |";
+    os << '\n';
+  }
+  return os.str();
+}
+
+std::string toJson(const std::vector<EvalResult>& results, const EvalOptions& options) {
+  std::ostringstream os;
+  os << "{\n  \"options\": {\"alignment\": " << jsonString(toString(options.alignment.method))
+     << ", \"align_first_n\": " << options.alignment.first_n << ", \"max_diff_s\": " << jsonNumber(options.association.max_diff_s)
+     << ", \"offset_s\": " << jsonNumber(options.association.offset_s) << ", \"rpe_delta\": " << jsonNumber(options.rpe.delta)
+     << ", \"rpe_unit\": " << jsonString(options.rpe.unit == RpeDeltaUnit::kFrames ? "frames" : "m")
+     << ", \"rpe_all_pairs\": " << (options.rpe.all_pairs ? "true" : "false")
+     << ", \"cr_ate_threshold_m\": " << jsonNumber(options.correct_rate.ate_threshold_m)
+     << ", \"cr_aoe_threshold_deg\": " << jsonNumber(options.correct_rate.aoe_threshold_deg)
+     << ", \"cr_max_pose_interval_s\": " << jsonNumber(options.correct_rate.max_pose_interval_s) << "},\n  \"results\": [";
+  for (std::size_t i = 0; i < results.size(); ++i) {
+    const EvalResult& e = results[i];
+    const Eigen::Quaterniond q(e.alignment.R);
+    os << (i ? "," : "") << "\n    {\"name\": " << jsonString(e.name) << ", \"est_poses\": " << e.est_poses
+       << ", \"gt_poses\": " << e.gt_poses << ", \"matched\": " << e.ate.n
+       << ", \"matched_by_index\": " << (e.matched_by_index ? "true" : "false")
+       << ",\n     \"alignment\": {\"scale\": " << jsonNumber(e.alignment.scale) << ", \"t\": [" << jsonNumber(e.alignment.t.x())
+       << ", " << jsonNumber(e.alignment.t.y()) << ", " << jsonNumber(e.alignment.t.z()) << "], \"q_xyzw\": ["
+       << jsonNumber(q.x()) << ", " << jsonNumber(q.y()) << ", " << jsonNumber(q.z()) << ", " << jsonNumber(q.w()) << "]}"
+       << ",\n     \"ate_m\": " << jsonStats(e.ate) << ",\n     \"aoe_deg\": " << jsonStats(e.aoe)
+       << ",\n     \"rpe_translation_m\": " << jsonStats(e.rpe_translation)
+       << ",\n     \"rpe_rotation_deg\": " << jsonStats(e.rpe_rotation)
+       << ",\n     \"correct_rate\": {\"cr\": " << jsonNumber(e.correct_rate.cr)
+       << ", \"cr_tracking\": " << jsonNumber(e.correct_rate.cr_tracking)
+       << ", \"correct_time_s\": " << jsonNumber(e.correct_rate.correct_time_s)
+       << ", \"total_time_s\": " << jsonNumber(e.correct_rate.total_time_s)
+       << ", \"tracking_time_s\": " << jsonNumber(e.correct_rate.tracking_time_s)
+       << ", \"correct_poses\": " << e.correct_rate.correct_poses << "}"
+       << ",\n     \"gt_path_length_m\": " << jsonNumber(e.gt_path_length_m) << "}";
+  }
+  os << "\n  ]\n}\n";
+  return os.str();
+}
+
+void writeTextFile(const std::string& path, const std::string& text) {
+  std::ofstream out(path);
+  if (!out) throw IoError(path + ": cannot write");
+  out << text;
+  if (!out) throw IoError(path + ": write failed");
+}
+
+}  // namespace stagvio::eval
