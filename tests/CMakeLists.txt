@@ -5,6 +5,9 @@ add_executable(stagvio_tests
   unit/test_camera.cpp
   unit/test_config.cpp
   unit/test_default_stages.cpp
+  unit/test_eval_io.cpp
+  unit/test_eval_metrics.cpp
+  unit/test_eval_shared.cpp
   unit/test_pipeline.cpp
   unit/test_so3_pose.cpp
   unit/test_stage_contracts.cpp

@@ -73,10 +73,11 @@ class Axes {
     return {static_cast<int>(std::lround(area_.x + (x - x0_) / (x1_ - x0_) * area_.width)),
             static_cast<int>(std::lround(area_.y + area_.height - (y - y0_) / (y1_ - y0_) * area_.height))};
   }
-  void frame(const std::string& title, const std::string& xlabel, const std::string& ylabel) const {
+  void frame(const std::string& title, const std::string& xlabel, const std::string& ylabel,
+             bool x_ticks = true) const {
     const double sx = niceStep(x1_ - x0_, 8);
     const double sy = niceStep(y1_ - y0_, 8);
-    for (double x = std::ceil(x0_ / sx) * sx; x <= x1_; x += sx) {
+    for (double x = std::ceil(x0_ / sx) * sx; x_ticks && x <= x1_; x += sx) {
       const cv::Point a = px(x, y0_);
       cv::line(*img_, a, px(x, y1_), kGrid, 1);
       cv::putText(*img_, tickLabel(x, sx), {a.x - 12, a.y + 20}, kFont, 0.45, kBlack, 1, cv::LINE_AA);
@@ -160,19 +161,36 @@ cv::Mat canvas(const PlotOptions& o) {
 void plotTrajectoriesTopDown(const Trajectory& gt, const std::vector<EvalResult>& results, const std::string& png_path,
                              const PlotOptions& options) {
   cv::Mat img = canvas(options);
+  // "Top-down" = the two axes along which the ground truth extends most (x-y
+  // for EuRoC / OpenLORIS with z up, x-z for KITTI's camera frame with y down).
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  for (const Pose3& p : gt.T_world_body) {
+    lo = lo.cwiseMin(p.translation());
+    hi = hi.cwiseMax(p.translation());
+  }
+  const Eigen::Vector3d range = hi - lo;
+  int drop = 2;  // the axis with the smallest extent is the "up" axis
+  if (gt.size() > 1) {
+    if (range.x() <= range.y() && range.x() <= range.z()) drop = 0;
+    else if (range.y() <= range.x() && range.y() <= range.z()) drop = 1;
+  }
+  const int ix = drop == 0 ? 1 : 0;
+  const int iy = drop == 2 ? 1 : 2;
+  static const char* kAxis[3] = {"x [m]", "y [m]", "z [m]"};
   double x0 = std::numeric_limits<double>::infinity(), x1 = -x0, y0 = x0, y1 = -x0;
   auto extend = [&](const Eigen::Vector3d& p) {
-    x0 = std::min(x0, p.x()); x1 = std::max(x1, p.x()); y0 = std::min(y0, p.y()); y1 = std::max(y1, p.y());
+    x0 = std::min(x0, p(ix)); x1 = std::max(x1, p(ix)); y0 = std::min(y0, p(iy)); y1 = std::max(y1, p(iy));
   };
   for (const Pose3& p : gt.T_world_body) extend(p.translation());
   for (const EvalResult& r : results)
     for (const Pose3& p : r.est_full_aligned.T_world_body) extend(p.translation());
   if (!std::isfinite(x0)) { x0 = y0 = -1; x1 = y1 = 1; }
   Axes ax(&img, x0, x1, y0, y1, true);
-  ax.frame("Trajectories, top view (aligned)", "x [m]", "y [m]");
-  auto xy = [](const std::vector<Pose3>& poses) {
+  ax.frame("Trajectories, top view (aligned)", kAxis[ix], kAxis[iy]);
+  auto xy = [ix, iy](const std::vector<Pose3>& poses) {
     std::vector<cv::Point2d> v;
-    for (const Pose3& p : poses) v.emplace_back(p.translation().x(), p.translation().y());
+    for (const Pose3& p : poses) v.emplace_back(p.translation()(ix), p.translation()(iy));
     return v;
   };
   std::vector<std::pair<std::string, cv::Scalar>> items{{"ground truth", kBlack}};
@@ -223,7 +241,7 @@ void plotErrorDistribution(const std::vector<EvalResult>& results, const std::st
   for (const EvalResult& r : results) emax = std::max(emax, r.ate.max);
   const double n = static_cast<double>(std::max<std::size_t>(results.size(), 1));
   Axes ax(&img, 0.0, n, 0.0, std::isfinite(emax) ? emax : 1.0, false);
-  ax.frame("Per-pose ATE distribution (box p25-p75, whiskers p5-p95, x max, <> RMSE)", "method", "ATE [m]");
+  ax.frame("Per-pose ATE distribution (box p25-p75, whiskers p5-p95, x max, <> RMSE)", "method", "ATE [m]", false);
   for (std::size_t i = 0; i < results.size(); ++i) {
     const EvalResult& r = results[i];
     if (r.ate.n == 0) continue;
@@ -244,7 +262,7 @@ void plotErrorDistribution(const std::vector<EvalResult>& results, const std::st
     cv::drawMarker(img, ax.px(c, r.ate.rmse), kBlack, cv::MARKER_DIAMOND, 12, 2);
     const cv::Point lp = ax.px(c, 0.0);
     const int tw = cv::getTextSize(r.name, kFont, 0.5, 1, nullptr).width;
-    cv::putText(img, r.name, {lp.x - tw / 2, lp.y + 38}, kFont, 0.5, kBlack, 1, cv::LINE_AA);
+    cv::putText(img, r.name, {lp.x - tw / 2, ax.area().y + ax.area().height + 22}, kFont, 0.5, kBlack, 1, cv::LINE_AA);
   }
   save(png_path, img);
 }

@@ -20,7 +20,8 @@ struct PlotOptions {
   STAGVIO_EXPORT Status validate() const;
 };
 
-/// Top-down (x-y) view: the ground truth dashed black, each aligned estimate
+/// Top-down view: the two world axes along which the ground truth extends
+/// most (x-y with z up; x-z for KITTI's y-down camera world), the ground truth dashed black, each aligned estimate
 /// solid in its own colour, with a legend, equal axis scales and a grid.
 STAGVIO_EXPORT void plotTrajectoriesTopDown(const Trajectory& gt, const std::vector<EvalResult>& results,
                                             const std::string& png_path, const PlotOptions& options = {});
