@@ -45,6 +45,25 @@ if(STAGVIO_BUILD_CLI)
   add_test(NAME cli.bad_config_is_a_clear_error COMMAND stagvio_cli demo --config ${CMAKE_CURRENT_SOURCE_DIR}/data/bad_config.yaml)
   set_tests_properties(cli.bad_config_is_a_clear_error PROPERTIES
     PASS_REGULAR_EXPRESSION "error: .*bad_config.yaml: key 'stagvio.segmenter.box.margin': unknown key")
+  set(EVAL_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data/eval)
+  add_test(NAME cli.eval_constant_offset COMMAND stagvio_cli eval --gt ${EVAL_DATA}/gt.txt
+    --est ${EVAL_DATA}/est_offset.csv --align none --cr-ate-threshold 0.6)
+  set_tests_properties(cli.eval_constant_offset PROPERTIES PASS_REGULAR_EXPRESSION
+    "est_offset.*matched +31.*ATE RMSE \\[m\\] +0\\.5000.*ATE std \\[m\\] +0\\.0000.*correct rate CR \\[%\\] +99\\.93")
+  add_test(NAME cli.eval_se3_removes_offset_and_writes_outputs COMMAND stagvio_cli eval --gt ${EVAL_DATA}/gt.txt
+    --est ${EVAL_DATA}/est_offset.csv --est ${EVAL_DATA}/gt.txt --align se3
+    --json ${CMAKE_CURRENT_BINARY_DIR}/eval_out/result.json --markdown ${CMAKE_CURRENT_BINARY_DIR}/eval_out/result.md
+    --plot ${CMAKE_CURRENT_BINARY_DIR}/eval_out)
+  set_tests_properties(cli.eval_se3_removes_offset_and_writes_outputs PROPERTIES PASS_REGULAR_EXPRESSION
+    "est_offset +gt.*ATE RMSE \\[m\\] +0\\.0000 +0\\.0000.*stagvio eval: 2 estimate")
+  add_test(NAME cli.eval_malformed_file_names_the_line COMMAND stagvio_cli eval --gt ${EVAL_DATA}/gt.txt
+    --est ${EVAL_DATA}/malformed.txt)
+  set_tests_properties(cli.eval_malformed_file_names_the_line PROPERTIES PASS_REGULAR_EXPRESSION
+    "stagvio: error: .*malformed.txt:3: expected 8 fields")
+  add_test(NAME cli.eval_bad_alignment_is_an_error COMMAND stagvio_cli eval --gt ${EVAL_DATA}/gt.txt
+    --est ${EVAL_DATA}/gt.txt --align affine)
+  set_tests_properties(cli.eval_bad_alignment_is_an_error PROPERTIES PASS_REGULAR_EXPRESSION
+    "stagvio: error: --align: unknown method 'affine'")
   add_test(NAME cli.unknown_subcommand_fails COMMAND stagvio_cli frobnicate)
   set_tests_properties(cli.unknown_subcommand_fails PROPERTIES WILL_FAIL TRUE)
 endif()

@@ -114,6 +114,11 @@ int runEval(const EvalArgs& args) {
   }
 
   if (!args.quiet) std::cout << eval::formatTable(results, opt);
+  for (const std::string* out : {&args.json_path, &args.markdown_path}) {
+    const std::filesystem::path parent = std::filesystem::path(*out).parent_path();
+    std::error_code ec;
+    if (!out->empty() && !parent.empty()) std::filesystem::create_directories(parent, ec);
+  }
   if (!args.json_path.empty()) eval::writeTextFile(args.json_path, eval::toJson(results, opt));
   if (!args.markdown_path.empty()) eval::writeTextFile(args.markdown_path, eval::toMarkdown(results, opt));
   if (!args.plot_dir.empty()) {
