@@ -12,4 +12,7 @@ void registerDemoCommand(CLI::App& app, int* exit_code);
 /// `stagvio sim`: a simulated dynamic-scene sequence with ground truth.
 void registerSimCommand(CLI::App& app, int* exit_code);
 
+/// `stagvio eval`: trajectory evaluation (ATE, RPE, Correct Rate, plots).
+void registerEvalCommand(CLI::App& app, int* exit_code);
+
 }  // namespace stagvio::cli

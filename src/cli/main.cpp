@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   int exit_code = 0;
   stagvio::cli::registerDemoCommand(app, &exit_code);
   stagvio::cli::registerSimCommand(app, &exit_code);
+  stagvio::cli::registerEvalCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
