@@ -65,6 +65,12 @@ if(STAGVIO_BUILD_CLI)
     --est ${EVAL_DATA}/gt.txt --align affine)
   set_tests_properties(cli.eval_bad_alignment_is_an_error PROPERTIES PASS_REGULAR_EXPRESSION
     "stagvio: error: --align: unknown method 'affine'")
+  add_test(NAME cli.sim_writes_a_sequence COMMAND stagvio_cli sim --env night --level high --duration 0.5
+    --width 188 --height 120 --seed 4 --quiet --out ${CMAKE_CURRENT_BINARY_DIR}/cli_sim)
+  set_tests_properties(cli.sim_writes_a_sequence PROPERTIES
+    PASS_REGULAR_EXPRESSION "wrote .*cli_sim: env=night level=high seed=4 frames=11 imu=101")
+  add_test(NAME cli.sim_rejects_unknown_level COMMAND stagvio_cli sim --level extreme --out ${CMAKE_CURRENT_BINARY_DIR}/x)
+  set_tests_properties(cli.sim_rejects_unknown_level PROPERTIES PASS_REGULAR_EXPRESSION "--level must be none, low, mid or high")
   add_test(NAME cli.unknown_subcommand_fails COMMAND stagvio_cli frobnicate)
   set_tests_properties(cli.unknown_subcommand_fails PROPERTIES WILL_FAIL TRUE)
 endif()
