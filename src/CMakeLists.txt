@@ -1,12 +1,14 @@
 # The stagvio library. Sources are listed explicitly (no globbing) so that
 # adding a file is a visible change to the build.
 add_library(stagvio
+  binary_morphology.cpp
   box.cpp
   box_segmenter.cpp
   camera.cpp
   config.cpp
   detector.cpp
   diagnostics.cpp
+  encoder_schedule.cpp
   estimator.cpp
   eval/alignment.cpp
   eval/association.cpp
@@ -18,11 +20,15 @@ add_library(stagvio
   feature_gating.cpp
   feature_redistributor.cpp
   feature_tracker.cpp
+  grabcut_segmenter.cpp
   identity_mask_refiner.cpp
   imu.cpp
   klt_feature_tracker.cpp
   mask.cpp
+  mask_metrics.cpp
   mask_refiner.cpp
+  morphological_mask_refiner.cpp
+  oracle_segmenter.cpp
   passthrough_prompt_tracker.cpp
   pipeline.cpp
   prompt.cpp

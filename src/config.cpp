@@ -243,12 +243,37 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
     MapReader o = r.child("box");
     o.readDouble("margin_px", &c.box_segmenter.margin_px);
     o.finish();
+    MapReader g = r.child("grabcut");
+    g.readInt("iterations", &c.grabcut_segmenter.iterations);
+    g.readInt("context_px", &c.grabcut_segmenter.context_px);
+    g.readInt("min_box_px", &c.grabcut_segmenter.min_box_px);
+    g.finish();
+    MapReader oc = r.child("oracle");
+    oc.readString("instances_dir", &c.oracle_instances_dir);
+    if (!c.oracle_instances_dir.empty() && c.oracle_instances_dir[0] != '/') {
+      c.oracle_instances_dir = base_dir + "/" + c.oracle_instances_dir;
+    }
+    oc.readInt("margin_px", &c.oracle_segmenter.margin_px);
+    oc.readDouble("min_fill", &c.oracle_segmenter.min_fill);
+    oc.finish();
     r.finish();
   }
   {
     MapReader r = s.child("mask_refiner");
     r.readString("type", &c.mask_refiner_type);
     r.ignore("identity");
+    MapReader o = r.child("morphological");
+    MorphologicalMaskRefinerOptions& mr = c.morphological_mask_refiner;
+    o.readInt("dilate_size", &mr.dilate_size);
+    o.readInt("erode_size", &mr.erode_size);
+    o.readBool("scale_with_resolution", &mr.scale_with_resolution);
+    o.readInt("reference_width", &mr.reference_width);
+    o.readBool("box_relative_dilation", &mr.box_relative_dilation);
+    o.readDouble("box_dilation_fraction", &mr.box_dilation_fraction);
+    o.readInt("min_dilate_size", &mr.min_dilate_size);
+    o.readInt("max_dilate_size", &mr.max_dilate_size);
+    o.readInt("coasting_extra_px", &mr.coasting_extra_px);
+    o.finish();
     r.finish();
   }
   {
@@ -288,6 +313,9 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
   {
     MapReader r = s.child("pipeline");
     r.readBool("segment_tentative_prompts", &c.pipeline.segment_tentative_prompts);
+    r.readInt("encoder_interval", &c.pipeline.encoder.interval);
+    r.readBool("adaptive_reencode", &c.pipeline.encoder.adaptive);
+    r.readDouble("reencode_threshold", &c.pipeline.encoder.change_threshold);
     r.finish();
   }
   s.finish();
@@ -302,7 +330,8 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
 
 Status Config::validate() const {
   for (const Status& s : {camera.validate(), imu.validate(), passthrough_prompt_tracker.validate(),
-                          box_segmenter.validate(), klt_feature_tracker.validate(), vins_redistributor.validate(),
+                          box_segmenter.validate(), grabcut_segmenter.validate(), oracle_segmenter.validate(),
+                          morphological_mask_refiner.validate(), klt_feature_tracker.validate(), vins_redistributor.validate(),
                           strapdown_estimator.validate(), pipeline.validate()}) {
     if (!s.ok()) return s;
   }

@@ -2,7 +2,11 @@
 
 namespace stagvio {
 
-// Out of line so the vtable and typeinfo live in the library.
 IMaskRefiner::~IMaskRefiner() = default;
+
+cv::Mat IMaskRefiner::refineInstances(const std::vector<InstanceMask>& masks, const Prompts& /*prompts*/,
+                                      const cv::Size& size) {
+  return refine(unionMask(masks, size));
+}
 
 }  // namespace stagvio

@@ -14,7 +14,7 @@ Status PipelineOptions::validate() const {
   constexpr const char* kOwner = "PipelineOptions";
   STAGVIO_REQUIRE_FIELD(image_width >= 16, kOwner, "image_width", ">= 16 px", image_width);
   STAGVIO_REQUIRE_FIELD(image_height >= 16, kOwner, "image_height", ">= 16 px", image_height);
-  return Status::Ok();
+  return encoder.validate();
 }
 
 namespace {
@@ -61,6 +61,8 @@ struct Pipeline::Impl {
   bool has_image = false;
   Timestamp last_image_stamp = 0;
   std::uint64_t last_seq = 0;
+  EncoderSchedule schedule;
+  std::shared_ptr<const ImageEmbedding> embedding;  // cached for reuse on the next frames
 
   PipelineOutput process(const ImageFrame& frame, std::uint64_t missing);
 };
@@ -77,6 +79,7 @@ Pipeline::Pipeline(const PipelineOptions& options, PipelineStages stages) : impl
   }
   impl_->options = options;
   impl_->stages = std::move(stages);
+  impl_->schedule = EncoderSchedule(options.encoder);
 }
 
 Pipeline Pipeline::fromConfig(const Config& config) {
@@ -190,18 +193,20 @@ PipelineOutput Pipeline::Impl::process(const ImageFrame& frame, std::uint64_t mi
   diag.prompts_segmented = static_cast<int>(to_segment.size());
 
   // Prompt-to-Mask: B^_t -> M_t -> M_t^ref (Eq. 4-6)
-  cv::Mat raw_mask;
-  if (to_segment.empty()) {
-    raw_mask = cv::Mat::zeros(size, CV_8UC1);  // nothing to segment: skip the encoder too
-  } else {
-    const auto embedding = timed("segmenter.encode", &t.encode_ms, [&] { return stages.segmenter->encode(frame); });
-    diag.encoder_ran = true;
-    const auto masks =
-        timed("segmenter.decode", &t.decode_ms, [&] { return stages.segmenter->decode(*embedding, to_segment); });
+  // Nothing to segment: skip the encoder and decoder altogether.
+  std::vector<InstanceMask> masks;
+  if (!to_segment.empty()) {
+    if (!embedding || schedule.needsEncode(frame)) {
+      embedding = timed("segmenter.encode", &t.encode_ms, [&] { return stages.segmenter->encode(frame); });
+      schedule.markEncoded(frame);
+      diag.encoder_ran = true;
+    }
+    masks = timed("segmenter.decode", &t.decode_ms, [&] { return stages.segmenter->decode(*embedding, to_segment); });
     diag.instance_masks = static_cast<int>(masks.size());
-    raw_mask = timed("segmenter.union", &t.decode_ms, [&] { return unionMask(masks, size); });
   }
-  out.dynamic_mask = timed("mask_refiner", &t.refine_ms, [&] { return stages.mask_refiner->refine(raw_mask); });
+  const cv::Mat raw_mask = timed("segmenter.union", &t.decode_ms, [&] { return unionMask(masks, size); });  // Eq. 4
+  out.dynamic_mask = timed("mask_refiner", &t.refine_ms,
+                           [&] { return stages.mask_refiner->refineInstances(masks, to_segment, size); });
   if (out.dynamic_mask.size() != size || out.dynamic_mask.type() != CV_8UC1) {
     throw StageFailure{"mask_refiner", "returned a mask of another size or type"};
   }

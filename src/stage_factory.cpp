@@ -3,9 +3,12 @@
 #include <map>
 
 #include "stagvio/box_segmenter.hpp"
+#include "stagvio/grabcut_segmenter.hpp"
 #include "stagvio/identity_mask_refiner.hpp"
 #include "stagvio/klt_feature_tracker.hpp"
+#include "stagvio/morphological_mask_refiner.hpp"
 #include "stagvio/null_detector.hpp"
+#include "stagvio/oracle_segmenter.hpp"
 #include "stagvio/passthrough_prompt_tracker.hpp"
 #include "stagvio/strapdown_estimator.hpp"
 #include "stagvio/vins_redistributor.hpp"
@@ -16,8 +19,8 @@ namespace {
 
 const std::map<std::string, std::vector<std::string>>& typeTable() {
   static const std::map<std::string, std::vector<std::string>> table = {
-      {"detector", {"none"}},          {"prompt_tracker", {"passthrough"}}, {"segmenter", {"box"}},
-      {"mask_refiner", {"identity"}}, {"feature_tracker", {"klt"}},        {"redistributor", {"vins"}},
+      {"detector", {"none"}},          {"prompt_tracker", {"passthrough"}}, {"segmenter", {"box", "grabcut", "oracle"}},
+      {"mask_refiner", {"identity", "morphological"}}, {"feature_tracker", {"klt"}},        {"redistributor", {"vins"}},
       {"estimator", {"strapdown"}},
   };
   return table;
@@ -51,11 +54,28 @@ std::unique_ptr<IPromptTracker> makePromptTracker(const Config& c) {
 
 std::unique_ptr<ISegmenter> makeSegmenter(const Config& c) {
   if (c.segmenter_type == "box") return std::make_unique<BoxSegmenter>(c.box_segmenter);
+  if (c.segmenter_type == "grabcut") return std::make_unique<GrabCutSegmenter>(c.grabcut_segmenter);
+  if (c.segmenter_type == "oracle") {
+    if (c.oracle_instances_dir.empty()) {
+      throw ConfigError((c.source_path.empty() ? std::string("config") : c.source_path) +
+                        ": key 'stagvio.segmenter.oracle.instances_dir': required by the oracle segmenter");
+    }
+    try {
+      return std::make_unique<OracleSegmenter>(c.oracle_segmenter,
+                                               std::make_shared<InstanceImageDirectory>(c.oracle_instances_dir));
+    } catch (const IoError& e) {
+      throw ConfigError((c.source_path.empty() ? std::string("config") : c.source_path) +
+                        ": key 'stagvio.segmenter.oracle.instances_dir': " + e.what());
+    }
+  }
   unknownType(c, "segmenter", c.segmenter_type);
 }
 
 std::unique_ptr<IMaskRefiner> makeMaskRefiner(const Config& c) {
   if (c.mask_refiner_type == "identity") return std::make_unique<IdentityMaskRefiner>();
+  if (c.mask_refiner_type == "morphological") {
+    return std::make_unique<MorphologicalMaskRefiner>(c.morphological_mask_refiner);
+  }
   unknownType(c, "mask_refiner", c.mask_refiner_type);
 }
 

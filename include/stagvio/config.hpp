@@ -18,8 +18,11 @@
 #include "stagvio/box_segmenter.hpp"
 #include "stagvio/camera.hpp"
 #include "stagvio/export.hpp"
+#include "stagvio/grabcut_segmenter.hpp"
 #include "stagvio/imu.hpp"
 #include "stagvio/klt_feature_tracker.hpp"
+#include "stagvio/morphological_mask_refiner.hpp"
+#include "stagvio/oracle_segmenter.hpp"
 #include "stagvio/passthrough_prompt_tracker.hpp"
 #include "stagvio/pipeline.hpp"
 #include "stagvio/pose.hpp"
@@ -39,7 +42,7 @@ struct STAGVIO_EXPORT Config {
   std::string detector_type = "none";
   std::string prompt_tracker_type = "passthrough";
   std::string segmenter_type = "box";
-  std::string mask_refiner_type = "identity";
+  std::string mask_refiner_type = "morphological";  ///< the paper's Eq. 5-6
   std::string feature_tracker_type = "klt";
   std::string redistributor_type = "vins";
   std::string estimator_type = "strapdown";
@@ -47,6 +50,12 @@ struct STAGVIO_EXPORT Config {
   // Options of each stage type.
   PassthroughPromptTrackerOptions passthrough_prompt_tracker;
   BoxSegmenterOptions box_segmenter;
+  GrabCutSegmenterOptions grabcut_segmenter;
+  OracleSegmenterOptions oracle_segmenter;
+  /// Directory of the oracle's 16-bit instance-id images (`<stamp>.png`);
+  /// relative paths in the file are resolved against the config's folder.
+  std::string oracle_instances_dir;
+  MorphologicalMaskRefinerOptions morphological_mask_refiner;
   KltFeatureTrackerOptions klt_feature_tracker;
   VinsRedistributorOptions vins_redistributor;  ///< max_cnt, min_dist at top level
   StrapdownEstimatorOptions strapdown_estimator;

@@ -19,6 +19,7 @@
 #include <memory>
 
 #include "stagvio/detector.hpp"
+#include "stagvio/encoder_schedule.hpp"
 #include "stagvio/diagnostics.hpp"
 #include "stagvio/estimator.hpp"
 #include "stagvio/feature_redistributor.hpp"
@@ -38,6 +39,9 @@ struct STAGVIO_EXPORT PipelineOptions {
   /// default: a one-frame false positive should not blank out static
   /// background.
   bool segment_tentative_prompts = false;
+  /// When the segmenter's encoder runs (paper: every K = 2 frames); the
+  /// decoder runs on every frame with prompts.
+  EncoderScheduleOptions encoder;
 
   Status validate() const;
 };

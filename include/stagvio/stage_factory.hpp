@@ -3,8 +3,8 @@
 /// Builds stages by type name from a `Config`. Known types:
 ///  - detector:        none
 ///  - prompt_tracker:  passthrough
-///  - segmenter:       box
-///  - mask_refiner:    identity
+///  - segmenter:       box, grabcut, oracle (needs segmenter.oracle.instances_dir)
+///  - mask_refiner:    identity, morphological
 ///  - feature_tracker: klt
 ///  - redistributor:   vins
 ///  - estimator:       strapdown

@@ -3,6 +3,7 @@
 add_executable(stagvio_bench
   bench_main.cpp
   bench_foundation.cpp
+  bench_prompt_to_mask.cpp
   bench_sim.cpp
 )
 stagvio_target_defaults(stagvio_bench)

@@ -20,6 +20,10 @@ Config smallConfig() {
   c.pipeline.image_width = kW;
   c.pipeline.image_height = kH;
   c.strapdown_estimator.alignment_samples = 20;
+  // Exact box masks on every frame keep the expectations below exact; the
+  // paper's defaults (morphological refiner, K = 2) are tested separately.
+  c.mask_refiner_type = "identity";
+  c.pipeline.encoder.interval = 1;
   return c;
 }
 
@@ -139,6 +143,33 @@ TEST_F(Fixture, AStageThatThrowsIsNamedAndDoesNotCrash) {
   EXPECT_NE(s.message().find("model exploded"), std::string::npos);
   EXPECT_EQ(pipeline->stats().images_failed, 1u);
   EXPECT_TRUE(outputs.empty());
+}
+
+TEST(Pipeline, PaperDefaultsEncodeEveryKFramesAndDilateTheMask) {
+  Config c;  // paper defaults: K = 2, 25x25 dilate then 3x3 erode
+  c.camera.image_width = c.pipeline.image_width = kW;
+  c.camera.image_height = c.pipeline.image_height = kH;
+  c.camera.cx = kW / 2.0;
+  c.camera.cy = kH / 2.0;
+  PipelineStages s = makeStages(c);
+  EXPECT_EQ(s.mask_refiner->name(), "morphological");
+  s.detector = std::make_unique<ScriptedDetector>();
+  Pipeline p(c.pipeline, std::move(s));
+  int encodes = 0, frames = 0;
+  double raw = 0.0, refined = 0.0;
+  p.setOutputCallback([&](const PipelineOutput& o) {
+    ++frames;
+    encodes += o.diagnostics.encoder_ran ? 1 : 0;
+    raw = o.diagnostics.mask_coverage_raw;
+    refined = o.diagnostics.mask_coverage_refined;
+  });
+  const cv::Mat bg = test::texturedImage({kW, kH}, 8);
+  for (int i = 0; i < 7; ++i) ASSERT_TRUE(p.onImage(frame(i, bg)).ok());
+  EXPECT_EQ(frames, 7);
+  EXPECT_EQ(encodes, 4);  // ceil(7 / 2)
+  // A 100x120 box grown by 12 px on each side, less the 1 px erosion.
+  EXPECT_NEAR(refined * kW * kH, 122.0 * 142.0, 0.03 * 122.0 * 142.0);
+  EXPECT_GT(refined, raw);
 }
 
 TEST(Pipeline, ConstructionChecksStagesAndOptions) {

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
 #include <set>
 
 #include "stagvio/stage_factory.hpp"
@@ -99,6 +101,14 @@ class SegmenterContract : public ::testing::TestWithParam<std::string> {};
 TEST_P(SegmenterContract, MasksHaveImageSizeCarryTrackIdsAndWorkOnStaleEmbeddings) {
   Config c = smallConfig();
   c.segmenter_type = GetParam();
+  // The oracle reads ground-truth instance images: give it one for frame 0.
+  const std::string dir = ::testing::TempDir() + "stagvio_oracle_contract";
+  std::filesystem::create_directories(dir);
+  cv::Mat instance_ids = cv::Mat::zeros(240, 320, CV_16UC1);
+  instance_ids(cv::Rect(25, 35, 50, 60)).setTo(3);
+  instance_ids(cv::Rect(210, 60, 40, 130)).setTo(5);
+  cv::imwrite(dir + "/" + std::to_string(frameAt(0, cv::Mat()).stamp) + ".png", instance_ids);
+  c.oracle_instances_dir = dir;
   auto seg = makeSegmenter(c);
   const cv::Mat img = test::texturedImage({320, 240});
   const auto embedding = seg->encode(frameAt(0, img));
