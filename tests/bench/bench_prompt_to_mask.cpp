@@ -64,8 +64,8 @@ void BM_Segmenter_GrabCut(benchmark::State& state) {
 }
 BENCHMARK(BM_Segmenter_GrabCut)->Arg(50)->Arg(100)->Arg(200)->Unit(benchmark::kMillisecond);
 
-// Share of frames the adaptive schedule (K = 2 and K = 6) encodes on 10 s of
-// a simulated drive (env from range(0): 0 day, 1 night).
+// Share of frames the adaptive schedule encodes on 10 s of a simulated drive
+// (mid level), against the fixed schedule's 1/K.
 void BM_EncoderSchedule_AdaptiveOnSim(benchmark::State& state) {
   using namespace sim;
   SceneOptions so;
@@ -85,6 +85,7 @@ void BM_EncoderSchedule_AdaptiveOnSim(benchmark::State& state) {
     EncoderScheduleOptions o;
     o.interval = static_cast<int>(state.range(1));
     o.adaptive = true;
+    o.change_threshold = static_cast<double>(state.range(2)) / 100.0;
     EncoderSchedule s(o);
     double sum = 0.0;
     for (const ImageFrame& f : frames) {
@@ -99,7 +100,10 @@ void BM_EncoderSchedule_AdaptiveOnSim(benchmark::State& state) {
   state.counters["mean_change"] = mean_change;
   state.SetLabel(state.range(0) == 0 ? "day" : "night");
 }
-BENCHMARK(BM_EncoderSchedule_AdaptiveOnSim)->Args({0, 2})->Args({1, 2})->Args({0, 6})->Args({1, 6})
+// Args: environment (0 day, 1 night), K, change threshold x 100.
+BENCHMARK(BM_EncoderSchedule_AdaptiveOnSim)
+    ->Args({0, 2, 35})->Args({1, 2, 35})->Args({0, 6, 35})->Args({1, 6, 35})
+    ->Args({0, 6, 15})->Args({1, 6, 15})->Args({0, 20, 15})->Args({1, 20, 15})
     ->Iterations(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
