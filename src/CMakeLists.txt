@@ -6,6 +6,7 @@ add_library(stagvio
   box_segmenter.cpp
   camera.cpp
   config.cpp
+  dataset/euroc_dataset.cpp
   detector.cpp
   diagnostics.cpp
   encoder_schedule.cpp
@@ -33,6 +34,7 @@ add_library(stagvio
   pipeline.cpp
   prompt.cpp
   prompt_tracker.cpp
+  replay_detector.cpp
   segmenter.cpp
   sim/detector_model.cpp
   sim/imu_simulator.cpp

@@ -227,6 +227,12 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
     MapReader r = s.child("detector");
     r.readString("type", &c.detector_type);
     r.ignore("none");
+    MapReader rp = r.child("replay");
+    rp.readString("file", &c.replay_detections_file);
+    if (!c.replay_detections_file.empty() && c.replay_detections_file[0] != '/') {
+      c.replay_detections_file = base_dir + "/" + c.replay_detections_file;
+    }
+    rp.finish();
     r.finish();
   }
   {

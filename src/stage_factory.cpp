@@ -10,6 +10,7 @@
 #include "stagvio/null_detector.hpp"
 #include "stagvio/oracle_segmenter.hpp"
 #include "stagvio/passthrough_prompt_tracker.hpp"
+#include "stagvio/replay_detector.hpp"
 #include "stagvio/strapdown_estimator.hpp"
 #include "stagvio/vins_redistributor.hpp"
 
@@ -19,7 +20,7 @@ namespace {
 
 const std::map<std::string, std::vector<std::string>>& typeTable() {
   static const std::map<std::string, std::vector<std::string>> table = {
-      {"detector", {"none"}},          {"prompt_tracker", {"passthrough"}}, {"segmenter", {"box", "grabcut", "oracle"}},
+      {"detector", {"none", "replay"}},          {"prompt_tracker", {"passthrough"}}, {"segmenter", {"box", "grabcut", "oracle"}},
       {"mask_refiner", {"identity", "morphological"}}, {"feature_tracker", {"klt"}},        {"redistributor", {"vins"}},
       {"estimator", {"strapdown"}},
   };
@@ -42,6 +43,16 @@ std::vector<std::string> knownStageTypes(const std::string& stage) {
 
 std::unique_ptr<IDetector> makeDetector(const Config& c) {
   if (c.detector_type == "none") return std::make_unique<NullDetector>();
+  if (c.detector_type == "replay") {
+    const std::string where = (c.source_path.empty() ? std::string("config") : c.source_path) +
+                              ": key 'stagvio.detector.replay.file': ";
+    if (c.replay_detections_file.empty()) throw ConfigError(where + "required by the replay detector");
+    try {
+      return std::make_unique<ReplayDetector>(c.replay_detections_file);
+    } catch (const IoError& e) {
+      throw ConfigError(where + e.what());
+    }
+  }
   unknownType(c, "detector", c.detector_type);
 }
 

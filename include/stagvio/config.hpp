@@ -61,6 +61,10 @@ struct STAGVIO_EXPORT Config {
   StrapdownEstimatorOptions strapdown_estimator;
   PipelineOptions pipeline;  ///< image size is taken from the camera
 
+  /// Detection-replay file of the `replay` detector (relative paths in the
+  /// file are resolved against the config's folder).
+  std::string replay_detections_file;
+
   std::string source_path;  ///< file it was loaded from, for messages
 
   /// Validates every options struct; the message names the field.

@@ -1,7 +1,7 @@
 #pragma once
 /// \file stage_factory.hpp
 /// Builds stages by type name from a `Config`. Known types:
-///  - detector:        none
+///  - detector:        none, replay (needs detector.replay.file)
 ///  - prompt_tracker:  passthrough
 ///  - segmenter:       box, grabcut, oracle (needs segmenter.oracle.instances_dir)
 ///  - mask_refiner:    identity, morphological

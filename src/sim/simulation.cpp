@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "internal/validation.hpp"
+#include "stagvio/replay_detector.hpp"
 #include "stagvio/sim/renderer.hpp"
 
 namespace stagvio::sim {
@@ -127,7 +128,10 @@ void writeConfig(const SimulationOptions& o, const fs::path& path) {
     << "# IMU noise as simulated (continuous-time densities)\nacc_n: " << o.imu.accel_noise_density
     << "\ngyr_n: " << o.imu.gyro_noise_density << "\nacc_w: " << o.imu.accel_random_walk
     << "\ngyr_w: " << o.imu.gyro_random_walk << "\ng_norm: " << fmt(o.imu.gravity, 5) << "\ntd: " << fmt(o.time_offset_s)
-    << "\nmax_cnt: 150\nmin_dist: 30\n\nstagvio:\n  detector: { type: none }\n";
+    << "\nmax_cnt: 150\nmin_dist: 30\n\n"
+    << "# The simulated detector's output is replayed; switch segmenter to oracle for ideal masks.\n"
+    << "stagvio:\n  detector:\n    type: replay\n    replay: { file: mav0/stagvio/detections.csv }\n"
+    << "  segmenter:\n    type: box\n    oracle: { instances_dir: mav0/cam0/instances }\n";
 }
 
 }  // namespace
@@ -185,7 +189,7 @@ SimulationSummary writeSimulation(const SimulationOptions& options, const std::s
   fgc << kGroundTruthHeader;
   fb << "#timestamp [ns],object_id,class_id,x0 [px],y0 [px],x1 [px],y1 [px],amodal_x0 [px],amodal_y0 [px],"
         "amodal_x1 [px],amodal_y1 [px],visible_px,silhouette_px,occlusion\n";
-  fd << "#timestamp [ns],x0 [px],y0 [px],x1 [px],y1 [px],score,class_id\n";
+  fd << replayHeader();
   ff << "#timestamp [ns],dynamic_fraction,objects_in_view,detections\n";
   const int frames = static_cast<int>(std::floor(options.scene.duration_s * options.camera_rate_hz + 1e-9)) + 1;
   const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, 3};
@@ -226,10 +230,7 @@ SimulationSummary writeSimulation(const SimulationOptions& options, const std::s
          << ',' << fmt(a.right(), 1) << ',' << fmt(a.bottom(), 1) << ',' << ov.visible_px << ','
          << ov.silhouette_px << ',' << fmt(ov.occlusion(), 4) << '\n';
     }
-    for (const Detection& d : dets) {
-      fd << stamp << ',' << fmt(d.box.left(), 2) << ',' << fmt(d.box.top(), 2) << ',' << fmt(d.box.right(), 2) << ','
-         << fmt(d.box.bottom(), 2) << ',' << fmt(d.score, 4) << ',' << d.class_id << '\n';
-    }
+    writeReplayLines(fd, stamp, dets);
     const double frac = r.dynamicFraction();
     ff << stamp << ',' << fmt(frac, 6) << ',' << r.objects.size() << ',' << dets.size() << '\n';
     frac_sum += frac;

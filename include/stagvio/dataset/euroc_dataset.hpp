@@ -1,0 +1,66 @@
+#pragma once
+/// \file dataset/euroc_dataset.hpp
+/// Reader for EuRoC / ASL folders (`DIR/mav0/cam0/data.csv` + images,
+/// `DIR/mav0/imu0/data.csv`, optional ground truth), the layout `stagvio sim`
+/// writes too, including its extras (instance images, detections, config).
+///
+/// Streaming: the image list (stamps and file names) is read up front, images
+/// are decoded one at a time on request, and IMU samples are read from the
+/// CSV as they are consumed, so memory stays flat on long sequences.
+///
+/// Errors name the file and line: a malformed CSV line throws IoError
+/// "path:line: ..."; an unreadable image throws IoError naming the image.
+/// NaN values are passed through (the Pipeline rejects them and counts).
+
+#include <fstream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "stagvio/export.hpp"
+#include "stagvio/image_frame.hpp"
+#include "stagvio/imu.hpp"
+
+namespace stagvio {
+
+struct EurocImageEntry {
+  Timestamp stamp = 0;
+  std::string path;  ///< absolute or relative to the working directory
+};
+
+class STAGVIO_EXPORT EurocDataset {
+ public:
+  /// `root` is the folder that contains `mav0/`. Throws IoError when
+  /// mav0/<camera>/data.csv or mav0/<imu>/data.csv is missing or malformed.
+  explicit EurocDataset(const std::string& root, const std::string& camera = "cam0", const std::string& imu = "imu0");
+  ~EurocDataset();
+  EurocDataset(EurocDataset&&) noexcept;
+  EurocDataset& operator=(EurocDataset&&) noexcept;
+
+  const std::string& root() const { return root_; }
+  std::size_t imageCount() const { return images_.size(); }
+  const EurocImageEntry& imageEntry(std::size_t i) const { return images_.at(i); }
+  /// Decodes image i as 8-bit grey (colour images are converted), seq = i.
+  /// Throws IoError when the file is missing or cannot be decoded.
+  ImageFrame loadImage(std::size_t i) const;
+
+  /// Next IMU sample in file order; false at the end. Throws IoError on a
+  /// malformed line (with its number).
+  bool nextImu(ImuSample* sample);
+  /// Rewinds the IMU stream to the first sample.
+  void rewindImu();
+
+  /// Paths of optional files, empty when absent.
+  std::string groundTruthPath() const;  ///< mav0/state_groundtruth_estimate0/data.csv
+  std::string detectionsPath() const;   ///< mav0/stagvio/detections.csv (stagvio sim)
+  std::string instancesDir() const;     ///< mav0/cam0/instances (stagvio sim)
+  std::string configPath() const;       ///< config.yaml at the root (stagvio sim)
+
+ private:
+  std::string root_, camera_, imu_path_;
+  std::vector<EurocImageEntry> images_;
+  std::unique_ptr<std::ifstream> imu_stream_;
+  std::size_t imu_line_ = 0;
+};
+
+}  // namespace stagvio

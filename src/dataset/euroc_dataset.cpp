@@ -1,0 +1,137 @@
+#include "stagvio/dataset/euroc_dataset.hpp"
+
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+
+#include "stagvio/status.hpp"
+
+namespace stagvio {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Splits a CSV line (commas, optional spaces); strips a trailing '\r'.
+std::vector<std::string> splitCsv(std::string line) {
+  if (!line.empty() && line.back() == '\r') line.pop_back();
+  std::vector<std::string> out;
+  std::string field;
+  std::istringstream is(line);
+  while (std::getline(is, field, ',')) {
+    const auto b = field.find_first_not_of(" \t"), e = field.find_last_not_of(" \t");
+    out.push_back(b == std::string::npos ? std::string() : field.substr(b, e - b + 1));
+  }
+  return out;
+}
+
+bool skippable(const std::string& line) {
+  const auto b = line.find_first_not_of(" \t\r");
+  return b == std::string::npos || line[b] == '#';
+}
+
+[[noreturn]] void lineError(const std::string& path, std::size_t line, const std::string& what) {
+  throw IoError(path + ":" + std::to_string(line) + ": " + what);
+}
+
+Timestamp parseStamp(const std::string& s, const std::string& path, std::size_t line) {
+  std::size_t used = 0;
+  long long v = 0;
+  try {
+    v = std::stoll(s, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != s.size() || s.empty() || v < 0) lineError(path, line, "bad timestamp '" + s + "' (expected integer ns)");
+  return static_cast<Timestamp>(v);
+}
+
+double parseNumber(const std::string& s, const std::string& path, std::size_t line) {
+  std::size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(s, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != s.size() || s.empty()) lineError(path, line, "bad number '" + s + "'");
+  return v;  // NaN and inf parse; the Pipeline rejects them with a status
+}
+
+}  // namespace
+
+EurocDataset::EurocDataset(const std::string& root, const std::string& camera, const std::string& imu)
+    : root_(root), camera_(camera) {
+  const fs::path mav0 = fs::path(root) / "mav0";
+  if (!fs::is_directory(mav0)) throw IoError(root + ": not an EuRoC/ASL dataset (no mav0/ folder)");
+  const fs::path cam_csv = mav0 / camera / "data.csv";
+  std::ifstream f(cam_csv);
+  if (!f) throw IoError("cannot read " + cam_csv.string());
+  std::string line;
+  std::size_t n = 0;
+  while (std::getline(f, line)) {
+    ++n;
+    if (skippable(line)) continue;
+    const auto fields = splitCsv(line);
+    if (fields.size() != 2 || fields[1].empty()) lineError(cam_csv.string(), n, "expected 'timestamp,filename'");
+    EurocImageEntry e;
+    e.stamp = parseStamp(fields[0], cam_csv.string(), n);
+    e.path = (mav0 / camera / "data" / fields[1]).string();
+    if (!images_.empty() && e.stamp <= images_.back().stamp) {
+      lineError(cam_csv.string(), n, "timestamp " + fields[0] + " is not after the previous image's");
+    }
+    images_.push_back(std::move(e));
+  }
+  if (images_.empty()) throw IoError(cam_csv.string() + ": no images listed");
+  imu_path_ = (mav0 / imu / "data.csv").string();
+  rewindImu();
+}
+
+EurocDataset::~EurocDataset() = default;
+EurocDataset::EurocDataset(EurocDataset&&) noexcept = default;
+EurocDataset& EurocDataset::operator=(EurocDataset&&) noexcept = default;
+
+void EurocDataset::rewindImu() {
+  imu_stream_ = std::make_unique<std::ifstream>(imu_path_);
+  if (!*imu_stream_) throw IoError("cannot read " + imu_path_);
+  imu_line_ = 0;
+}
+
+bool EurocDataset::nextImu(ImuSample* sample) {
+  std::string line;
+  while (std::getline(*imu_stream_, line)) {
+    ++imu_line_;
+    if (skippable(line)) continue;
+    const auto fields = splitCsv(line);
+    if (fields.size() != 7) lineError(imu_path_, imu_line_, "expected 7 fields 'timestamp,wx,wy,wz,ax,ay,az'");
+    sample->stamp = parseStamp(fields[0], imu_path_, imu_line_);
+    for (int k = 0; k < 3; ++k) sample->gyro[k] = parseNumber(fields[1 + k], imu_path_, imu_line_);
+    for (int k = 0; k < 3; ++k) sample->accel[k] = parseNumber(fields[4 + k], imu_path_, imu_line_);
+    return true;
+  }
+  return false;
+}
+
+ImageFrame EurocDataset::loadImage(std::size_t i) const {
+  const EurocImageEntry& e = images_.at(i);
+  ImageFrame f;
+  f.stamp = e.stamp;
+  f.seq = i;
+  f.image = cv::imread(e.path, cv::IMREAD_GRAYSCALE);
+  if (f.image.empty()) throw IoError("cannot read image " + e.path);
+  return f;
+}
+
+namespace {
+std::string ifExists(const fs::path& p) { return fs::exists(p) ? p.string() : std::string(); }
+}  // namespace
+
+std::string EurocDataset::groundTruthPath() const {
+  return ifExists(fs::path(root_) / "mav0" / "state_groundtruth_estimate0" / "data.csv");
+}
+std::string EurocDataset::detectionsPath() const { return ifExists(fs::path(root_) / "mav0" / "stagvio" / "detections.csv"); }
+std::string EurocDataset::instancesDir() const { return ifExists(fs::path(root_) / "mav0" / camera_ / "instances"); }
+std::string EurocDataset::configPath() const { return ifExists(fs::path(root_) / "config.yaml"); }
+
+}  // namespace stagvio
