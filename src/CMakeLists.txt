@@ -1,6 +1,7 @@
 # The stagvio library. Sources are listed explicitly (no globbing) so that
 # adding a file is a visible change to the build.
 add_library(stagvio
+  anms_redistributor.cpp
   box.cpp
   box_segmenter.cpp
   camera.cpp
@@ -16,6 +17,7 @@ add_library(stagvio
   eval/report.cpp
   eval/trajectory_io.cpp
   feature_gating.cpp
+  feature_metrics.cpp
   feature_redistributor.cpp
   feature_tracker.cpp
   identity_mask_refiner.cpp

@@ -220,6 +220,11 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
   c.td = fromSeconds(td_s);
   top.readInt("max_cnt", &c.vins_redistributor.max_features);
   top.readDouble("min_dist", &c.vins_redistributor.min_distance_px);
+  // N_max is the same budget for both redistributors; D_min keeps the
+  // paper's own default (VINS's min_dist plays a different role).
+  c.anms_redistributor.max_features = c.vins_redistributor.max_features;
+  top.readBool("equalize", &c.klt_feature_tracker.clahe);
+  top.readDouble("F_threshold", &c.klt_feature_tracker.ransac_threshold_px);
 
   // The stagvio section: strict.
   MapReader s = top.child("stagvio");
@@ -263,6 +268,16 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
     o.readBool("forward_backward_check", &k.forward_backward_check);
     o.readDouble("forward_backward_threshold_px", &k.forward_backward_threshold_px);
     o.readDouble("border_px", &k.border_px);
+    o.readBool("clahe", &k.clahe);
+    o.readDouble("clahe_clip_limit", &k.clahe_clip_limit);
+    o.readInt("clahe_tile_grid", &k.clahe_tile_grid);
+    o.readBool("ransac", &k.ransac);
+    o.readDouble("ransac_threshold_px", &k.ransac_threshold_px);
+    o.readDouble("ransac_focal_px", &k.ransac_focal_px);
+    o.readDouble("ransac_confidence", &k.ransac_confidence);
+    o.readInt("ransac_min_features", &k.ransac_min_features);
+    o.readBool("use_rotation_prediction", &k.use_rotation_prediction);
+    o.readInt("prediction_pyramid_level", &k.prediction_pyramid_level);
     o.finish();
     r.finish();
   }
@@ -274,6 +289,16 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
     o.readDouble("min_distance_px", &c.vins_redistributor.min_distance_px);
     o.readDouble("quality_level", &c.vins_redistributor.quality_level);
     o.finish();
+    MapReader a = r.child("anms");
+    AnmsRedistributorOptions& an = c.anms_redistributor;
+    a.readInt("max_features", &an.max_features);
+    a.readDouble("min_distance_px", &an.min_distance_px);
+    a.readInt("fast_threshold", &an.fast_threshold);
+    a.readInt("min_fast_threshold", &an.min_fast_threshold);
+    a.readBool("harris_score", &an.harris_score);
+    a.readInt("max_candidates", &an.max_candidates);
+    a.readBool("existing_suppress", &an.existing_suppress);
+    a.finish();
     r.finish();
   }
   {
@@ -303,6 +328,7 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
 Status Config::validate() const {
   for (const Status& s : {camera.validate(), imu.validate(), passthrough_prompt_tracker.validate(),
                           box_segmenter.validate(), klt_feature_tracker.validate(), vins_redistributor.validate(),
+                          anms_redistributor.validate(),
                           strapdown_estimator.validate(), pipeline.validate()}) {
     if (!s.ok()) return s;
   }

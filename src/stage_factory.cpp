@@ -2,6 +2,7 @@
 
 #include <map>
 
+#include "stagvio/anms_redistributor.hpp"
 #include "stagvio/box_segmenter.hpp"
 #include "stagvio/identity_mask_refiner.hpp"
 #include "stagvio/klt_feature_tracker.hpp"
@@ -17,7 +18,7 @@ namespace {
 const std::map<std::string, std::vector<std::string>>& typeTable() {
   static const std::map<std::string, std::vector<std::string>> table = {
       {"detector", {"none"}},          {"prompt_tracker", {"passthrough"}}, {"segmenter", {"box"}},
-      {"mask_refiner", {"identity"}}, {"feature_tracker", {"klt"}},        {"redistributor", {"vins"}},
+      {"mask_refiner", {"identity"}}, {"feature_tracker", {"klt"}},        {"redistributor", {"vins", "anms"}},
       {"estimator", {"strapdown"}},
   };
   return table;
@@ -69,6 +70,7 @@ std::unique_ptr<IFeatureTracker> makeFeatureTracker(const Config& c) {
 
 std::unique_ptr<IFeatureRedistributor> makeRedistributor(const Config& c) {
   if (c.redistributor_type == "vins") return std::make_unique<VinsRedistributor>(c.vins_redistributor);
+  if (c.redistributor_type == "anms") return std::make_unique<AnmsRedistributor>(c.anms_redistributor);
   unknownType(c, "redistributor", c.redistributor_type);
 }
 

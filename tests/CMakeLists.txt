@@ -8,6 +8,7 @@ add_executable(stagvio_tests
   unit/test_eval_io.cpp
   unit/test_eval_metrics.cpp
   unit/test_eval_shared.cpp
+  unit/test_front_end.cpp
   unit/test_pipeline.cpp
   unit/test_sim.cpp
   unit/test_so3_pose.cpp

@@ -9,12 +9,14 @@
 /// (KANNALA_BRANDT: {k2 k3 k4 k5 mu mv u0 v0}), extrinsicRotation and
 /// extrinsicTranslation (camera-to-IMU, i.e. T_body_cam) or VINS-Fusion's
 /// body_T_cam0 (4x4), cam0_calib (a camera file relative to this one),
-/// acc_n, gyr_n, acc_w, gyr_w, g_norm, max_cnt, min_dist, td. Other VINS keys
+/// acc_n, gyr_n, acc_w, gyr_w, g_norm, max_cnt, min_dist, td, equalize,
+/// F_threshold. Other VINS keys
 /// are ignored. Everything new lives in a `stagvio:` map whose unknown keys
 /// are errors (to catch typos); see docs/configuration.md.
 
 #include <string>
 
+#include "stagvio/anms_redistributor.hpp"
 #include "stagvio/box_segmenter.hpp"
 #include "stagvio/camera.hpp"
 #include "stagvio/export.hpp"
@@ -49,6 +51,7 @@ struct STAGVIO_EXPORT Config {
   BoxSegmenterOptions box_segmenter;
   KltFeatureTrackerOptions klt_feature_tracker;
   VinsRedistributorOptions vins_redistributor;  ///< max_cnt, min_dist at top level
+  AnmsRedistributorOptions anms_redistributor;  ///< max_cnt at top level
   StrapdownEstimatorOptions strapdown_estimator;
   PipelineOptions pipeline;  ///< image size is taken from the camera
 

@@ -25,6 +25,13 @@ namespace stagvio {
 ///   with fresh ids and track_length 1. Pixels outside the image are
 ///   rejected with InvalidArgumentError.
 /// - `features` is the current set after the last `track`/`remove`/`add`.
+/// - `setPredictedRotation` is an optional hint for the next `track` only:
+///   the camera rotation between the last tracked frame and the next one,
+///   `R_cam_prev_cam_cur` (maps current-camera coordinates into the previous
+///   camera's, i.e. integrated gyro conjugated by the extrinsic). Trackers
+///   may use it to predict where features move; the default ignores it. A
+///   matrix that is not a finite rotation is rejected with
+///   InvalidArgumentError.
 class STAGVIO_EXPORT IFeatureTracker {
  public:
   virtual ~IFeatureTracker();
@@ -32,6 +39,7 @@ class STAGVIO_EXPORT IFeatureTracker {
   virtual void remove(const std::vector<FeatureId>& ids) = 0;
   virtual void add(const std::vector<cv::Point2f>& pixels) = 0;
   virtual const Features& features() const = 0;
+  virtual void setPredictedRotation(const Eigen::Matrix3d& R_cam_prev_cam_cur);
   virtual void reset() = 0;
   virtual std::string name() const = 0;
 };

@@ -6,7 +6,7 @@
 ///  - segmenter:       box
 ///  - mask_refiner:    identity
 ///  - feature_tracker: klt
-///  - redistributor:   vins
+///  - redistributor:   vins, anms
 ///  - estimator:       strapdown
 /// Unknown names throw ConfigError listing the known ones.
 

@@ -2,6 +2,7 @@
 /// \file stagvio.hpp
 /// Convenience header: the whole public API.
 
+#include "stagvio/anms_redistributor.hpp"
 #include "stagvio/box.hpp"
 #include "stagvio/box_segmenter.hpp"
 #include "stagvio/camera.hpp"
@@ -20,6 +21,7 @@
 #include "stagvio/eval/trajectory_io.hpp"
 #include "stagvio/feature.hpp"
 #include "stagvio/feature_gating.hpp"
+#include "stagvio/feature_metrics.hpp"
 #include "stagvio/feature_redistributor.hpp"
 #include "stagvio/feature_tracker.hpp"
 #include "stagvio/identity_mask_refiner.hpp"
