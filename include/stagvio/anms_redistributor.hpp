@@ -19,16 +19,20 @@ namespace stagvio {
 struct STAGVIO_EXPORT AnmsRedistributorOptions {
   int max_features = 150;         ///< N_max: target set size (paper: 150), >= 1
   double min_distance_px = 15.0;  ///< D_min: spacing to existing and new points (paper: 15), px, >= 1
-  int fast_threshold = 20;        ///< FAST intensity threshold (ORB default 20), in [1, 254]
+  /// FAST intensity threshold, in [1, 254]. Low on purpose (ORB-SLAM's
+  /// minThFAST): ANMS needs a surplus of candidates, weak ones included,
+  /// to spread the set; on EuRoC V1_01 threshold 20 gives ~900 candidates
+  /// clustered on the texture and 50% grid coverage, 7 gives ~4000 and 89%.
+  int fast_threshold = 7;
   /// When the first threshold cannot fill the budget, FAST is run again
-  /// with this lower one (ORB-SLAM's minThFAST = 7) so that low-contrast
+  /// with this lower one so that low-contrast
   /// static regions still get refilled. In [1, fast_threshold].
-  int min_fast_threshold = 7;
+  int min_fast_threshold = 3;
   /// Rank candidates by ORB's Harris response (7x7 block, k = 0.04); false
   /// ranks by the FAST score.
   bool harris_score = true;
   /// Keep at most this many strongest candidates before ANMS (0 = all).
-  int max_candidates = 3000;
+  int max_candidates = 5000;
   /// Existing tracked points take part in ANMS as the strongest points, so
   /// new points go into the gaps between them rather than next to them.
   bool existing_suppress = true;

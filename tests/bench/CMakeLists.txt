@@ -3,7 +3,11 @@
 add_executable(stagvio_bench
   bench_main.cpp
   bench_foundation.cpp
+  bench_front_end.cpp
 )
 stagvio_target_defaults(stagvio_bench)
 target_include_directories(stagvio_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/unit)
 target_link_libraries(stagvio_bench PRIVATE stagvio::stagvio benchmark::benchmark)
+# bench_front_end.cpp reads real frames from ../shared when present.
+target_compile_definitions(stagvio_bench PRIVATE
+  STAGVIO_BENCH_DEFAULT_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")

@@ -175,6 +175,20 @@ TEST_P(FeatureTrackerContract, IdsPersistAreNeverReusedAndTrackLengthsGrow) {
   EXPECT_FALSE(seen.count(tracker->features().back().id)) << "an id was reused";
   EXPECT_EQ(tracker->features().back().track_length, 1);
 }
+TEST_P(FeatureTrackerContract, AcceptsARotationHintAndRejectsANonRotation) {
+  Config c = smallConfig();
+  c.feature_tracker_type = GetParam();
+  auto tracker = makeFeatureTracker(c);
+  const cv::Mat img = test::texturedImage({320, 240}, 12);
+  tracker->track(frameAt(0, img));
+  std::vector<cv::Point2f> pts;
+  for (int y = 40; y < 220; y += 40)
+    for (int x = 40; x < 300; x += 40) pts.emplace_back(static_cast<float>(x), static_cast<float>(y));
+  tracker->add(pts);
+  EXPECT_THROW(tracker->setPredictedRotation(Eigen::Matrix3d::Zero()), InvalidArgumentError);
+  tracker->setPredictedRotation(Eigen::Matrix3d::Identity());  // no motion: a correct hint
+  EXPECT_GT(tracker->track(frameAt(1, img)).size(), pts.size() / 2);
+}
 INSTANTIATE_TEST_SUITE_P(AllTypes, FeatureTrackerContract, ::testing::ValuesIn(types("feature_tracker")));
 
 class RedistributorContract : public ::testing::TestWithParam<std::string> {};
