@@ -6,7 +6,7 @@
 ///  - segmenter:       box, grabcut, oracle (needs segmenter.oracle.instances_dir)
 ///  - mask_refiner:    identity, morphological
 ///  - feature_tracker: klt
-///  - redistributor:   vins
+///  - redistributor:   vins, anms
 ///  - estimator:       strapdown
 /// Unknown names throw ConfigError listing the known ones.
 

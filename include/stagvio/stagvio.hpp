@@ -2,6 +2,7 @@
 /// \file stagvio.hpp
 /// Convenience header: the whole public API.
 
+#include "stagvio/anms_redistributor.hpp"
 #include "stagvio/binary_morphology.hpp"
 #include "stagvio/box.hpp"
 #include "stagvio/box_segmenter.hpp"
@@ -22,6 +23,7 @@
 #include "stagvio/eval/trajectory_io.hpp"
 #include "stagvio/feature.hpp"
 #include "stagvio/feature_gating.hpp"
+#include "stagvio/feature_metrics.hpp"
 #include "stagvio/feature_redistributor.hpp"
 #include "stagvio/feature_tracker.hpp"
 #include "stagvio/grabcut_segmenter.hpp"

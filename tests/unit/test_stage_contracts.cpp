@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <set>
 
@@ -56,6 +57,12 @@ class DetectorContract : public ::testing::TestWithParam<std::string> {};
 TEST_P(DetectorContract, ReturnsFiniteBoxesAndValidScores) {
   Config c = smallConfig();
   c.detector_type = GetParam();
+  // The replay detector needs a file: one frame with two boxes.
+  c.replay_detections_file = ::testing::TempDir() + "stagvio_replay_contract.csv";
+  {
+    std::ofstream f(c.replay_detections_file);
+    f << "#timestamp [ns],x0,y0,x1,y1,score,class_id\n1000000000,10,20,60,90,0.9,0\n1000000000,100,40,180,120,0.6,2\n";
+  }
   auto det = makeDetector(c);
   EXPECT_FALSE(det->name().empty());
   const cv::Mat img = test::texturedImage({320, 240});
@@ -184,6 +191,20 @@ TEST_P(FeatureTrackerContract, IdsPersistAreNeverReusedAndTrackLengthsGrow) {
   tracker->add({cv::Point2f(100.5f, 100.5f)});
   EXPECT_FALSE(seen.count(tracker->features().back().id)) << "an id was reused";
   EXPECT_EQ(tracker->features().back().track_length, 1);
+}
+TEST_P(FeatureTrackerContract, AcceptsARotationHintAndRejectsANonRotation) {
+  Config c = smallConfig();
+  c.feature_tracker_type = GetParam();
+  auto tracker = makeFeatureTracker(c);
+  const cv::Mat img = test::texturedImage({320, 240}, 12);
+  tracker->track(frameAt(0, img));
+  std::vector<cv::Point2f> pts;
+  for (int y = 40; y < 220; y += 40)
+    for (int x = 40; x < 300; x += 40) pts.emplace_back(static_cast<float>(x), static_cast<float>(y));
+  tracker->add(pts);
+  EXPECT_THROW(tracker->setPredictedRotation(Eigen::Matrix3d::Zero()), InvalidArgumentError);
+  tracker->setPredictedRotation(Eigen::Matrix3d::Identity());  // no motion: a correct hint
+  EXPECT_GT(tracker->track(frameAt(1, img)).size(), pts.size() / 2);
 }
 INSTANTIATE_TEST_SUITE_P(AllTypes, FeatureTrackerContract, ::testing::ValuesIn(types("feature_tracker")));
 
