@@ -1,7 +1,9 @@
 # The stagvio library. Sources are listed explicitly (no globbing) so that
 # adding a file is a visible change to the build.
 add_library(stagvio
+  adaptive_kalman_prompt_tracker.cpp
   box.cpp
+  box_kalman_filter.cpp
   box_segmenter.cpp
   camera.cpp
   config.cpp
@@ -18,6 +20,7 @@ add_library(stagvio
   feature_gating.cpp
   feature_redistributor.cpp
   feature_tracker.cpp
+  hungarian.cpp
   identity_mask_refiner.cpp
   imu.cpp
   klt_feature_tracker.cpp
@@ -26,6 +29,7 @@ add_library(stagvio
   passthrough_prompt_tracker.cpp
   pipeline.cpp
   prompt.cpp
+  prompt_quality.cpp
   prompt_tracker.cpp
   segmenter.cpp
   sim/detector_model.cpp

@@ -235,6 +235,28 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
     MapReader o = r.child("passthrough");
     o.readFloat("min_score", &c.passthrough_prompt_tracker.min_score);
     o.finish();
+    MapReader a = r.child("adaptive_kalman");
+    AdaptiveKalmanPromptTrackerOptions& k = c.adaptive_kalman_prompt_tracker;
+    a.readDouble("min_iou", &k.min_iou);
+    a.readFloat("high_score", &k.high_score);
+    a.readFloat("min_score", &k.min_score);
+    a.readBool("low_score_round", &k.low_score_round);
+    a.readDouble("low_score_min_iou", &k.low_score_min_iou);
+    a.readBool("class_aware", &k.class_aware);
+    a.readInt("min_hits", &k.min_hits);
+    a.readInt("max_age", &k.max_age);
+    a.readDouble("accel_std_position", &k.accel_std_position);
+    a.readDouble("accel_std_size", &k.accel_std_size);
+    a.readDouble("init_velocity_std", &k.init_velocity_std);
+    a.readBool("adaptive_noise", &k.adaptive_noise);
+    a.readInt("window", &k.window);
+    a.readDouble("lambda", &k.lambda);
+    a.readDouble("beta", &k.beta);
+    a.readDouble("r_min", &k.r_min);
+    a.readDouble("r_max", &k.r_max);
+    a.readDouble("fixed_r", &k.fixed_r);
+    a.readDouble("min_box_size_px", &k.min_box_size_px);
+    a.finish();
     r.finish();
   }
   {
@@ -302,6 +324,7 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
 
 Status Config::validate() const {
   for (const Status& s : {camera.validate(), imu.validate(), passthrough_prompt_tracker.validate(),
+                          adaptive_kalman_prompt_tracker.validate(),
                           box_segmenter.validate(), klt_feature_tracker.validate(), vins_redistributor.validate(),
                           strapdown_estimator.validate(), pipeline.validate()}) {
     if (!s.ok()) return s;

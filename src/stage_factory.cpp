@@ -2,6 +2,7 @@
 
 #include <map>
 
+#include "stagvio/adaptive_kalman_prompt_tracker.hpp"
 #include "stagvio/box_segmenter.hpp"
 #include "stagvio/identity_mask_refiner.hpp"
 #include "stagvio/klt_feature_tracker.hpp"
@@ -16,7 +17,7 @@ namespace {
 
 const std::map<std::string, std::vector<std::string>>& typeTable() {
   static const std::map<std::string, std::vector<std::string>> table = {
-      {"detector", {"none"}},          {"prompt_tracker", {"passthrough"}}, {"segmenter", {"box"}},
+      {"detector", {"none"}},          {"prompt_tracker", {"passthrough", "adaptive_kalman"}}, {"segmenter", {"box"}},
       {"mask_refiner", {"identity"}}, {"feature_tracker", {"klt"}},        {"redistributor", {"vins"}},
       {"estimator", {"strapdown"}},
   };
@@ -45,6 +46,9 @@ std::unique_ptr<IDetector> makeDetector(const Config& c) {
 std::unique_ptr<IPromptTracker> makePromptTracker(const Config& c) {
   if (c.prompt_tracker_type == "passthrough") {
     return std::make_unique<PassthroughPromptTracker>(c.passthrough_prompt_tracker);
+  }
+  if (c.prompt_tracker_type == "adaptive_kalman") {
+    return std::make_unique<AdaptiveKalmanPromptTracker>(c.adaptive_kalman_prompt_tracker);
   }
   unknownType(c, "prompt_tracker", c.prompt_tracker_type);
 }

@@ -8,7 +8,9 @@ add_executable(stagvio_tests
   unit/test_eval_io.cpp
   unit/test_eval_metrics.cpp
   unit/test_eval_shared.cpp
+  unit/test_hungarian.cpp
   unit/test_pipeline.cpp
+  unit/test_prompt_tracker.cpp
   unit/test_sim.cpp
   unit/test_so3_pose.cpp
   unit/test_stage_contracts.cpp

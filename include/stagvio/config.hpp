@@ -15,6 +15,7 @@
 
 #include <string>
 
+#include "stagvio/adaptive_kalman_prompt_tracker.hpp"
 #include "stagvio/box_segmenter.hpp"
 #include "stagvio/camera.hpp"
 #include "stagvio/export.hpp"
@@ -46,6 +47,7 @@ struct STAGVIO_EXPORT Config {
 
   // Options of each stage type.
   PassthroughPromptTrackerOptions passthrough_prompt_tracker;
+  AdaptiveKalmanPromptTrackerOptions adaptive_kalman_prompt_tracker;
   BoxSegmenterOptions box_segmenter;
   KltFeatureTrackerOptions klt_feature_tracker;
   VinsRedistributorOptions vins_redistributor;  ///< max_cnt, min_dist at top level

@@ -2,7 +2,7 @@
 /// \file stage_factory.hpp
 /// Builds stages by type name from a `Config`. Known types:
 ///  - detector:        none
-///  - prompt_tracker:  passthrough
+///  - prompt_tracker:  passthrough, adaptive_kalman (fixed-R baseline: adaptive_noise false)
 ///  - segmenter:       box
 ///  - mask_refiner:    identity
 ///  - feature_tracker: klt

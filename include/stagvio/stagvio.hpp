@@ -2,7 +2,9 @@
 /// \file stagvio.hpp
 /// Convenience header: the whole public API.
 
+#include "stagvio/adaptive_kalman_prompt_tracker.hpp"
 #include "stagvio/box.hpp"
+#include "stagvio/box_kalman_filter.hpp"
 #include "stagvio/box_segmenter.hpp"
 #include "stagvio/camera.hpp"
 #include "stagvio/config.hpp"
@@ -22,6 +24,7 @@
 #include "stagvio/feature_gating.hpp"
 #include "stagvio/feature_redistributor.hpp"
 #include "stagvio/feature_tracker.hpp"
+#include "stagvio/hungarian.hpp"
 #include "stagvio/identity_mask_refiner.hpp"
 #include "stagvio/image_frame.hpp"
 #include "stagvio/imu.hpp"
@@ -34,6 +37,7 @@
 #include "stagvio/pipeline.hpp"
 #include "stagvio/pose.hpp"
 #include "stagvio/prompt.hpp"
+#include "stagvio/prompt_quality.hpp"
 #include "stagvio/prompt_tracker.hpp"
 #include "stagvio/segmenter.hpp"
 #include "stagvio/so3.hpp"

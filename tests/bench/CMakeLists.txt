@@ -3,6 +3,7 @@
 add_executable(stagvio_bench
   bench_main.cpp
   bench_foundation.cpp
+  bench_prompt_tracker.cpp
 )
 stagvio_target_defaults(stagvio_bench)
 target_include_directories(stagvio_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/unit)

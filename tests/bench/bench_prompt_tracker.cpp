@@ -1,0 +1,75 @@
+// Track-to-Prompt: one update() with N live tracks (752x480, calibrated
+// detector noise), for the adaptive tracker, its fixed-R variant and the
+// pass-through baseline.
+#include <benchmark/benchmark.h>
+
+#include "prompt_streams.hpp"
+#include "stagvio/adaptive_kalman_prompt_tracker.hpp"
+#include "stagvio/passthrough_prompt_tracker.hpp"
+
+namespace stagvio {
+namespace {
+
+// N objects on a grid, each swinging back and forth with a period of the
+// stream length so the stream can loop without a jump.
+test::Stream gridStream(int n) {
+  test::StreamSpec spec;
+  spec.frames = 200;
+  spec.detector.miss_rate = 0.0;  // keep exactly N tracks matched
+  spec.detector.false_positives_per_frame = 0.0;
+  spec.detector.duplicate_rate = 0.0;
+  const int cols = 10;
+  for (int i = 0; i < n; ++i) {
+    test::BoxPath p;
+    p.id = i + 1;
+    p.cx0 = 40.0 + 75.0 * (i % cols);
+    p.cy0 = 30.0 + 85.0 * (i / cols);
+    p.ax = 12.0;
+    p.freq = spec.rate_hz / spec.frames;
+    p.phase = 0.3 * i;
+    p.w0 = 30.0;
+    p.h0 = 50.0;
+    spec.objects.push_back(p);
+  }
+  return test::makeStream(spec);
+}
+
+template <typename Tracker>
+void runBench(benchmark::State& state, Tracker& tracker) {
+  const int n = static_cast<int>(state.range(0));
+  const test::Stream s = gridStream(n);
+  const cv::Size size = test::StreamSpec{}.size;
+  Timestamp t = 0;
+  std::size_t k = 0;
+  for (int i = 0; i < 20; ++i) tracker.update(t += 50'000'000, size, s.detections[k++ % s.detections.size()]);
+  std::size_t prompts = 0;
+  for (auto _ : state) {
+    const Prompts p = tracker.update(t += 50'000'000, size, s.detections[k++ % s.detections.size()]);
+    prompts += p.size();
+    benchmark::DoNotOptimize(p.data());
+  }
+  state.counters["prompts"] = benchmark::Counter(static_cast<double>(prompts), benchmark::Counter::kAvgIterations);
+}
+
+void BM_PromptTracker_Adaptive(benchmark::State& state) {
+  AdaptiveKalmanPromptTracker tracker;
+  runBench(state, tracker);
+}
+BENCHMARK(BM_PromptTracker_Adaptive)->Arg(5)->Arg(20)->Arg(50)->Unit(benchmark::kMicrosecond);
+
+void BM_PromptTracker_FixedR(benchmark::State& state) {
+  AdaptiveKalmanPromptTrackerOptions o;
+  o.adaptive_noise = false;
+  AdaptiveKalmanPromptTracker tracker(o);
+  runBench(state, tracker);
+}
+BENCHMARK(BM_PromptTracker_FixedR)->Arg(5)->Arg(20)->Arg(50)->Unit(benchmark::kMicrosecond);
+
+void BM_PromptTracker_Passthrough(benchmark::State& state) {
+  PassthroughPromptTracker tracker;
+  runBench(state, tracker);
+}
+BENCHMARK(BM_PromptTracker_Passthrough)->Arg(5)->Arg(20)->Arg(50)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace stagvio
