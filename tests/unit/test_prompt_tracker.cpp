@@ -2,9 +2,15 @@
 // and the prompt-quality metrics it is judged by.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <map>
 #include <random>
+#include <set>
+#include <sstream>
 
 #include "prompt_streams.hpp"
 #include "stagvio/adaptive_kalman_prompt_tracker.hpp"
@@ -12,6 +18,7 @@
 #include "stagvio/config.hpp"
 #include "stagvio/passthrough_prompt_tracker.hpp"
 #include "stagvio/prompt_quality.hpp"
+#include "stagvio/sim/simulation.hpp"
 #include "stagvio/stage_factory.hpp"
 
 namespace stagvio {
@@ -460,6 +467,125 @@ TEST(PromptTrackerQuality, AdaptiveBeatsFixedRUnderPartialOcclusion) {
   const Row r = compare(true);
   EXPECT_LT(r.adaptive.jitter_rms_px, r.fixed.jitter_rms_px);
   EXPECT_GT(r.adaptive.mean_iou, r.fixed.mean_iou);
+}
+
+}  // namespace
+}  // namespace stagvio
+
+namespace stagvio {
+namespace {
+
+// The R_min / R_max sweep of the note (and fixed-R values for reference):
+// mean over seeds of the metrics on the occluded and unoccluded streets.
+PromptQuality pooled(const AdaptiveKalmanPromptTrackerOptions& o, bool occlusion) {
+  PromptQuality sum;
+  const int seeds = 4;
+  for (std::uint64_t seed = 1; seed <= seeds; ++seed) {
+    const test::Stream s = test::makeStream(test::streetSpec(occlusion, seed));
+    AdaptiveKalmanPromptTracker tracker(o);
+    const PromptQuality q = run(tracker, s);
+    sum.mean_iou += q.mean_iou / seeds;
+    sum.mean_center_error_px += q.mean_center_error_px / seeds;
+    sum.jitter_rms_px += q.jitter_rms_px / seeds;
+    sum.availability += q.availability / seeds;
+  }
+  return sum;
+}
+
+TEST(PromptTrackerQuality, RminRmaxSweep) {
+  for (const double r_min : {25.0, 100.0, 400.0, 1600.0}) {
+    for (const double r_max : {2500.0, 10000.0, 40000.0}) {
+      AdaptiveKalmanPromptTrackerOptions o;
+      o.r_min = r_min;
+      o.r_max = r_max;
+      const PromptQuality a = pooled(o, false), b = pooled(o, true);
+      std::printf("[ measured ] sweep R_min %6.0f R_max %6.0f | clear IoU %.4f err %.2f jit %.2f | occl IoU %.4f err %.2f jit %.2f\n",
+                  r_min, r_max, a.mean_iou, a.mean_center_error_px, a.jitter_rms_px, b.mean_iou,
+                  b.mean_center_error_px, b.jitter_rms_px);
+    }
+  }
+  for (const double fixed : {100.0, 400.0, 1600.0, 3600.0, 6400.0}) {
+    AdaptiveKalmanPromptTrackerOptions o;
+    o.adaptive_noise = false;
+    o.fixed_r = fixed;
+    const PromptQuality a = pooled(o, false), b = pooled(o, true);
+    std::printf("[ measured ] sweep fixed R %6.0f        | clear IoU %.4f err %.2f jit %.2f | occl IoU %.4f err %.2f jit %.2f\n",
+                fixed, a.mean_iou, a.mean_center_error_px, a.jitter_rms_px, b.mean_iou, b.mean_center_error_px,
+                b.jitter_rms_px);
+  }
+}
+
+}  // namespace
+}  // namespace stagvio
+
+// --- A rendered simulated sequence ----------------------------------------
+
+namespace stagvio {
+namespace {
+
+std::vector<std::vector<double>> readCsv(const std::filesystem::path& p) {
+  std::ifstream f(p);
+  std::vector<std::vector<double>> rows;
+  std::string line;
+  while (std::getline(f, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::vector<double> row;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) row.push_back(std::strtod(cell.c_str(), nullptr));
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+TEST(PromptTrackerQuality, RenderedSimulatedSequence) {
+  // 5 s of the simulated city at high dynamic level, 376x240, ground truth
+  // and detections only (the renderer still runs for visibility).
+  sim::SimulationOptions o;
+  o.scene.duration_s = 5.0;
+  o.scene.level = sim::DynamicLevel::kHigh;
+  o.scene.seed = 4;
+  o.camera.image_width = 376;
+  o.camera.image_height = 240;
+  o.camera.fx = o.camera.fy = 188.0;
+  o.camera.cx = 188.0;
+  o.camera.cy = 120.0;
+  o.write_images = false;
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("stagvio_prompt_tracker_sim_" + std::to_string(::getpid()));
+  sim::writeSimulation(o, dir.string());
+  const auto frames = readCsv(dir / "mav0/cam0/data.csv");
+  const auto boxes = readCsv(dir / "mav0/stagvio/gt_boxes.csv");
+  const auto dets = readCsv(dir / "mav0/stagvio/detections.csv");
+  std::filesystem::remove_all(dir);
+  ASSERT_EQ(frames.size(), 101u);
+  std::map<Timestamp, std::vector<GroundTruthBox>> truth;
+  std::map<Timestamp, Detections> detections;
+  for (const auto& r : boxes) {
+    // amodal box (cols 7-10), visible if the detector could see it (visible_px >= min_visible_px)
+    truth[static_cast<Timestamp>(r[0])].push_back(
+        {static_cast<int>(r[1]), Box::fromCorners(r[7], r[8], r[9], r[10]), r[11] >= o.detector.min_visible_px});
+  }
+  for (const auto& r : dets) {
+    detections[static_cast<Timestamp>(r[0])].push_back(
+        {Box::fromCorners(r[1], r[2], r[3], r[4]), static_cast<float>(r[5]), static_cast<int>(r[6])});
+  }
+  const cv::Size size(376, 240);
+  PassthroughPromptTracker raw;
+  AdaptiveKalmanPromptTracker adaptive;
+  PromptQualityAccumulator q_raw, q_adaptive;
+  for (const auto& f : frames) {
+    const Timestamp t = static_cast<Timestamp>(f[0]);
+    ASSERT_TRUE(q_raw.addFrame(truth[t], raw.update(t, size, detections[t])).ok());
+    ASSERT_TRUE(q_adaptive.addFrame(truth[t], adaptive.update(t, size, detections[t])).ok());
+  }
+  const PromptQuality a = q_adaptive.result(), r = q_raw.result();
+  std::printf("[ measured ] rendered sim raw      IoU %.4f  centre err %.2f px  jitter %.2f px  availability %.4f (%d object-frames)\n",
+              r.mean_iou, r.mean_center_error_px, r.jitter_rms_px, r.availability, r.visible_object_frames);
+  std::printf("[ measured ] rendered sim adaptive IoU %.4f  centre err %.2f px  jitter %.2f px  availability %.4f\n",
+              a.mean_iou, a.mean_center_error_px, a.jitter_rms_px, a.availability);
+  ASSERT_GT(r.visible_object_frames, 100);
+  EXPECT_GT(a.availability, r.availability);
+  EXPECT_LT(a.jitter_rms_px, r.jitter_rms_px);
 }
 
 }  // namespace
