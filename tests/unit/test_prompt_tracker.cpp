@@ -476,12 +476,16 @@ namespace stagvio {
 namespace {
 
 // The R_min / R_max sweep of the note (and fixed-R values for reference):
-// mean over seeds of the metrics on the occluded and unoccluded streets.
-PromptQuality pooled(const AdaptiveKalmanPromptTrackerOptions& o, bool occlusion) {
+// mean over seeds of the metrics on the occluded and unoccluded streets,
+// optionally with the detector noise scaled by `noise`.
+PromptQuality pooled(const AdaptiveKalmanPromptTrackerOptions& o, bool occlusion, double noise = 1.0) {
   PromptQuality sum;
   const int seeds = 4;
   for (std::uint64_t seed = 1; seed <= seeds; ++seed) {
-    const test::Stream s = test::makeStream(test::streetSpec(occlusion, seed));
+    test::StreamSpec spec = test::streetSpec(occlusion, seed);
+    spec.detector.center_jitter *= noise;
+    spec.detector.size_jitter *= noise;
+    const test::Stream s = test::makeStream(spec);
     AdaptiveKalmanPromptTracker tracker(o);
     const PromptQuality q = run(tracker, s);
     sum.mean_iou += q.mean_iou / seeds;
@@ -492,26 +496,51 @@ PromptQuality pooled(const AdaptiveKalmanPromptTrackerOptions& o, bool occlusion
   return sum;
 }
 
-TEST(PromptTrackerQuality, RminRmaxSweep) {
+void printSweepLine(const char* what, const PromptQuality& a, const PromptQuality& b) {
+  std::printf("[ measured ] %-28s | clear IoU %.4f err %.2f jit %.2f | occl IoU %.4f err %.2f jit %.2f\n", what,
+              a.mean_iou, a.mean_center_error_px, a.jitter_rms_px, b.mean_iou, b.mean_center_error_px,
+              b.jitter_rms_px);
+}
+
+TEST(PromptTrackerQuality, RminRmaxSweepRaisingRmaxSmoothsMore) {
+  char what[64];
   for (const double r_min : {25.0, 100.0, 400.0, 1600.0}) {
+    double last_jitter = 1e9;
     for (const double r_max : {2500.0, 10000.0, 40000.0}) {
       AdaptiveKalmanPromptTrackerOptions o;
       o.r_min = r_min;
       o.r_max = r_max;
       const PromptQuality a = pooled(o, false), b = pooled(o, true);
-      std::printf("[ measured ] sweep R_min %6.0f R_max %6.0f | clear IoU %.4f err %.2f jit %.2f | occl IoU %.4f err %.2f jit %.2f\n",
-                  r_min, r_max, a.mean_iou, a.mean_center_error_px, a.jitter_rms_px, b.mean_iou,
-                  b.mean_center_error_px, b.jitter_rms_px);
+      std::snprintf(what, sizeof what, "sweep R_min %5.0f R_max %5.0f", r_min, r_max);
+      printSweepLine(what, a, b);
+      EXPECT_LT(a.jitter_rms_px, last_jitter) << what;
+      last_jitter = a.jitter_rms_px;
     }
   }
-  for (const double fixed : {100.0, 400.0, 1600.0, 3600.0, 6400.0}) {
+  for (const double fixed : {100.0, 400.0, 1600.0, 3600.0, 6400.0, 25600.0}) {
     AdaptiveKalmanPromptTrackerOptions o;
     o.adaptive_noise = false;
     o.fixed_r = fixed;
-    const PromptQuality a = pooled(o, false), b = pooled(o, true);
-    std::printf("[ measured ] sweep fixed R %6.0f        | clear IoU %.4f err %.2f jit %.2f | occl IoU %.4f err %.2f jit %.2f\n",
-                fixed, a.mean_iou, a.mean_center_error_px, a.jitter_rms_px, b.mean_iou, b.mean_center_error_px,
-                b.jitter_rms_px);
+    std::snprintf(what, sizeof what, "sweep fixed R %5.0f", fixed);
+    printSweepLine(what, pooled(o, false), pooled(o, true));
+  }
+}
+
+TEST(PromptTrackerQuality, AdaptiveRFollowsTheDetectorNoiseLevel) {
+  // A fixed R tuned to the calibrated detector is too trusting for a worse
+  // one; the adaptive R raises itself and stays smoother at every level.
+  char what[64];
+  for (const double noise : {0.5, 1.0, 2.0}) {
+    AdaptiveKalmanPromptTrackerOptions ao, fo;
+    fo.adaptive_noise = false;
+    const PromptQuality a_clear = pooled(ao, false, noise), a_occl = pooled(ao, true, noise);
+    const PromptQuality f_clear = pooled(fo, false, noise), f_occl = pooled(fo, true, noise);
+    std::snprintf(what, sizeof what, "noise x%.1f adaptive", noise);
+    printSweepLine(what, a_clear, a_occl);
+    std::snprintf(what, sizeof what, "noise x%.1f fixed R %.0f", noise, fo.fixed_r);
+    printSweepLine(what, f_clear, f_occl);
+    EXPECT_LT(a_clear.jitter_rms_px, f_clear.jitter_rms_px) << noise;
+    EXPECT_LT(a_occl.jitter_rms_px, f_occl.jitter_rms_px) << noise;
   }
 }
 
