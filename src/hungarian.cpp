@@ -1,5 +1,6 @@
 #include "stagvio/hungarian.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <sstream>
