@@ -1,9 +1,11 @@
 # The stagvio library. Sources are listed explicitly (no globbing) so that
 # adding a file is a visible change to the build.
 add_library(stagvio
+  adaptive_kalman_prompt_tracker.cpp
   anms_redistributor.cpp
   binary_morphology.cpp
   box.cpp
+  box_kalman_filter.cpp
   box_segmenter.cpp
   camera.cpp
   config.cpp
@@ -24,6 +26,7 @@ add_library(stagvio
   feature_redistributor.cpp
   feature_tracker.cpp
   grabcut_segmenter.cpp
+  hungarian.cpp
   identity_mask_refiner.cpp
   imu.cpp
   klt_feature_tracker.cpp
@@ -35,6 +38,7 @@ add_library(stagvio
   passthrough_prompt_tracker.cpp
   pipeline.cpp
   prompt.cpp
+  prompt_quality.cpp
   prompt_tracker.cpp
   replay_detector.cpp
   segmenter.cpp

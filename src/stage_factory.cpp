@@ -2,6 +2,7 @@
 
 #include <map>
 
+#include "stagvio/adaptive_kalman_prompt_tracker.hpp"
 #include "stagvio/anms_redistributor.hpp"
 #include "stagvio/box_segmenter.hpp"
 #include "stagvio/grabcut_segmenter.hpp"
@@ -23,7 +24,7 @@ const std::map<std::string, std::vector<std::string>>& typeTable() {
   static const std::map<std::string, std::vector<std::string>> table = {
       // One stage per line: keeps merges of new stage types trivial.
       {"detector", {"none", "replay"}},
-      {"prompt_tracker", {"passthrough"}},
+      {"prompt_tracker", {"passthrough", "adaptive_kalman"}},
       {"segmenter", {"box", "grabcut", "oracle"}},
       {"mask_refiner", {"identity", "morphological"}},
       {"feature_tracker", {"klt"}},
@@ -65,6 +66,9 @@ std::unique_ptr<IDetector> makeDetector(const Config& c) {
 std::unique_ptr<IPromptTracker> makePromptTracker(const Config& c) {
   if (c.prompt_tracker_type == "passthrough") {
     return std::make_unique<PassthroughPromptTracker>(c.passthrough_prompt_tracker);
+  }
+  if (c.prompt_tracker_type == "adaptive_kalman") {
+    return std::make_unique<AdaptiveKalmanPromptTracker>(c.adaptive_kalman_prompt_tracker);
   }
   unknownType(c, "prompt_tracker", c.prompt_tracker_type);
 }

@@ -16,6 +16,7 @@
 
 #include <string>
 
+#include "stagvio/adaptive_kalman_prompt_tracker.hpp"
 #include "stagvio/anms_redistributor.hpp"
 #include "stagvio/box_segmenter.hpp"
 #include "stagvio/camera.hpp"
@@ -51,6 +52,7 @@ struct STAGVIO_EXPORT Config {
 
   // Options of each stage type.
   PassthroughPromptTrackerOptions passthrough_prompt_tracker;
+  AdaptiveKalmanPromptTrackerOptions adaptive_kalman_prompt_tracker;
   BoxSegmenterOptions box_segmenter;
   GrabCutSegmenterOptions grabcut_segmenter;
   OracleSegmenterOptions oracle_segmenter;

@@ -2,7 +2,7 @@
 /// \file stage_factory.hpp
 /// Builds stages by type name from a `Config`. Known types:
 ///  - detector:        none, replay (needs detector.replay.file)
-///  - prompt_tracker:  passthrough
+///  - prompt_tracker:  passthrough, adaptive_kalman (fixed-R baseline: adaptive_noise false)
 ///  - segmenter:       box, grabcut, oracle (needs segmenter.oracle.instances_dir)
 ///  - mask_refiner:    identity, morphological
 ///  - feature_tracker: klt

@@ -5,6 +5,7 @@ add_executable(stagvio_bench
   bench_foundation.cpp
   bench_front_end.cpp
   bench_prompt_to_mask.cpp
+  bench_prompt_tracker.cpp
   bench_sim.cpp
 )
 stagvio_target_defaults(stagvio_bench)
