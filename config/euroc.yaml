@@ -39,11 +39,13 @@ td: 0.0
 max_cnt: 150
 min_dist: 30
 
+# The paper's chain. EuRoC is a static scene: with no detector nothing is
+# masked and the front-end reduces to KLT + ANMS redistribution.
 stagvio:
   detector: { type: none }
-  prompt_tracker: { type: passthrough }
+  prompt_tracker: { type: adaptive_kalman }
   segmenter: { type: box }
-  mask_refiner: { type: identity }
+  mask_refiner: { type: morphological }
   feature_tracker: { type: klt }
-  redistributor: { type: vins }
+  redistributor: { type: anms }
   estimator: { type: strapdown }

@@ -25,8 +25,11 @@ g_norm: 9.81007
 max_cnt: 150
 min_dist: 30
 
+# VIODE ships ground-truth segmentation; with detections replayed from a
+# file (stagvio detect), the paper's chain:
 stagvio:
   detector: { type: none }
-  prompt_tracker: { type: passthrough }
+  prompt_tracker: { type: adaptive_kalman }
   segmenter: { type: box }
-  mask_refiner: { type: identity }
+  mask_refiner: { type: morphological }
+  redistributor: { type: anms }

@@ -52,6 +52,7 @@ add_library(stagvio
   status.cpp
   strapdown_estimator.cpp
   vins_redistributor.cpp
+  visualization.cpp
 )
 add_library(stagvio::stagvio ALIAS stagvio)
 

@@ -217,6 +217,15 @@ PipelineOutput Pipeline::Impl::process(const ImageFrame& frame, std::uint64_t mi
   timed("feature_tracker", &t.track_features_ms, [&] {
     diag.features_tracked = static_cast<int>(stages.feature_tracker->track(frame).size());
     const std::vector<FeatureId> dynamic = featuresInMask(stages.feature_tracker->features(), out.dynamic_mask);
+    if (!dynamic.empty()) {
+      std::size_t k = 0;  // featuresInMask keeps the tracker's order
+      for (const Feature& f : stages.feature_tracker->features()) {
+        if (k < dynamic.size() && f.id == dynamic[k]) {
+          out.dropped_features.push_back(f);
+          ++k;
+        }
+      }
+    }
     stages.feature_tracker->remove(dynamic);
     diag.features_dropped_by_mask = static_cast<int>(dynamic.size());
   });

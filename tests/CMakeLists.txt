@@ -4,6 +4,7 @@ add_executable(stagvio_tests
   unit/test_box_mask_imu.cpp
   unit/test_camera.cpp
   unit/test_config.cpp
+  unit/test_dataset.cpp
   unit/test_default_stages.cpp
   unit/test_eval_io.cpp
   unit/test_eval_metrics.cpp
@@ -75,6 +76,24 @@ if(STAGVIO_BUILD_CLI)
     PASS_REGULAR_EXPRESSION "wrote .*cli_sim: env=night level=high seed=4 frames=11 imu=101")
   add_test(NAME cli.sim_rejects_unknown_level COMMAND stagvio_cli sim --level extreme --out ${CMAKE_CURRENT_BINARY_DIR}/x)
   set_tests_properties(cli.sim_rejects_unknown_level PROPERTIES PASS_REGULAR_EXPRESSION "--level must be none, low, mid or high")
+  # stagvio run end to end on a tiny simulated sequence (the fixture writes it).
+  add_test(NAME cli.run_sim_fixture COMMAND stagvio_cli sim --env day --level high --duration 1.5 --width 376
+    --height 240 --seed 5 --quiet --out ${CMAKE_CURRENT_BINARY_DIR}/run_seq)
+  set_tests_properties(cli.run_sim_fixture PROPERTIES FIXTURES_SETUP run_seq)
+  add_test(NAME cli.run_writes_every_output COMMAND ${CMAKE_COMMAND}
+    -DSTAGVIO=$<TARGET_FILE:stagvio_cli> -DSEQ=${CMAKE_CURRENT_BINARY_DIR}/run_seq
+    -DOUT=${CMAKE_CURRENT_BINARY_DIR}/run_out -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_run.cmake)
+  set_tests_properties(cli.run_writes_every_output PROPERTIES FIXTURES_REQUIRED run_seq)
+  add_test(NAME cli.run_missing_dataset COMMAND stagvio_cli run /nonexistent/seq --out ${CMAKE_CURRENT_BINARY_DIR}/x)
+  set_tests_properties(cli.run_missing_dataset PROPERTIES PASS_REGULAR_EXPRESSION "/nonexistent/seq")
+  add_test(NAME cli.run_wrong_image_size COMMAND stagvio_cli run ${CMAKE_CURRENT_BINARY_DIR}/run_seq
+    --config ${PROJECT_SOURCE_DIR}/config/euroc.yaml --out ${CMAKE_CURRENT_BINARY_DIR}/run_bad --quiet)
+  set_tests_properties(cli.run_wrong_image_size PROPERTIES FIXTURES_REQUIRED run_seq
+    PASS_REGULAR_EXPRESSION "error: frame .*png: InvalidArgument: image at t=.* is 376x240, the camera is 752x480")
+  add_test(NAME cli.run_bad_mode COMMAND stagvio_cli run ${CMAKE_CURRENT_BINARY_DIR}/run_seq --mode fast
+    --out ${CMAKE_CURRENT_BINARY_DIR}/run_bad2)
+  set_tests_properties(cli.run_bad_mode PROPERTIES FIXTURES_REQUIRED run_seq
+    PASS_REGULAR_EXPRESSION "--mode must be stag, no-stabilization or baseline")
   add_test(NAME cli.unknown_subcommand_fails COMMAND stagvio_cli frobnicate)
   set_tests_properties(cli.unknown_subcommand_fails PROPERTIES WILL_FAIL TRUE)
 endif()

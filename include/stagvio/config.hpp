@@ -43,11 +43,12 @@ struct STAGVIO_EXPORT Config {
   // Stage selection (stagvio: <stage>: type). The types known to
   // stage_factory.hpp are listed there.
   std::string detector_type = "none";
-  std::string prompt_tracker_type = "passthrough";
+  // Defaults are the paper's chain where it has a stage; baselines by name.
+  std::string prompt_tracker_type = "adaptive_kalman";  ///< Eq. 1-3
   std::string segmenter_type = "box";
   std::string mask_refiner_type = "morphological";  ///< the paper's Eq. 5-6
   std::string feature_tracker_type = "klt";
-  std::string redistributor_type = "vins";
+  std::string redistributor_type = "anms";  ///< ANMS + D_min (paper); "vins" is the baseline
   std::string estimator_type = "strapdown";
 
   // Options of each stage type.

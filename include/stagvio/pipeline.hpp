@@ -66,6 +66,7 @@ struct PipelineOutput {
   Prompts prompts;
   cv::Mat dynamic_mask;  ///< M_t^ref, CV_8UC1 255 = dynamic
   Features features;     ///< P_t^static, what the estimator received
+  Features dropped_features;  ///< tracked into this frame but inside M_t^ref (Eq. 7)
   FrameDiagnostics diagnostics;
 };
 

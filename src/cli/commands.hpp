@@ -15,4 +15,7 @@ void registerSimCommand(CLI::App& app, int* exit_code);
 /// `stagvio eval`: trajectory evaluation (ATE, RPE, Correct Rate, plots).
 void registerEvalCommand(CLI::App& app, int* exit_code);
 
+/// `stagvio run`: the pipeline on a dataset folder.
+void registerRunCommand(CLI::App& app, int* exit_code);
+
 }  // namespace stagvio::cli

@@ -24,6 +24,8 @@ Config smallConfig() {
   // paper's defaults (morphological refiner, K = 2) are tested separately.
   c.mask_refiner_type = "identity";
   c.pipeline.encoder.interval = 1;
+  c.prompt_tracker_type = "passthrough";  // prompts from the first frame on
+  c.redistributor_type = "vins";
   return c;
 }
 
@@ -155,18 +157,22 @@ TEST(Pipeline, PaperDefaultsEncodeEveryKFramesAndDilateTheMask) {
   EXPECT_EQ(s.mask_refiner->name(), "morphological");
   s.detector = std::make_unique<ScriptedDetector>();
   Pipeline p(c.pipeline, std::move(s));
-  int encodes = 0, frames = 0;
+  int encodes = 0, frames = 0, segmented = 0;
   double raw = 0.0, refined = 0.0;
   p.setOutputCallback([&](const PipelineOutput& o) {
     ++frames;
     encodes += o.diagnostics.encoder_ran ? 1 : 0;
+    segmented += o.diagnostics.prompts_segmented > 0 ? 1 : 0;
     raw = o.diagnostics.mask_coverage_raw;
     refined = o.diagnostics.mask_coverage_refined;
   });
   const cv::Mat bg = test::texturedImage({kW, kH}, 8);
-  for (int i = 0; i < 7; ++i) ASSERT_TRUE(p.onImage(frame(i, bg)).ok());
-  EXPECT_EQ(frames, 7);
-  EXPECT_EQ(encodes, 4);  // ceil(7 / 2)
+  for (int i = 0; i < 10; ++i) ASSERT_TRUE(p.onImage(frame(i, bg)).ok());
+  EXPECT_EQ(frames, 10);
+  // The adaptive tracker confirms the box after min_hits frames; from then on
+  // there are prompts every frame and the encoder runs on every second one.
+  EXPECT_GE(segmented, 6);
+  EXPECT_EQ(encodes, (segmented + 1) / 2);
   // A 100x120 box grown by 12 px on each side, less the 1 px erosion.
   EXPECT_NEAR(refined * kW * kH, 122.0 * 142.0, 0.03 * 122.0 * 142.0);
   EXPECT_GT(refined, raw);
