@@ -6,6 +6,7 @@ add_library(stagvio
   box_segmenter.cpp
   camera.cpp
   config.cpp
+  darknet_yolo_detector.cpp
   detector.cpp
   diagnostics.cpp
   encoder_schedule.cpp
@@ -23,16 +24,19 @@ add_library(stagvio
   grabcut_segmenter.cpp
   identity_mask_refiner.cpp
   imu.cpp
+  internal/yolo_runner.cpp
   klt_feature_tracker.cpp
   mask.cpp
   mask_metrics.cpp
   mask_refiner.cpp
   morphological_mask_refiner.cpp
+  onnx_yolo_detector.cpp
   oracle_segmenter.cpp
   passthrough_prompt_tracker.cpp
   pipeline.cpp
   prompt.cpp
   prompt_tracker.cpp
+  sam_onnx_segmenter.cpp
   segmenter.cpp
   sim/detector_model.cpp
   sim/imu_simulator.cpp
@@ -44,6 +48,7 @@ add_library(stagvio
   status.cpp
   strapdown_estimator.cpp
   vins_redistributor.cpp
+  yolo_decoding.cpp
 )
 add_library(stagvio::stagvio ALIAS stagvio)
 

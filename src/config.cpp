@@ -1,6 +1,7 @@
 #include "stagvio/config.hpp"
 
 #include <opencv2/core.hpp>
+#include <array>
 #include <set>
 #include <sstream>
 
@@ -96,6 +97,39 @@ class MapReader {
     m.convertTo(*out, CV_64F);
     return true;
   }
+  void readIntList(const char* key, std::vector<int>* out) {
+    used_.insert(key);
+    if (!has(key)) return;
+    const cv::FileNode n = node_[key];
+    if (!n.isSeq()) fail(key, "expected a list of integers, e.g. [0, 2, 5]");
+    std::vector<int> v;
+    for (const cv::FileNode& e : n) {
+      if (!e.isInt()) fail(key, "expected a list of integers, e.g. [0, 2, 5]");
+      v.push_back(static_cast<int>(e));
+    }
+    *out = std::move(v);
+  }
+  void readDouble3(const char* key, std::array<double, 3>* out) {
+    used_.insert(key);
+    if (!has(key)) return;
+    const cv::FileNode n = node_[key];
+    if (!n.isSeq() || n.size() != 3) fail(key, "expected a list of 3 numbers");
+    for (int i = 0; i < 3; ++i) {
+      if (!n[i].isReal() && !n[i].isInt()) fail(key, "expected a list of 3 numbers");
+      (*out)[i] = static_cast<double>(n[i]);
+    }
+  }
+  /// A path; relative paths are resolved against `base_dir`.
+  void readPath(const char* key, const std::string& base_dir, std::string* out) {
+    readString(key, out);
+    if (has(key) && !out->empty() && (*out)[0] != '/') *out = base_dir + "/" + *out;
+  }
+  template <typename Enum>
+  void readEnum(const char* key, bool (*parse)(const std::string&, Enum*), const char* choices, Enum* out) {
+    std::string text;
+    readString(key, &text);
+    if (has(key) && !parse(text, out)) fail(key, std::string("expected one of ") + choices + ", got '" + text + "'");
+  }
   MapReader child(const char* key) {
     used_.insert(key);
     return MapReader(node_[key], path_.empty() ? key : path_ + "." + key, source_);
@@ -163,6 +197,13 @@ cv::FileStorage openYaml(const std::string& text, bool from_memory, const std::s
   return fs;
 }
 
+void readYoloPostprocess(MapReader& r, YoloPostprocessOptions* p) {
+  r.readFloat("confidence_threshold", &p->confidence_threshold);
+  r.readFloat("nms_iou_threshold", &p->nms_iou_threshold);
+  r.readInt("max_detections", &p->max_detections);
+  r.readIntList("dynamic_classes", &p->dynamic_classes);
+}
+
 std::string directoryOf(const std::string& path) {
   const auto slash = path.find_last_of('/');
   return slash == std::string::npos ? std::string(".") : path.substr(0, slash);
@@ -227,6 +268,31 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
     MapReader r = s.child("detector");
     r.readString("type", &c.detector_type);
     r.ignore("none");
+    MapReader oy = r.child("onnx_yolo");
+    OnnxYoloDetectorOptions& y = c.onnx_yolo_detector;
+    oy.readPath("model", base_dir, &y.model_path);
+    oy.readInt("input_width", &y.input_width);
+    oy.readInt("input_height", &y.input_height);
+    oy.readEnum("layout", parseYoloLayout, "auto, yolov8, yolov5, end2end, yolox, rtdetr, darknet", &y.layout);
+    oy.readEnum("resize", parseResizeMode, "letterbox, letterbox_top_left, stretch", &y.resize);
+    oy.readBool("rgb", &y.rgb);
+    oy.readDouble("input_scale", &y.input_scale);
+    oy.readDouble("pad_value", &y.pad_value);
+    oy.readString("output_name", &y.output_name);
+    readYoloPostprocess(oy, &y.postprocess);
+    oy.finish();
+    MapReader dy = r.child("darknet_yolo");
+    DarknetYoloDetectorOptions& d = c.darknet_yolo_detector;
+    dy.readPath("cfg", base_dir, &d.cfg_path);
+    dy.readPath("weights", base_dir, &d.weights_path);
+    dy.readInt("input_width", &d.input_width);
+    dy.readInt("input_height", &d.input_height);
+    dy.readEnum("resize", parseResizeMode, "letterbox, letterbox_top_left, stretch", &d.resize);
+    dy.readBool("rgb", &d.rgb);
+    dy.readDouble("input_scale", &d.input_scale);
+    dy.readDouble("pad_value", &d.pad_value);
+    readYoloPostprocess(dy, &d.postprocess);
+    dy.finish();
     r.finish();
   }
   {
@@ -256,6 +322,30 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
     oc.readInt("margin_px", &c.oracle_segmenter.margin_px);
     oc.readDouble("min_fill", &c.oracle_segmenter.min_fill);
     oc.finish();
+    MapReader sm = r.child("sam_onnx");
+    SamOnnxSegmenterOptions& so = c.sam_onnx_segmenter;
+    sm.readPath("encoder", base_dir, &so.encoder_path);
+    sm.readPath("decoder", base_dir, &so.decoder_path);
+    sm.readInt("input_size", &so.input_size);
+    sm.readDouble3("pixel_mean", &so.pixel_mean);
+    sm.readDouble3("pixel_std", &so.pixel_std);
+    sm.readBool("rgb", &so.rgb);
+    sm.readFloat("mask_threshold", &so.mask_threshold);
+    sm.readBool("padding_point", &so.padding_point);
+    sm.readInt("mask_input_size", &so.mask_input_size);
+    for (const auto& [key, field] : {std::pair<const char*, std::string*>{"encoder_input", &so.encoder_input},
+                                     {"encoder_output", &so.encoder_output},
+                                     {"image_embeddings", &so.image_embeddings},
+                                     {"point_coords", &so.point_coords},
+                                     {"point_labels", &so.point_labels},
+                                     {"mask_input", &so.mask_input},
+                                     {"has_mask_input", &so.has_mask_input},
+                                     {"orig_im_size", &so.orig_im_size},
+                                     {"masks", &so.masks},
+                                     {"iou_predictions", &so.iou_predictions}}) {
+      sm.readString(key, field);
+    }
+    sm.finish();
     r.finish();
   }
   {
@@ -331,6 +421,7 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
 Status Config::validate() const {
   for (const Status& s : {camera.validate(), imu.validate(), passthrough_prompt_tracker.validate(),
                           box_segmenter.validate(), grabcut_segmenter.validate(), oracle_segmenter.validate(),
+                          onnx_yolo_detector.validate(), darknet_yolo_detector.validate(), sam_onnx_segmenter.validate(),
                           morphological_mask_refiner.validate(), klt_feature_tracker.validate(), vins_redistributor.validate(),
                           strapdown_estimator.validate(), pipeline.validate()}) {
     if (!s.ok()) return s;

@@ -3,13 +3,16 @@
 #include <map>
 
 #include "stagvio/box_segmenter.hpp"
+#include "stagvio/darknet_yolo_detector.hpp"
 #include "stagvio/grabcut_segmenter.hpp"
 #include "stagvio/identity_mask_refiner.hpp"
 #include "stagvio/klt_feature_tracker.hpp"
 #include "stagvio/morphological_mask_refiner.hpp"
 #include "stagvio/null_detector.hpp"
+#include "stagvio/onnx_yolo_detector.hpp"
 #include "stagvio/oracle_segmenter.hpp"
 #include "stagvio/passthrough_prompt_tracker.hpp"
+#include "stagvio/sam_onnx_segmenter.hpp"
 #include "stagvio/strapdown_estimator.hpp"
 #include "stagvio/vins_redistributor.hpp"
 
@@ -19,7 +22,7 @@ namespace {
 
 const std::map<std::string, std::vector<std::string>>& typeTable() {
   static const std::map<std::string, std::vector<std::string>> table = {
-      {"detector", {"none"}},          {"prompt_tracker", {"passthrough"}}, {"segmenter", {"box", "grabcut", "oracle"}},
+      {"detector", {"none", "onnx_yolo", "darknet_yolo"}},          {"prompt_tracker", {"passthrough"}}, {"segmenter", {"box", "grabcut", "oracle", "sam_onnx"}},
       {"mask_refiner", {"identity", "morphological"}}, {"feature_tracker", {"klt"}},        {"redistributor", {"vins"}},
       {"estimator", {"strapdown"}},
   };
@@ -33,6 +36,17 @@ const std::map<std::string, std::vector<std::string>>& typeTable() {
                     ".type': unknown type '" + type + "' (known: " + known + ")");
 }
 
+// Model files are checked by the stage's constructor (IoError); report them against the config key.
+template <typename Make>
+auto withModelKey(const Config& c, const std::string& key, Make make) {
+  try {
+    return make();
+  } catch (const IoError& e) {
+    throw ConfigError((c.source_path.empty() ? std::string("config") : c.source_path) + ": key '" + key + "': " +
+                      e.what());
+  }
+}
+
 }  // namespace
 
 std::vector<std::string> knownStageTypes(const std::string& stage) {
@@ -42,6 +56,16 @@ std::vector<std::string> knownStageTypes(const std::string& stage) {
 
 std::unique_ptr<IDetector> makeDetector(const Config& c) {
   if (c.detector_type == "none") return std::make_unique<NullDetector>();
+  if (c.detector_type == "onnx_yolo") {
+    return withModelKey(c, "stagvio.detector.onnx_yolo.model", [&]() -> std::unique_ptr<IDetector> {
+      return std::make_unique<OnnxYoloDetector>(c.onnx_yolo_detector);
+    });
+  }
+  if (c.detector_type == "darknet_yolo") {
+    return withModelKey(c, "stagvio.detector.darknet_yolo.cfg/weights", [&]() -> std::unique_ptr<IDetector> {
+      return std::make_unique<DarknetYoloDetector>(c.darknet_yolo_detector);
+    });
+  }
   unknownType(c, "detector", c.detector_type);
 }
 
@@ -67,6 +91,11 @@ std::unique_ptr<ISegmenter> makeSegmenter(const Config& c) {
       throw ConfigError((c.source_path.empty() ? std::string("config") : c.source_path) +
                         ": key 'stagvio.segmenter.oracle.instances_dir': " + e.what());
     }
+  }
+  if (c.segmenter_type == "sam_onnx") {
+    return withModelKey(c, "stagvio.segmenter.sam_onnx.encoder/decoder", [&]() -> std::unique_ptr<ISegmenter> {
+      return std::make_unique<SamOnnxSegmenter>(c.sam_onnx_segmenter);
+    });
   }
   unknownType(c, "segmenter", c.segmenter_type);
 }

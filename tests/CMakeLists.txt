@@ -8,6 +8,8 @@ add_executable(stagvio_tests
   unit/test_eval_io.cpp
   unit/test_eval_metrics.cpp
   unit/test_eval_shared.cpp
+  unit/test_models.cpp
+  unit/test_models_shared.cpp
   unit/test_pipeline.cpp
   unit/test_prompt_to_mask.cpp
   unit/test_sim.cpp
@@ -16,6 +18,7 @@ add_executable(stagvio_tests
   unit/test_time_status.cpp
 )
 stagvio_target_defaults(stagvio_tests)
+target_compile_definitions(stagvio_tests PRIVATE STAGVIO_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(stagvio_tests PRIVATE stagvio::stagvio GTest::gtest GTest::gtest_main)
 gtest_discover_tests(stagvio_tests
   PROPERTIES ENVIRONMENT "STAGVIO_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
@@ -72,6 +75,19 @@ if(STAGVIO_BUILD_CLI)
     PASS_REGULAR_EXPRESSION "wrote .*cli_sim: env=night level=high seed=4 frames=11 imu=101")
   add_test(NAME cli.sim_rejects_unknown_level COMMAND stagvio_cli sim --level extreme --out ${CMAKE_CURRENT_BINARY_DIR}/x)
   set_tests_properties(cli.sim_rejects_unknown_level PROPERTIES PASS_REGULAR_EXPRESSION "--level must be none, low, mid or high")
+  set(DETECT_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data/detect)
+  add_test(NAME cli.detect_images_writes_replay_csv COMMAND stagvio_cli detect --config ${DETECT_DATA}/tiny_yolov8.yaml
+    --images ${DETECT_DATA}/images --out ${CMAKE_CURRENT_BINARY_DIR}/detect_out/detections.csv)
+  set_tests_properties(cli.detect_images_writes_replay_csv PROPERTIES PASS_REGULAR_EXPRESSION
+    "wrote .*detections.csv: detector=onnx_yolo frames=3 detections=8 .*frames_with_detections=3 ")
+  add_test(NAME cli.detect_missing_model_names_key_and_file COMMAND stagvio_cli detect
+    --config ${DETECT_DATA}/missing_model.yaml --images ${DETECT_DATA}/images --out ${CMAKE_CURRENT_BINARY_DIR}/x.csv)
+  set_tests_properties(cli.detect_missing_model_names_key_and_file PROPERTIES PASS_REGULAR_EXPRESSION
+    "stagvio: error: .*missing_model.yaml: key 'stagvio.detector.onnx_yolo.model': .*no_such_model.onnx")
+  add_test(NAME cli.detect_needs_an_input COMMAND stagvio_cli detect --config ${DETECT_DATA}/tiny_yolov8.yaml
+    --out ${CMAKE_CURRENT_BINARY_DIR}/x.csv)
+  set_tests_properties(cli.detect_needs_an_input PROPERTIES PASS_REGULAR_EXPRESSION
+    "give exactly one of --video, --images, --dataset")
   add_test(NAME cli.unknown_subcommand_fails COMMAND stagvio_cli frobnicate)
   set_tests_properties(cli.unknown_subcommand_fails PROPERTIES WILL_FAIL TRUE)
 endif()

@@ -17,15 +17,18 @@
 
 #include "stagvio/box_segmenter.hpp"
 #include "stagvio/camera.hpp"
+#include "stagvio/darknet_yolo_detector.hpp"
 #include "stagvio/export.hpp"
 #include "stagvio/grabcut_segmenter.hpp"
 #include "stagvio/imu.hpp"
 #include "stagvio/klt_feature_tracker.hpp"
 #include "stagvio/morphological_mask_refiner.hpp"
+#include "stagvio/onnx_yolo_detector.hpp"
 #include "stagvio/oracle_segmenter.hpp"
 #include "stagvio/passthrough_prompt_tracker.hpp"
 #include "stagvio/pipeline.hpp"
 #include "stagvio/pose.hpp"
+#include "stagvio/sam_onnx_segmenter.hpp"
 #include "stagvio/strapdown_estimator.hpp"
 #include "stagvio/vins_redistributor.hpp"
 
@@ -48,6 +51,10 @@ struct STAGVIO_EXPORT Config {
   std::string estimator_type = "strapdown";
 
   // Options of each stage type.
+  /// Model paths (model, cfg, weights, encoder, decoder) are resolved against the config's folder.
+  OnnxYoloDetectorOptions onnx_yolo_detector;
+  DarknetYoloDetectorOptions darknet_yolo_detector;
+  SamOnnxSegmenterOptions sam_onnx_segmenter;
   PassthroughPromptTrackerOptions passthrough_prompt_tracker;
   BoxSegmenterOptions box_segmenter;
   GrabCutSegmenterOptions grabcut_segmenter;

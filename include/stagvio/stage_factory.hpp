@@ -1,9 +1,10 @@
 #pragma once
 /// \file stage_factory.hpp
 /// Builds stages by type name from a `Config`. Known types:
-///  - detector:        none
+///  - detector:        none, onnx_yolo (needs detector.onnx_yolo.model), darknet_yolo (cfg, weights)
 ///  - prompt_tracker:  passthrough
-///  - segmenter:       box, grabcut, oracle (needs segmenter.oracle.instances_dir)
+///  - segmenter:       box, grabcut, oracle (needs segmenter.oracle.instances_dir),
+///                     sam_onnx (needs segmenter.sam_onnx.encoder, decoder)
 ///  - mask_refiner:    identity, morphological
 ///  - feature_tracker: klt
 ///  - redistributor:   vins

@@ -5,6 +5,7 @@ add_executable(stagvio_cli
   demo_sequence.cpp
   sim_command.cpp
   eval_command.cpp
+  detect_command.cpp
 )
 set_target_properties(stagvio_cli PROPERTIES OUTPUT_NAME stagvio RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}")
 stagvio_target_defaults(stagvio_cli)

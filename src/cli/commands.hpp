@@ -15,4 +15,7 @@ void registerSimCommand(CLI::App& app, int* exit_code);
 /// `stagvio eval`: trajectory evaluation (ATE, RPE, Correct Rate, plots).
 void registerEvalCommand(CLI::App& app, int* exit_code);
 
+/// `stagvio detect`: the configured detector over a sequence -> detection-replay CSV.
+void registerDetectCommand(CLI::App& app, int* exit_code);
+
 }  // namespace stagvio::cli

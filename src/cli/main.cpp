@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   stagvio::cli::registerDemoCommand(app, &exit_code);
   stagvio::cli::registerSimCommand(app, &exit_code);
   stagvio::cli::registerEvalCommand(app, &exit_code);
+  stagvio::cli::registerDetectCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -3,9 +3,11 @@
 add_executable(stagvio_bench
   bench_main.cpp
   bench_foundation.cpp
+  bench_models.cpp
   bench_prompt_to_mask.cpp
   bench_sim.cpp
 )
 stagvio_target_defaults(stagvio_bench)
+target_compile_definitions(stagvio_bench PRIVATE STAGVIO_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(stagvio_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/unit)
 target_link_libraries(stagvio_bench PRIVATE stagvio::stagvio benchmark::benchmark)

@@ -23,6 +23,15 @@ Config smallConfig() {
   c.camera.cy = 120.0;
   c.pipeline.image_width = 320;
   c.pipeline.image_height = 240;
+  // Model back-ends: the committed tiny models (tests/models).
+  c.onnx_yolo_detector.model_path = test::modelsDir() + "/tiny_yolov8.onnx";
+  c.onnx_yolo_detector.input_width = c.onnx_yolo_detector.input_height = 64;
+  c.darknet_yolo_detector.cfg_path = test::modelsDir() + "/tiny_darknet.cfg";
+  c.darknet_yolo_detector.weights_path = test::modelsDir() + "/tiny_darknet.weights";
+  c.darknet_yolo_detector.input_width = c.darknet_yolo_detector.input_height = 32;
+  c.sam_onnx_segmenter.encoder_path = test::modelsDir() + "/tiny_sam_encoder.onnx";
+  c.sam_onnx_segmenter.decoder_path = test::modelsDir() + "/tiny_sam_decoder.onnx";
+  c.sam_onnx_segmenter.input_size = 64;
   return c;
 }
 

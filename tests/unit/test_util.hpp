@@ -34,3 +34,28 @@ inline cv::Mat shifted(const cv::Mat& img, int dx, int dy) {
 }
 
 }  // namespace stagvio::test
+
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
+namespace stagvio::test {
+
+/// tests/models (the committed tiny ONNX/Darknet models).
+inline std::string modelsDir() { return std::string(STAGVIO_TEST_SOURCE_DIR) + "/tests/models"; }
+
+/// The shared material (../shared) or "" when absent: STAGVIO_SHARED_DIR, else
+/// ${STAGVIO_SOURCE_DIR}/../shared, else the build's source tree/../shared.
+inline std::string sharedDir() {
+  std::string d;
+  if (const char* e = std::getenv("STAGVIO_SHARED_DIR")) {
+    d = e;
+  } else if (const char* s = std::getenv("STAGVIO_SOURCE_DIR")) {
+    d = std::string(s) + "/../shared";
+  } else {
+    d = std::string(STAGVIO_TEST_SOURCE_DIR) + "/../shared";
+  }
+  return std::filesystem::is_directory(d) ? d : std::string();
+}
+
+}  // namespace stagvio::test

@@ -1,0 +1,208 @@
+// `stagvio detect`: runs the configured detector over a video, an image folder
+// or a EuRoC-layout dataset and writes the detection-replay file
+// (docs/simulator.md, "Detection-replay format"), so that heavy detectors can
+// run offline.
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+#include <sstream>
+
+#include "commands.hpp"
+#include "stagvio/config.hpp"
+#include "stagvio/stage_factory.hpp"
+
+namespace stagvio::cli {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct DetectArgs {
+  std::string config, video, images, dataset, out;
+  double fps = 0.0;  // 0: the video's own rate (10 Hz when unknown)
+  int max_frames = 0;
+  bool gray = false, quiet = false;
+};
+
+// One input frame: a stamp and where to get the image.
+struct Source {
+  std::vector<std::pair<Timestamp, fs::path>> files;  // images / dataset
+  cv::VideoCapture video;
+  int video_frames = 0;
+  double fps = 10.0;
+};
+
+bool allDigits(const std::string& s) {
+  return !s.empty() && std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isdigit(c) != 0; });
+}
+
+Timestamp indexStamp(std::size_t i, double fps) { return static_cast<Timestamp>(std::llround(i * 1e9 / fps)); }
+
+void openSource(const DetectArgs& a, Source* s) {
+  if (!a.video.empty()) {
+    if (!s->video.open(a.video)) throw IoError("--video: cannot open '" + a.video + "'");
+    s->video_frames = static_cast<int>(s->video.get(cv::CAP_PROP_FRAME_COUNT));
+    const double f = s->video.get(cv::CAP_PROP_FPS);
+    s->fps = a.fps > 0.0 ? a.fps : (f > 0.0 ? f : 10.0);
+    return;
+  }
+  s->fps = a.fps > 0.0 ? a.fps : 10.0;
+  if (!a.images.empty()) {
+    if (!fs::is_directory(a.images)) throw IoError("--images: '" + a.images + "' is not a directory");
+    std::vector<fs::path> paths;
+    for (const auto& e : fs::directory_iterator(a.images)) {
+      std::string ext = e.path().extension().string();
+      std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+      if (e.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp")) {
+        paths.push_back(e.path());
+      }
+    }
+    std::sort(paths.begin(), paths.end());
+    // EuRoC-style names (<stamp ns>.png) give the stamps; otherwise index / fps.
+    const bool stamped = std::all_of(paths.begin(), paths.end(), [](const fs::path& p) { return allDigits(p.stem().string()); });
+    for (std::size_t i = 0; i < paths.size(); ++i) {
+      s->files.emplace_back(stamped ? std::stoll(paths[i].stem().string()) : indexStamp(i, s->fps), paths[i]);
+    }
+    if (stamped) {
+      std::sort(s->files.begin(), s->files.end());
+    }
+    if (s->files.empty()) throw IoError("--images: no .png/.jpg/.bmp files in '" + a.images + "'");
+    return;
+  }
+  // EuRoC / ASL layout: DIR[/mav0]/cam0/data.csv lists "timestamp [ns],filename".
+  fs::path cam = fs::path(a.dataset) / "mav0" / "cam0";
+  if (!fs::is_directory(cam)) cam = fs::path(a.dataset) / "cam0";
+  const fs::path csv = cam / "data.csv";
+  std::ifstream in(csv);
+  if (!in) throw IoError("--dataset: cannot read '" + csv.string() + "' (expected the EuRoC layout DIR/mav0/cam0/data.csv)");
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.empty() || line[0] == '#') continue;
+    const auto comma = line.find(',');
+    std::string stamp = line.substr(0, comma), name = comma == std::string::npos ? "" : line.substr(comma + 1);
+    while (!name.empty() && (name.back() == '\r' || name.back() == ' ')) name.pop_back();
+    while (!name.empty() && name.front() == ' ') name.erase(name.begin());
+    if (!allDigits(stamp) || name.empty()) {
+      throw IoError(csv.string() + ":" + std::to_string(n) + ": expected 'timestamp [ns],filename'");
+    }
+    s->files.emplace_back(std::stoll(stamp), cam / "data" / name);
+  }
+  if (s->files.empty()) throw IoError(csv.string() + ": no frames");
+}
+
+std::string fmt(double v, int digits) {
+  std::ostringstream os;
+  os << std::fixed << std::setprecision(digits) << v;
+  return os.str();
+}
+
+void progressBar(int i, int n, double ms) {
+  constexpr int kWidth = 30;
+  std::cerr << "\rstagvio detect: [";
+  const int filled = n > 0 ? std::min(kWidth, (i * kWidth) / n) : 0;
+  for (int k = 0; k < kWidth; ++k) std::cerr << (k < filled ? '=' : (k == filled ? '>' : ' '));
+  std::cerr << "] " << i;
+  if (n > 0) std::cerr << '/' << n;
+  std::cerr << "  " << fmt(ms, 1) << " ms/frame" << std::flush;
+}
+
+int runDetect(const DetectArgs& a) {
+  const int sources = (!a.video.empty()) + (!a.images.empty()) + (!a.dataset.empty());
+  if (sources != 1) throw InvalidArgumentError("give exactly one of --video, --images, --dataset");
+  const Config config = loadConfig(a.config);
+  if (config.detector_type == "none") {
+    throw ConfigError(a.config + ": key 'stagvio.detector.type': is 'none'; configure a detector to run");
+  }
+  std::unique_ptr<IDetector> detector = makeDetector(config);
+  Source src;
+  openSource(a, &src);
+  int total = src.video.isOpened() ? src.video_frames : static_cast<int>(src.files.size());
+  if (a.max_frames > 0 && (total <= 0 || a.max_frames < total)) total = a.max_frames;
+
+  const fs::path out_path(a.out);
+  if (out_path.has_parent_path()) fs::create_directories(out_path.parent_path());
+  std::ofstream out(a.out);
+  if (!out) throw IoError("--out: cannot write '" + a.out + "'");
+  out << "#timestamp [ns],x0 [px],y0 [px],x1 [px],y1 [px],score,class_id\n";
+
+  double total_ms = 0.0;
+  int frames = 0, with = 0;
+  long detections = 0;
+  for (std::size_t i = 0;; ++i) {
+    if (a.max_frames > 0 && frames >= a.max_frames) break;
+    ImageFrame f;
+    f.seq = i;
+    cv::Mat img;
+    if (src.video.isOpened()) {
+      if (!src.video.read(img)) break;
+      f.stamp = indexStamp(i, src.fps);
+    } else {
+      if (i >= src.files.size()) break;
+      f.stamp = src.files[i].first;
+      img = cv::imread(src.files[i].second.string(), cv::IMREAD_UNCHANGED);
+      if (img.empty()) throw IoError("cannot read image '" + src.files[i].second.string() + "'");
+    }
+    if (img.depth() != CV_8U) throw IoError("frame " + std::to_string(i) + ": only 8-bit images are supported");
+    if (img.channels() == 4) cv::cvtColor(img, img, cv::COLOR_BGRA2BGR);
+    if (a.gray && img.channels() == 3) cv::cvtColor(img, img, cv::COLOR_BGR2GRAY);
+    f.image = img;
+    const auto t0 = std::chrono::steady_clock::now();
+    const Detections dets = detector->detect(f);
+    total_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    ++frames;
+    with += dets.empty() ? 0 : 1;
+    detections += static_cast<long>(dets.size());
+    for (const Detection& d : dets) {
+      out << f.stamp << ',' << fmt(d.box.left(), 2) << ',' << fmt(d.box.top(), 2) << ',' << fmt(d.box.right(), 2)
+          << ',' << fmt(d.box.bottom(), 2) << ',' << fmt(d.score, 4) << ',' << d.class_id << '\n';
+    }
+    if (!a.quiet && (frames % 10 == 0 || frames == total)) progressBar(frames, total, total_ms / frames);
+  }
+  if (!a.quiet) std::cerr << '\n';
+  out.close();
+  if (!out) throw IoError("--out: write failed for '" + a.out + "'");
+  if (frames == 0) throw IoError("no frame could be read from the input");
+  std::cout << "stagvio detect: wrote " << a.out << ": detector=" << detector->name() << " frames=" << frames
+            << " detections=" << detections << " (" << fmt(static_cast<double>(detections) / frames, 2)
+            << "/frame) frames_with_detections=" << with << " (" << fmt(100.0 * with / frames, 1)
+            << "%) mean_ms/frame=" << fmt(total_ms / frames, 2) << '\n';
+  return 0;
+}
+
+}  // namespace
+
+void registerDetectCommand(CLI::App& app, int* exit_code) {
+  auto a = std::make_shared<DetectArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "detect", "Run the configured detector over a sequence and write the detection-replay CSV (docs/simulator.md)");
+  cmd->add_option("--config", a->config, "Config file whose stagvio.detector section selects the detector")
+      ->required()
+      ->check(CLI::ExistingFile);
+  auto* video = cmd->add_option("--video", a->video, "Input video file");
+  auto* images = cmd->add_option("--images", a->images, "Input folder of images (sorted by name; <ns>.png names give stamps)");
+  auto* dataset = cmd->add_option("--dataset", a->dataset, "Input EuRoC/ASL dataset folder (mav0/cam0/data.csv)");
+  video->excludes(images)->excludes(dataset);
+  images->excludes(dataset);
+  cmd->add_option("--out", a->out, "Output detection-replay CSV")->required();
+  cmd->add_option("--fps", a->fps, "Frame rate for stamps of videos and unstamped images, Hz (0: the video's own, else 10)")
+      ->check(CLI::Range(0.0, 10000.0))
+      ->capture_default_str();
+  cmd->add_option("--max-frames", a->max_frames, "Stop after this many frames (0: all)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_flag("--gray", a->gray, "Convert colour frames to grayscale first (what the pipeline sees)");
+  cmd->add_flag("--quiet", a->quiet, "No progress output");
+  cmd->callback([a, exit_code] { *exit_code = runDetect(*a); });
+}
+
+}  // namespace stagvio::cli
