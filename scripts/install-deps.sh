@@ -11,6 +11,7 @@ packages=(
   libopencv-dev
   libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  python3-onnx python3-numpy
 )
 
 missing=()
