@@ -9,6 +9,7 @@ add_library(stagvio
   box_segmenter.cpp
   camera.cpp
   config.cpp
+  darknet_yolo_detector.cpp
   dataset/euroc_dataset.cpp
   detector.cpp
   diagnostics.cpp
@@ -29,11 +30,13 @@ add_library(stagvio
   hungarian.cpp
   identity_mask_refiner.cpp
   imu.cpp
+  internal/yolo_runner.cpp
   klt_feature_tracker.cpp
   mask.cpp
   mask_metrics.cpp
   mask_refiner.cpp
   morphological_mask_refiner.cpp
+  onnx_yolo_detector.cpp
   oracle_segmenter.cpp
   passthrough_prompt_tracker.cpp
   pipeline.cpp
@@ -41,6 +44,7 @@ add_library(stagvio
   prompt_quality.cpp
   prompt_tracker.cpp
   replay_detector.cpp
+  sam_onnx_segmenter.cpp
   segmenter.cpp
   sim/detector_model.cpp
   sim/imu_simulator.cpp
@@ -53,6 +57,7 @@ add_library(stagvio
   strapdown_estimator.cpp
   vins_redistributor.cpp
   visualization.cpp
+  yolo_decoding.cpp
 )
 add_library(stagvio::stagvio ALIAS stagvio)
 

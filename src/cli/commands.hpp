@@ -18,4 +18,7 @@ void registerEvalCommand(CLI::App& app, int* exit_code);
 /// `stagvio run`: the pipeline on a dataset folder.
 void registerRunCommand(CLI::App& app, int* exit_code);
 
+/// `stagvio detect`: the configured detector over a sequence -> detection-replay CSV.
+void registerDetectCommand(CLI::App& app, int* exit_code);
+
 }  // namespace stagvio::cli

@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   stagvio::cli::registerSimCommand(app, &exit_code);
   stagvio::cli::registerEvalCommand(app, &exit_code);
   stagvio::cli::registerRunCommand(app, &exit_code);
+  stagvio::cli::registerDetectCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
