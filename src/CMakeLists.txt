@@ -1,6 +1,12 @@
 # The stagvio library. Sources are listed explicitly (no globbing) so that
 # adding a file is a visible change to the build.
 add_library(stagvio
+  backend/factor.cpp
+  backend/imu_factor.cpp
+  backend/imu_preintegration.cpp
+  backend/marginalization.cpp
+  backend/reprojection_factor.cpp
+  backend/sliding_window_estimator.cpp
   box.cpp
   box_segmenter.cpp
   camera.cpp

@@ -119,6 +119,62 @@ class MapReader {
   std::set<std::string> used_;
 };
 
+// stagvio.estimator.sliding_window (docs/configuration.md).
+void readSlidingWindowOptions(MapReader o, SlidingWindowEstimatorOptions* w) {
+  o.readInt("window_size", &w->window_size);
+  o.readDouble("keyframe_parallax_px", &w->keyframe_parallax_px);
+  o.readInt("min_tracked_features", &w->min_tracked_features);
+  o.readDouble("focal_length_px", &w->focal_length_px);
+  o.readDouble("visual_sigma_px", &w->visual_sigma_px);
+  std::string s;
+  o.readString("residual", &s);
+  if (s == "unit_plane") w->residual = backend::ReprojectionResidual::kUnitPlane;
+  else if (s == "unit_sphere") w->residual = backend::ReprojectionResidual::kUnitSphere;
+  else if (!s.empty()) o.fail("residual", "expected unit_plane or unit_sphere (got '" + s + "')");
+  s.clear();
+  o.readString("loss", &s);
+  if (s == "none") w->loss = backend::RobustLoss::Type::kNone;
+  else if (s == "huber") w->loss = backend::RobustLoss::Type::kHuber;
+  else if (s == "cauchy") w->loss = backend::RobustLoss::Type::kCauchy;
+  else if (!s.empty()) o.fail("loss", "expected none, huber or cauchy (got '" + s + "')");
+  o.readDouble("loss_scale", &w->loss_scale);
+  o.readDouble("min_depth_m", &w->min_depth_m);
+  o.readDouble("max_depth_m", &w->max_depth_m);
+  o.readDouble("outlier_reprojection_px", &w->outlier_reprojection_px);
+  o.readBool("estimate_extrinsic", &w->estimate_extrinsic);
+  o.readDouble("repropagate_accel_bias", &w->repropagate_accel_bias);
+  o.readDouble("repropagate_gyro_bias", &w->repropagate_gyro_bias);
+  o.readDouble("marginalization_eigen_threshold", &w->marginalization_eigen_threshold);
+  o.readBool("stationary_init", &w->stationary_init);
+  o.readInt("alignment_samples", &w->alignment_samples);
+  o.readDouble("max_alignment_accel_std", &w->max_alignment_accel_std);
+  o.readDouble("initial_position_sigma_m", &w->initial_position_sigma_m);
+  o.readDouble("initial_rotation_sigma_rad", &w->initial_rotation_sigma_rad);
+  o.readDouble("initial_velocity_sigma_mps", &w->initial_velocity_sigma_mps);
+  o.readDouble("initial_accel_bias_sigma", &w->initial_accel_bias_sigma);
+  o.readDouble("initial_gyro_bias_sigma", &w->initial_gyro_bias_sigma);
+  o.readDouble("max_speed_mps", &w->max_speed_mps);
+  o.readDouble("max_accel_bias", &w->max_accel_bias);
+  o.readDouble("max_gyro_bias", &w->max_gyro_bias);
+  o.readDouble("max_frame_jump_m", &w->max_frame_jump_m);
+  MapReader so = o.child("solver");
+  s.clear();
+  so.readString("linear_solver", &s);
+  if (s == "dense_schur") w->solver.linear_solver = BackendSolverOptions::LinearSolver::kDenseSchur;
+  else if (s == "sparse_normal_cholesky") w->solver.linear_solver = BackendSolverOptions::LinearSolver::kSparseNormalCholesky;
+  else if (!s.empty()) so.fail("linear_solver", "expected dense_schur or sparse_normal_cholesky (got '" + s + "')");
+  s.clear();
+  so.readString("trust_region", &s);
+  if (s == "dogleg") w->solver.trust_region = BackendSolverOptions::TrustRegion::kDogleg;
+  else if (s == "levenberg_marquardt") w->solver.trust_region = BackendSolverOptions::TrustRegion::kLevenbergMarquardt;
+  else if (!s.empty()) so.fail("trust_region", "expected dogleg or levenberg_marquardt (got '" + s + "')");
+  so.readInt("max_iterations", &w->solver.max_iterations);
+  so.readDouble("max_solver_time_s", &w->solver.max_solver_time_s);
+  so.readInt("num_threads", &w->solver.num_threads);
+  so.finish();
+  o.finish();
+}
+
 void readCameraIntrinsics(MapReader& r, CameraOptions* cam) {
   r.readString("model_type", &cam->model_type);
   r.readInt("image_width", &cam->image_width);
@@ -283,6 +339,7 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
     o.readInt("alignment_samples", &c.strapdown_estimator.alignment_samples);
     o.readDouble("max_alignment_accel_std", &c.strapdown_estimator.max_alignment_accel_std);
     o.finish();
+    readSlidingWindowOptions(r.child("sliding_window"), &c.sliding_window_estimator);
     r.finish();
   }
   {
@@ -303,7 +360,8 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
 Status Config::validate() const {
   for (const Status& s : {camera.validate(), imu.validate(), passthrough_prompt_tracker.validate(),
                           box_segmenter.validate(), klt_feature_tracker.validate(), vins_redistributor.validate(),
-                          strapdown_estimator.validate(), pipeline.validate()}) {
+                          strapdown_estimator.validate(), sliding_window_estimator.validate(),
+                          pipeline.validate()}) {
     if (!s.ok()) return s;
   }
   if (!T_body_cam.allFinite()) return Status::InvalidArgument("Config.T_body_cam: must be finite");

@@ -2,6 +2,7 @@
 
 #include <map>
 
+#include "stagvio/backend/sliding_window_estimator.hpp"
 #include "stagvio/box_segmenter.hpp"
 #include "stagvio/identity_mask_refiner.hpp"
 #include "stagvio/klt_feature_tracker.hpp"
@@ -18,7 +19,7 @@ const std::map<std::string, std::vector<std::string>>& typeTable() {
   static const std::map<std::string, std::vector<std::string>> table = {
       {"detector", {"none"}},          {"prompt_tracker", {"passthrough"}}, {"segmenter", {"box"}},
       {"mask_refiner", {"identity"}}, {"feature_tracker", {"klt"}},        {"redistributor", {"vins"}},
-      {"estimator", {"strapdown"}},
+      {"estimator", {"strapdown", "sliding_window"}},
   };
   return table;
 }
@@ -74,6 +75,9 @@ std::unique_ptr<IFeatureRedistributor> makeRedistributor(const Config& c) {
 
 std::unique_ptr<IEstimator> makeEstimator(const Config& c) {
   if (c.estimator_type == "strapdown") return std::make_unique<StrapdownEstimator>(c.strapdown_estimator);
+  if (c.estimator_type == "sliding_window") {
+    return std::make_unique<SlidingWindowEstimator>(c.sliding_window_estimator, c.imu, c.T_body_cam);
+  }
   unknownType(c, "estimator", c.estimator_type);
 }
 

@@ -1,6 +1,9 @@
 include(GoogleTest)
 
 add_executable(stagvio_tests
+  unit/test_backend_estimator.cpp
+  unit/test_backend_factors.cpp
+  unit/test_backend_preintegration.cpp
   unit/test_box_mask_imu.cpp
   unit/test_camera.cpp
   unit/test_config.cpp
@@ -16,6 +19,9 @@ add_executable(stagvio_tests
 )
 stagvio_target_defaults(stagvio_tests)
 target_link_libraries(stagvio_tests PRIVATE stagvio::stagvio GTest::gtest GTest::gtest_main)
+# The back-end tests use the private, header-only Ceres adapters (src/backend).
+target_include_directories(stagvio_tests PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(stagvio_tests PRIVATE Ceres::ceres)
 gtest_discover_tests(stagvio_tests
   PROPERTIES ENVIRONMENT "STAGVIO_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
   DISCOVERY_TIMEOUT 60)

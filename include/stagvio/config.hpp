@@ -15,6 +15,7 @@
 
 #include <string>
 
+#include "stagvio/backend/sliding_window_estimator.hpp"
 #include "stagvio/box_segmenter.hpp"
 #include "stagvio/camera.hpp"
 #include "stagvio/export.hpp"
@@ -50,6 +51,7 @@ struct STAGVIO_EXPORT Config {
   KltFeatureTrackerOptions klt_feature_tracker;
   VinsRedistributorOptions vins_redistributor;  ///< max_cnt, min_dist at top level
   StrapdownEstimatorOptions strapdown_estimator;
+  SlidingWindowEstimatorOptions sliding_window_estimator;
   PipelineOptions pipeline;  ///< image size is taken from the camera
 
   std::string source_path;  ///< file it was loaded from, for messages

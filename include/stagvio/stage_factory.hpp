@@ -7,7 +7,7 @@
 ///  - mask_refiner:    identity
 ///  - feature_tracker: klt
 ///  - redistributor:   vins
-///  - estimator:       strapdown
+///  - estimator:       strapdown, sliding_window
 /// Unknown names throw ConfigError listing the known ones.
 
 #include <memory>

@@ -40,6 +40,7 @@
 #include "stagvio/stage_factory.hpp"
 #include "stagvio/status.hpp"
 #include "stagvio/strapdown_estimator.hpp"
+#include "stagvio/backend/sliding_window_estimator.hpp"
 #include "stagvio/time.hpp"
 #include "stagvio/version.hpp"
 #include "stagvio/vins_redistributor.hpp"

@@ -1,0 +1,48 @@
+#pragma once
+/// \file backend/reprojection_factor.hpp
+/// `ReprojectionFactor`: a feature first observed (anchored) in frame i at
+/// undistorted normalized point m_i = (x_i, y_i, 1), with inverse depth rho
+/// (1/z in camera i), re-observed in frame j (VINS-Mono Eq. 17-19):
+///
+///   P_cj = T_body_cam^-1 T_world_bj^-1 T_world_bi T_body_cam (m_i / rho)
+///
+/// Residual, whitened by `sqrt_information` (VINS-Mono: focal 460 / 1.5 px):
+/// - unit plane:  P_cj.xy / P_cj.z - m_j.xy
+/// - unit sphere: B^T (P_cj / |P_cj| - b_j), b_j = m_j / |m_j| and B an
+///   orthonormal basis of its tangent plane.
+/// Parameters: pose_i (7), pose_j (7), T_body_cam (7), inverse depth (1);
+/// analytic Jacobians (pose blocks in tangent convention). `evaluate`
+/// returns false when the point is behind camera j (or at its centre) for
+/// the unit plane, so Ceres rejects that step.
+
+#include <Eigen/Core>
+
+#include "stagvio/backend/factor.hpp"
+
+namespace stagvio::backend {
+
+enum class ReprojectionResidual { kUnitPlane, kUnitSphere };
+
+class STAGVIO_EXPORT ReprojectionFactor final : public Factor {
+ public:
+  /// `m_i`, `m_j`: undistorted normalized points (x/z, y/z).
+  ReprojectionFactor(const Eigen::Vector2d& m_i, const Eigen::Vector2d& m_j, ReprojectionResidual type,
+                     double sqrt_information);
+
+  int residualSize() const override { return 2; }
+  const std::vector<int>& parameterSizes() const override { return sizes_; }
+  bool evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+
+  /// Point in camera j for the given parameters (for depth checks).
+  Eigen::Vector3d pointInCameraJ(double const* const* parameters) const;
+
+ private:
+  Eigen::Vector3d m_i_, m_j_;
+  Eigen::Vector3d b_j_;
+  Eigen::Matrix<double, 3, 2> tangent_;
+  ReprojectionResidual type_;
+  double sqrt_information_;
+  std::vector<int> sizes_{7, 7, 7, 1};
+};
+
+}  // namespace stagvio::backend

@@ -1,0 +1,191 @@
+#pragma once
+/// \file backend/sliding_window_estimator.hpp
+/// `SlidingWindowEstimator`: the optimization-based visual-inertial
+/// back-end (paper, "Back-End Visual-Inertial Estimation"; the formulation
+/// of VINS-Mono, Qin et al. T-RO 2018, Sec. VI) on Ceres.
+///
+/// State: the window's frames (pose, velocity, biases) and the inverse
+/// depths of the features anchored in them. Per frame (addFrame):
+/// 1. pre-integrate the IMU since the previous frame (imu_preintegration.hpp;
+///    IMU samples are interpolated at the frame stamps; when IMU stops before
+///    the frame, the last sample is held) and predict the new frame's state;
+/// 2. add the features' observations; decide whether the second-newest
+///    frame is a keyframe (VINS-Mono's rule: mean rotation-compensated
+///    parallax between it and the third-newest >= keyframe_parallax_px at
+///    focal_length_px, or the new frame tracks fewer than
+///    min_tracked_features of the window's features);
+/// 3. triangulate features with >= 2 observations from the window's poses
+///    (DLT, depth in [min_depth_m, max_depth_m] in every observing camera);
+/// 4. solve prior + IMU factors + robust reprojection factors (imu_factor.hpp,
+///    reprojection_factor.hpp, marginalization.hpp);
+/// 5. drop features whose mean reprojection error exceeds
+///    outlier_reprojection_px or whose depth left the valid range;
+///    re-propagate pre-integrations whose linearization bias is further than
+///    the repropagate_* thresholds from the estimate;
+/// 6. once the window holds window_size + 1 frames: marginalize the oldest
+///    frame into the prior if the second-newest is a keyframe, else drop the
+///    second-newest frame's visual terms and merge its IMU pre-integration
+///    into the newest frame's (its IMU information is kept).
+///
+/// Initialization (full visual-inertial SfM initialization is a separate
+/// stage): from `setInitialState` (applied to the first frame at or after
+/// its stamp, propagated with the IMU if needed; stamp 0 = the next frame),
+/// or, when `stationary_init` is on, from a still start like
+/// StrapdownEstimator's (gravity-levelled attitude, zero yaw, position and
+/// velocity, gyro bias = mean gyro). The first frame gets a prior with the
+/// initial_*_sigma standard deviations, which fixes the gauge (position and
+/// yaw) and weighs the initial state.
+///
+/// Health: kTracking after each solve; kLost when the estimate diverges
+/// (speed, bias or per-frame jump limits), after which the window is cleared
+/// and the estimator waits for a new initialization.
+
+#include <deque>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "stagvio/backend/factor.hpp"
+#include "stagvio/backend/reprojection_factor.hpp"
+#include "stagvio/estimator.hpp"
+#include "stagvio/pose.hpp"
+
+namespace stagvio {
+
+/// Ceres solver settings (VINS-Mono's defaults).
+struct STAGVIO_EXPORT BackendSolverOptions {
+  enum class LinearSolver { kDenseSchur, kSparseNormalCholesky };
+  enum class TrustRegion { kDogleg, kLevenbergMarquardt };
+  LinearSolver linear_solver = LinearSolver::kDenseSchur;  ///< YAML "dense_schur" | "sparse_normal_cholesky"
+  TrustRegion trust_region = TrustRegion::kDogleg;          ///< YAML "dogleg" | "levenberg_marquardt"
+  int max_iterations = 8;                                   ///< per frame, >= 1
+  double max_solver_time_s = 0.04;                          ///< per frame, s, > 0
+  int num_threads = 1;                                      ///< >= 1
+
+  Status validate() const;
+};
+
+struct STAGVIO_EXPORT SlidingWindowEstimatorOptions {
+  /// Frames kept before the newest (VINS-Mono's WINDOW_SIZE): the problem
+  /// holds window_size + 1 frames. >= 2.
+  int window_size = 10;
+  /// Keyframe rule: mean compensated parallax threshold, px at
+  /// focal_length_px. > 0.
+  double keyframe_parallax_px = 10.0;
+  /// Fewer features of the new frame tracked from the window makes the
+  /// second-newest a keyframe. >= 0.
+  int min_tracked_features = 20;
+  /// Virtual focal length converting the px options to the unit plane
+  /// (VINS-Mono's FOCAL_LENGTH). px, > 0.
+  double focal_length_px = 460.0;
+  /// Reprojection standard deviation at focal_length_px; the visual weight is
+  /// focal_length_px / visual_sigma_px. px, > 0.
+  double visual_sigma_px = 1.5;
+  /// Unit plane (VINS-Mono) or unit sphere residual. YAML "unit_plane" | "unit_sphere".
+  backend::ReprojectionResidual residual = backend::ReprojectionResidual::kUnitPlane;
+  /// Robust loss on the whitened reprojection residual (VINS-Mono: Cauchy 1).
+  /// YAML loss: "none" | "huber" | "cauchy"; loss_scale > 0 (whitened units).
+  backend::RobustLoss::Type loss = backend::RobustLoss::Type::kCauchy;
+  double loss_scale = 1.0;
+  /// Valid triangulated depth range in every observing camera, m;
+  /// 0 < min_depth_m < max_depth_m.
+  double min_depth_m = 0.1;
+  double max_depth_m = 200.0;
+  /// After the solve a feature whose mean reprojection error exceeds this
+  /// is removed. px at focal_length_px, > 0 (VINS-Mono: 3).
+  double outlier_reprojection_px = 3.0;
+  /// Optimize T_body_cam too (else it is a constant parameter block).
+  bool estimate_extrinsic = false;
+  /// Re-integrate a pre-integration when the bias estimate is this far from
+  /// its linearization point: m/s^2 and rad/s, > 0.
+  double repropagate_accel_bias = 0.1;
+  double repropagate_gyro_bias = 0.01;
+  /// Marginalization: eigenvalues below this are dropped. > 0.
+  double marginalization_eigen_threshold = 1e-8;
+
+  /// Built-in still-start initialization (see the file comment).
+  bool stationary_init = true;
+  int alignment_samples = 200;             ///< IMU samples averaged, >= 1
+  double max_alignment_accel_std = 0.3;    ///< accel-norm std limit while still, m/s^2, > 0
+  /// Prior on the first frame's state, standard deviations (> 0).
+  double initial_position_sigma_m = 0.01;
+  double initial_rotation_sigma_rad = 0.01;
+  double initial_velocity_sigma_mps = 0.1;
+  double initial_accel_bias_sigma = 0.2;   ///< m/s^2
+  double initial_gyro_bias_sigma = 0.02;   ///< rad/s
+
+  /// Divergence limits (VINS-Mono's failure detection): speed m/s, accel
+  /// bias m/s^2, gyro bias rad/s, position change between frames m (> 0).
+  double max_speed_mps = 50.0;
+  double max_accel_bias = 2.5;
+  double max_gyro_bias = 1.0;
+  double max_frame_jump_m = 5.0;
+
+  BackendSolverOptions solver;
+
+  Status validate() const;
+};
+
+/// What the last addFrame's solve did.
+struct BackendSolverReport {
+  bool solved = false;
+  int iterations = 0;
+  double solve_time_s = 0.0;  ///< Ceres' total time, s
+  double initial_cost = 0.0;
+  double final_cost = 0.0;
+  bool usable = false;  ///< Ceres reported a usable solution
+  std::string termination;
+  int frames = 0;
+  int landmarks = 0;           ///< inverse depths optimized
+  int visual_residuals = 0;
+  int outliers_removed = 0;
+  int repropagated = 0;        ///< pre-integrations re-integrated after the solve
+  bool second_newest_keyframe = false;
+  /// "none", "oldest" or "second_newest".
+  std::string marginalized = "none";
+};
+
+/// A landmark of the window.
+struct BackendLandmark {
+  FeatureId id = -1;
+  Eigen::Vector3d p_world = Eigen::Vector3d::Zero();
+  int observations = 0;
+  Timestamp anchor_stamp = 0;
+};
+
+class STAGVIO_EXPORT SlidingWindowEstimator final : public IEstimator {
+ public:
+  SlidingWindowEstimator(const SlidingWindowEstimatorOptions& options, const ImuNoiseOptions& imu,
+                         const Pose3& T_body_cam);
+  ~SlidingWindowEstimator() override;
+  SlidingWindowEstimator(const SlidingWindowEstimator&) = delete;
+  SlidingWindowEstimator& operator=(const SlidingWindowEstimator&) = delete;
+
+  Status addImu(const ImuSample& sample) override;
+  EstimatorOutput addFrame(Timestamp stamp, const Features& features) override;
+  /// Clears everything, including a pending initial state.
+  void reset() override;
+  std::string name() const override { return "sliding_window"; }
+
+  /// Initializes from `state` at the first frame with stamp >= state.stamp
+  /// (state.stamp 0: the next frame). Replaces any current estimate (the
+  /// window is cleared). Returns InvalidArgument for non-finite values.
+  Status setInitialState(const NavState& state);
+
+  /// The window's states, oldest first.
+  std::vector<NavState> windowStates() const;
+  /// The triangulated landmarks, in the world frame.
+  std::vector<BackendLandmark> landmarks() const;
+  const BackendSolverReport& lastSolverReport() const;
+  /// The current extrinsic (the configured one unless estimated).
+  Pose3 bodyTCam() const;
+  const SlidingWindowEstimatorOptions& options() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace stagvio

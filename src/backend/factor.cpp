@@ -1,0 +1,7 @@
+#include "stagvio/backend/factor.hpp"
+
+namespace stagvio::backend {
+
+Factor::~Factor() = default;
+
+}  // namespace stagvio::backend

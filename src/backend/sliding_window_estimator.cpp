@@ -1,0 +1,804 @@
+#include "stagvio/backend/sliding_window_estimator.hpp"
+
+#include <Eigen/SVD>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "backend/ceres_adapters.hpp"
+#include "internal/validation.hpp"
+#include "stagvio/backend/imu_factor.hpp"
+#include "stagvio/backend/imu_preintegration.hpp"
+#include "stagvio/backend/marginalization.hpp"
+#include "stagvio/backend/pose_parameterization.hpp"
+#include "stagvio/so3.hpp"
+
+namespace stagvio {
+
+using backend::ImuFactor;
+using backend::ImuPreintegration;
+using backend::Marginalizer;
+using backend::ParameterBlockInfo;
+using backend::PriorFactor;
+using backend::ReprojectionFactor;
+using Eigen::Matrix3d;
+using Eigen::Quaterniond;
+using Eigen::Vector2d;
+using Eigen::Vector3d;
+
+Status BackendSolverOptions::validate() const {
+  constexpr const char* kOwner = "BackendSolverOptions";
+  STAGVIO_REQUIRE_FIELD(max_iterations >= 1, kOwner, "max_iterations", ">= 1", max_iterations);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(max_solver_time_s), kOwner, "max_solver_time_s", "> 0 s",
+                        max_solver_time_s);
+  STAGVIO_REQUIRE_FIELD(num_threads >= 1, kOwner, "num_threads", ">= 1", num_threads);
+  return Status::Ok();
+}
+
+Status SlidingWindowEstimatorOptions::validate() const {
+  constexpr const char* kOwner = "SlidingWindowEstimatorOptions";
+  STAGVIO_REQUIRE_FIELD(window_size >= 2, kOwner, "window_size", ">= 2", window_size);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(keyframe_parallax_px), kOwner, "keyframe_parallax_px", "> 0 px",
+                        keyframe_parallax_px);
+  STAGVIO_REQUIRE_FIELD(min_tracked_features >= 0, kOwner, "min_tracked_features", ">= 0", min_tracked_features);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(focal_length_px), kOwner, "focal_length_px", "> 0 px",
+                        focal_length_px);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(visual_sigma_px), kOwner, "visual_sigma_px", "> 0 px",
+                        visual_sigma_px);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(loss_scale), kOwner, "loss_scale", "> 0", loss_scale);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(min_depth_m), kOwner, "min_depth_m", "> 0 m", min_depth_m);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(max_depth_m) && max_depth_m > min_depth_m, kOwner, "max_depth_m",
+                        "> min_depth_m", max_depth_m);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(outlier_reprojection_px), kOwner, "outlier_reprojection_px",
+                        "> 0 px", outlier_reprojection_px);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(repropagate_accel_bias), kOwner, "repropagate_accel_bias",
+                        "> 0 m/s^2", repropagate_accel_bias);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(repropagate_gyro_bias), kOwner, "repropagate_gyro_bias",
+                        "> 0 rad/s", repropagate_gyro_bias);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(marginalization_eigen_threshold), kOwner,
+                        "marginalization_eigen_threshold", "> 0", marginalization_eigen_threshold);
+  STAGVIO_REQUIRE_FIELD(alignment_samples >= 1, kOwner, "alignment_samples", ">= 1", alignment_samples);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(max_alignment_accel_std), kOwner, "max_alignment_accel_std",
+                        "> 0 m/s^2", max_alignment_accel_std);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(initial_position_sigma_m), kOwner, "initial_position_sigma_m",
+                        "> 0 m", initial_position_sigma_m);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(initial_rotation_sigma_rad), kOwner, "initial_rotation_sigma_rad",
+                        "> 0 rad", initial_rotation_sigma_rad);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(initial_velocity_sigma_mps), kOwner, "initial_velocity_sigma_mps",
+                        "> 0 m/s", initial_velocity_sigma_mps);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(initial_accel_bias_sigma), kOwner, "initial_accel_bias_sigma",
+                        "> 0 m/s^2", initial_accel_bias_sigma);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(initial_gyro_bias_sigma), kOwner, "initial_gyro_bias_sigma",
+                        "> 0 rad/s", initial_gyro_bias_sigma);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(max_speed_mps), kOwner, "max_speed_mps", "> 0 m/s", max_speed_mps);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(max_accel_bias), kOwner, "max_accel_bias", "> 0 m/s^2",
+                        max_accel_bias);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(max_gyro_bias), kOwner, "max_gyro_bias", "> 0 rad/s", max_gyro_bias);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(max_frame_jump_m), kOwner, "max_frame_jump_m", "> 0 m",
+                        max_frame_jump_m);
+  if (Status s = solver.validate(); !s.ok()) {
+    return Status::InvalidArgument("SlidingWindowEstimatorOptions.solver." + s.message());
+  }
+  return Status::Ok();
+}
+
+namespace {
+
+struct Frame {
+  std::int64_t id = 0;
+  Timestamp stamp = 0;
+  double pose[7];
+  double speed_bias[9];
+  std::unique_ptr<ImuPreintegration> preintegration;  ///< previous frame -> this one (null for the first)
+  std::unique_ptr<ImuFactor> imu_factor;
+
+  NavState state() const {
+    NavState s;
+    s.stamp = stamp;
+    s.T_world_body = backend::poseFromArray(pose);
+    s.v_world = Eigen::Map<const Vector3d>(speed_bias);
+    s.bias_accel = Eigen::Map<const Vector3d>(speed_bias + 3);
+    s.bias_gyro = Eigen::Map<const Vector3d>(speed_bias + 6);
+    return s;
+  }
+  void setState(const NavState& s) {
+    backend::poseToArray(s.T_world_body, pose);
+    Eigen::Map<Vector3d> v(speed_bias), ba(speed_bias + 3), bg(speed_bias + 6);
+    v = s.v_world;
+    ba = s.bias_accel;
+    bg = s.bias_gyro;
+  }
+  Vector3d ba() const { return Eigen::Map<const Vector3d>(speed_bias + 3); }
+  Vector3d bg() const { return Eigen::Map<const Vector3d>(speed_bias + 6); }
+};
+
+struct Observation {
+  std::int64_t frame_id;
+  Vector2d m;  ///< undistorted normalized point
+};
+
+struct Landmark {
+  std::vector<Observation> obs;  ///< obs[0] is the anchor
+  double inv_depth = 0.0;
+  bool has_depth = false;
+};
+
+}  // namespace
+
+struct SlidingWindowEstimator::Impl {
+  SlidingWindowEstimatorOptions opt;
+  ImuNoiseOptions imu;
+  double extrinsic[7];
+  Pose3 T_body_cam_configured;
+
+  std::deque<ImuSample> imu_buffer;
+  bool has_last_imu = false;
+  ImuSample last_imu;
+
+  std::optional<NavState> pending_initial;
+  bool initialized = false;
+  std::deque<std::unique_ptr<Frame>> window;
+  std::map<FeatureId, Landmark> landmarks;
+  std::unique_ptr<PriorFactor> prior;
+  std::int64_t next_frame_id = 0;
+  BackendSolverReport report;
+  std::string message = "waiting for an initial state or a still start";
+  backend::PoseManifold pose_manifold;
+
+  Impl(const SlidingWindowEstimatorOptions& o, const ImuNoiseOptions& n, const Pose3& T_bc)
+      : opt(o), imu(n), T_body_cam_configured(T_bc) {
+    throwIfError(opt.validate());
+    throwIfError(imu.validate());
+    if (!T_bc.allFinite()) throw InvalidArgumentError("SlidingWindowEstimator: T_body_cam must be finite");
+    backend::poseToArray(T_bc, extrinsic);
+  }
+
+  void clearWindow() {
+    window.clear();
+    landmarks.clear();
+    prior.reset();
+    initialized = false;
+  }
+
+  int indexOf(std::int64_t frame_id) const {
+    for (std::size_t k = 0; k < window.size(); ++k)
+      if (window[k]->id == frame_id) return static_cast<int>(k);
+    return -1;
+  }
+
+  Pose3 worldTCam(const Frame& f) const { return backend::poseFromArray(f.pose) * backend::poseFromArray(extrinsic); }
+
+  double sqrtInfo() const { return opt.focal_length_px / opt.visual_sigma_px; }
+
+  backend::RobustLoss robustLoss() const {
+    backend::RobustLoss l;
+    l.type = opt.loss;
+    l.scale = opt.loss_scale;
+    return l;
+  }
+
+  // ---------------------------------------------------------------- IMU --
+  /// Samples covering [t0, t1], interpolated at both ends; the last sample
+  /// is held when IMU ends before t1. Empty when there is no sample at all.
+  std::vector<ImuSample> samplesBetween(Timestamp t0, Timestamp t1) const {
+    std::vector<ImuSample> out;
+    if (imu_buffer.empty()) return out;
+    // Start sample at t0.
+    ImuSample start = imu_buffer.front();
+    std::size_t k = 0;
+    while (k < imu_buffer.size() && imu_buffer[k].stamp <= t0) ++k;
+    if (k == 0) {
+      start = imu_buffer.front();  // IMU starts after t0: hold the first sample
+    } else if (k == imu_buffer.size()) {
+      start = imu_buffer.back();
+    } else {
+      start = backend::interpolateImu(imu_buffer[k - 1], imu_buffer[k], t0);
+    }
+    start.stamp = t0;
+    out.push_back(start);
+    for (; k < imu_buffer.size() && imu_buffer[k].stamp < t1; ++k) out.push_back(imu_buffer[k]);
+    ImuSample end;
+    if (k < imu_buffer.size()) {
+      end = backend::interpolateImu(k > 0 ? imu_buffer[k - 1] : imu_buffer[k], imu_buffer[k], t1);
+    } else {
+      end = imu_buffer.back();
+    }
+    end.stamp = t1;
+    if (end.stamp > out.back().stamp) out.push_back(end);
+    return out;
+  }
+
+  std::unique_ptr<ImuPreintegration> preintegrate(Timestamp t0, Timestamp t1, const Vector3d& ba,
+                                                  const Vector3d& bg) const {
+    const std::vector<ImuSample> s = samplesBetween(t0, t1);
+    if (s.empty()) return nullptr;
+    auto pre = std::make_unique<ImuPreintegration>(imu, s.front(), ba, bg);
+    for (std::size_t k = 1; k < s.size(); ++k) (void)pre->integrate(s[k]);
+    return pre;
+  }
+
+  void trimImu(Timestamp keep_from) {
+    // Keep one sample at or before keep_from for interpolation, and enough
+    // for the still-start alignment while not initialized.
+    const std::size_t min_keep = initialized ? 2 : static_cast<std::size_t>(opt.alignment_samples) + 1;
+    while (imu_buffer.size() > min_keep && imu_buffer[1].stamp <= keep_from) imu_buffer.pop_front();
+  }
+
+  // ------------------------------------------------------ initialization --
+  bool tryStationary(Timestamp stamp, NavState* state) {
+    std::vector<const ImuSample*> s;
+    for (const ImuSample& x : imu_buffer)
+      if (x.stamp <= stamp) s.push_back(&x);
+    const std::size_t n = static_cast<std::size_t>(opt.alignment_samples);
+    if (s.size() < n) {
+      std::ostringstream os;
+      os << "still-start levelling: " << s.size() << " of " << n << " IMU samples";
+      message = os.str();
+      return false;
+    }
+    s.erase(s.begin(), s.end() - static_cast<std::ptrdiff_t>(n));
+    Vector3d mean_acc = Vector3d::Zero(), mean_gyro = Vector3d::Zero();
+    double mean_norm = 0.0;
+    for (const ImuSample* x : s) {
+      mean_acc += x->accel;
+      mean_gyro += x->gyro;
+      mean_norm += x->accel.norm();
+    }
+    mean_acc /= static_cast<double>(n);
+    mean_gyro /= static_cast<double>(n);
+    mean_norm /= static_cast<double>(n);
+    double var = 0.0;
+    for (const ImuSample* x : s) var += std::pow(x->accel.norm() - mean_norm, 2);
+    const double std_norm = std::sqrt(var / static_cast<double>(n));
+    if (std_norm > opt.max_alignment_accel_std || mean_acc.norm() < 1e-3) {
+      std::ostringstream os;
+      os << "still-start levelling refused: platform moving (accel norm std " << std_norm << " > "
+         << opt.max_alignment_accel_std << " m/s^2)";
+      message = os.str();
+      return false;
+    }
+    *state = NavState();
+    state->stamp = stamp;
+    state->T_world_body = Pose3(Quaterniond::FromTwoVectors(mean_acc, Vector3d::UnitZ()), Vector3d::Zero());
+    state->bias_gyro = mean_gyro;
+    return true;
+  }
+
+  /// The initial state at `stamp`, or false with `message` set.
+  bool initialStateAt(Timestamp stamp, NavState* state) {
+    if (pending_initial) {
+      NavState s = *pending_initial;
+      if (s.stamp == 0 || s.stamp == stamp) {
+        s.stamp = stamp;
+        *state = s;
+        return true;
+      }
+      if (s.stamp > stamp) {
+        message = "waiting for the frame at the initial state's stamp";
+        return false;
+      }
+      auto pre = preintegrate(s.stamp, stamp, s.bias_accel, s.bias_gyro);
+      if (!pre) {
+        message = "waiting for IMU samples to propagate the initial state";
+        return false;
+      }
+      Vector3d p, v;
+      Quaterniond q;
+      pre->predict(s.T_world_body.translation(), s.T_world_body.rotation(), s.v_world, s.bias_accel, s.bias_gyro,
+                   &p, &q, &v);
+      s.T_world_body = Pose3(q, p);
+      s.v_world = v;
+      s.stamp = stamp;
+      *state = s;
+      return true;
+    }
+    if (opt.stationary_init) return tryStationary(stamp, state);
+    message = "waiting for setInitialState (stationary_init is off)";
+    return false;
+  }
+
+  void addInitialPrior(Frame& f) {
+    Eigen::VectorXd w(15);
+    w << Vector3d::Constant(1.0 / opt.initial_position_sigma_m), Vector3d::Constant(1.0 / opt.initial_rotation_sigma_rad),
+        Vector3d::Constant(1.0 / opt.initial_velocity_sigma_mps), Vector3d::Constant(1.0 / opt.initial_accel_bias_sigma),
+        Vector3d::Constant(1.0 / opt.initial_gyro_bias_sigma);
+    std::vector<ParameterBlockInfo> blocks = {{f.pose, 7, true}, {f.speed_bias, 9, false}};
+    std::vector<double> x_lin(f.pose, f.pose + 7);
+    x_lin.insert(x_lin.end(), f.speed_bias, f.speed_bias + 9);
+    prior = std::make_unique<PriorFactor>(std::move(blocks), std::move(x_lin), Eigen::MatrixXd(w.asDiagonal()),
+                                          Eigen::VectorXd::Zero(15));
+  }
+
+  // ------------------------------------------------------------ features --
+  int addObservations(const Frame& f, const Features& features) {
+    int tracked = 0;
+    for (const Feature& ft : features) {
+      if (!ft.normalized.allFinite()) continue;
+      auto it = landmarks.find(ft.id);
+      if (it == landmarks.end()) {
+        Landmark l;
+        l.obs.push_back({f.id, ft.normalized});
+        landmarks.emplace(ft.id, std::move(l));
+      } else {
+        if (!it->second.obs.empty() && it->second.obs.back().frame_id == f.id) continue;  // duplicate id
+        it->second.obs.push_back({f.id, ft.normalized});
+        ++tracked;
+      }
+    }
+    return tracked;
+  }
+
+  /// Mean rotation-compensated parallax (px at focal_length_px) between the
+  /// second- and third-newest frames; true when it makes a keyframe.
+  bool secondNewestIsKeyframe(int tracked) const {
+    if (window.size() < 3 || tracked < opt.min_tracked_features) return true;
+    const Frame& a = *window[window.size() - 3];
+    const Frame& b = *window[window.size() - 2];
+    const Matrix3d R_cb_ca = (worldTCam(b).rotation().conjugate() * worldTCam(a).rotation()).toRotationMatrix();
+    double sum = 0.0;
+    int n = 0;
+    for (const auto& [id, l] : landmarks) {
+      const Observation* oa = nullptr;
+      const Observation* ob = nullptr;
+      for (const Observation& o : l.obs) {
+        if (o.frame_id == a.id) oa = &o;
+        if (o.frame_id == b.id) ob = &o;
+      }
+      if (oa == nullptr || ob == nullptr) continue;
+      const Vector3d r = R_cb_ca * Vector3d(oa->m.x(), oa->m.y(), 1.0);
+      if (r.z() <= 1e-6) continue;
+      sum += (r.head<2>() / r.z() - ob->m).norm();
+      ++n;
+    }
+    if (n == 0) return true;
+    return sum / n * opt.focal_length_px >= opt.keyframe_parallax_px;
+  }
+
+  /// Depth of `p_anchor_cam` is valid in every observing camera.
+  bool depthValid(const Landmark& l, const Vector3d& p_anchor_cam) const {
+    const int ia = indexOf(l.obs[0].frame_id);
+    const Pose3 T_w_ca = worldTCam(*window[static_cast<std::size_t>(ia)]);
+    const Vector3d pw = T_w_ca * p_anchor_cam;
+    for (const Observation& o : l.obs) {
+      const int k = indexOf(o.frame_id);
+      const double z = (worldTCam(*window[static_cast<std::size_t>(k)]).inverse() * pw).z();
+      if (!(z >= opt.min_depth_m && z <= opt.max_depth_m)) return false;
+    }
+    return true;
+  }
+
+  void triangulate() {
+    for (auto& [id, l] : landmarks) {
+      if (l.has_depth || l.obs.size() < 2) continue;
+      const int ia = indexOf(l.obs[0].frame_id);
+      const Pose3 T_w_ca = worldTCam(*window[static_cast<std::size_t>(ia)]);
+      Eigen::MatrixXd A(2 * static_cast<int>(l.obs.size()), 4);
+      int row = 0;
+      for (const Observation& o : l.obs) {
+        const Pose3 T_ck_ca = worldTCam(*window[static_cast<std::size_t>(indexOf(o.frame_id))]).inverse() * T_w_ca;
+        Eigen::Matrix<double, 3, 4> P;
+        P.leftCols<3>() = T_ck_ca.rotationMatrix();
+        P.col(3) = T_ck_ca.translation();
+        A.row(row++) = o.m.x() * P.row(2) - P.row(0);
+        A.row(row++) = o.m.y() * P.row(2) - P.row(1);
+      }
+      Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
+      const Eigen::Vector4d h = svd.matrixV().col(3);
+      if (std::abs(h[3]) < 1e-12) continue;
+      const Vector3d p = h.head<3>() / h[3];
+      if (!p.allFinite() || !depthValid(l, p)) continue;
+      l.inv_depth = 1.0 / p.z();
+      l.has_depth = true;
+    }
+  }
+
+  bool usable(const Landmark& l) const { return l.has_depth && l.obs.size() >= 2; }
+
+  /// World point of a landmark with depth.
+  Vector3d worldPoint(const Landmark& l) const {
+    const Frame& a = *window[static_cast<std::size_t>(indexOf(l.obs[0].frame_id))];
+    return worldTCam(a) * (Vector3d(l.obs[0].m.x(), l.obs[0].m.y(), 1.0) / l.inv_depth);
+  }
+
+  /// Removes frame `frame_id`'s observations; features anchored there move
+  /// to their next observation (depth carried over), features left without
+  /// observation are erased.
+  void removeObservationsOf(std::int64_t frame_id) {
+    for (auto it = landmarks.begin(); it != landmarks.end();) {
+      Landmark& l = it->second;
+      const auto pos = std::find_if(l.obs.begin(), l.obs.end(),
+                                    [&](const Observation& o) { return o.frame_id == frame_id; });
+      if (pos == l.obs.end()) {
+        ++it;
+        continue;
+      }
+      if (pos == l.obs.begin() && l.obs.size() >= 2 && l.has_depth) {
+        const Vector3d pw = worldPoint(l);
+        const Frame& next = *window[static_cast<std::size_t>(indexOf(l.obs[1].frame_id))];
+        const double z = (worldTCam(next).inverse() * pw).z();
+        if (z >= opt.min_depth_m && z <= opt.max_depth_m) {
+          l.inv_depth = 1.0 / z;
+        } else {
+          l.has_depth = false;
+        }
+      } else if (pos == l.obs.begin()) {
+        l.has_depth = false;
+      }
+      l.obs.erase(pos);
+      if (l.obs.empty()) {
+        it = landmarks.erase(it);
+      } else {
+        ++it;
+      }
+    }
+  }
+
+  // -------------------------------------------------------------- solve --
+  std::unique_ptr<ReprojectionFactor> visualFactor(const Landmark& l, const Observation& o) const {
+    return std::make_unique<ReprojectionFactor>(l.obs[0].m, o.m, opt.residual, sqrtInfo());
+  }
+
+  void solve() {
+    ceres::Problem::Options po;
+    po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+    po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    ceres::Problem problem(po);
+    std::unique_ptr<ceres::LossFunction> loss(backend::makeCeresLoss(robustLoss()));
+
+    for (auto& f : window) {
+      problem.AddParameterBlock(f->pose, 7, &pose_manifold);
+      problem.AddParameterBlock(f->speed_bias, 9);
+    }
+    problem.AddParameterBlock(extrinsic, 7, &pose_manifold);
+    if (!opt.estimate_extrinsic) problem.SetParameterBlockConstant(extrinsic);
+    if (prior) {
+      problem.AddResidualBlock(new backend::CeresFactor(prior.get()), nullptr, prior->blockPointers());
+    } else {
+      problem.SetParameterBlockConstant(window.front()->pose);  // gauge
+    }
+    for (std::size_t k = 1; k < window.size(); ++k) {
+      Frame& a = *window[k - 1];
+      Frame& b = *window[k];
+      problem.AddResidualBlock(new backend::CeresFactor(b.imu_factor.get()), nullptr, a.pose, a.speed_bias, b.pose,
+                               b.speed_bias);
+    }
+    std::vector<std::unique_ptr<ReprojectionFactor>> factors;
+    int n_landmarks = 0;
+    for (auto& [id, l] : landmarks) {
+      if (!usable(l)) continue;
+      Frame& a = *window[static_cast<std::size_t>(indexOf(l.obs[0].frame_id))];
+      ++n_landmarks;
+      for (std::size_t k = 1; k < l.obs.size(); ++k) {
+        Frame& b = *window[static_cast<std::size_t>(indexOf(l.obs[k].frame_id))];
+        factors.push_back(visualFactor(l, l.obs[k]));
+        problem.AddResidualBlock(new backend::CeresFactor(factors.back().get()), loss.get(), a.pose, b.pose,
+                                 extrinsic, &l.inv_depth);
+      }
+    }
+
+    ceres::Solver::Options so;
+    so.linear_solver_type = opt.solver.linear_solver == BackendSolverOptions::LinearSolver::kDenseSchur
+                                ? ceres::DENSE_SCHUR
+                                : ceres::SPARSE_NORMAL_CHOLESKY;
+    so.trust_region_strategy_type = opt.solver.trust_region == BackendSolverOptions::TrustRegion::kDogleg
+                                        ? ceres::DOGLEG
+                                        : ceres::LEVENBERG_MARQUARDT;
+    so.max_num_iterations = opt.solver.max_iterations;
+    so.max_solver_time_in_seconds = opt.solver.max_solver_time_s;
+    so.num_threads = opt.solver.num_threads;
+    so.logging_type = ceres::SILENT;
+    so.minimizer_progress_to_stdout = false;
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, &problem, &summary);
+
+    report.solved = true;
+    report.iterations = static_cast<int>(summary.iterations.size()) - 1;
+    report.solve_time_s = summary.total_time_in_seconds;
+    report.initial_cost = summary.initial_cost;
+    report.final_cost = summary.final_cost;
+    report.usable = summary.IsSolutionUsable();
+    report.termination = ceres::TerminationTypeToString(summary.termination_type);
+    report.frames = static_cast<int>(window.size());
+    report.landmarks = n_landmarks;
+    report.visual_residuals = static_cast<int>(factors.size());
+  }
+
+  /// Mean reprojection error (px at focal_length_px) of a usable landmark.
+  double meanReprojectionPx(const Landmark& l) const {
+    const Pose3 T_w_ca = worldTCam(*window[static_cast<std::size_t>(indexOf(l.obs[0].frame_id))]);
+    const Vector3d pw = T_w_ca * (Vector3d(l.obs[0].m.x(), l.obs[0].m.y(), 1.0) / l.inv_depth);
+    double sum = 0.0;
+    for (std::size_t k = 1; k < l.obs.size(); ++k) {
+      const Vector3d pc =
+          worldTCam(*window[static_cast<std::size_t>(indexOf(l.obs[k].frame_id))]).inverse() * pw;
+      if (pc.z() <= 0.0) return std::numeric_limits<double>::infinity();
+      sum += (pc.head<2>() / pc.z() - l.obs[k].m).norm();
+    }
+    return sum / static_cast<double>(l.obs.size() - 1) * opt.focal_length_px;
+  }
+
+  void removeOutliers() {
+    int removed = 0;
+    for (auto it = landmarks.begin(); it != landmarks.end();) {
+      Landmark& l = it->second;
+      if (!usable(l)) {
+        ++it;
+        continue;
+      }
+      const bool bad_depth = !(l.inv_depth > 0.0) || !std::isfinite(l.inv_depth) ||
+                             !depthValid(l, Vector3d(l.obs[0].m.x(), l.obs[0].m.y(), 1.0) / l.inv_depth);
+      if (bad_depth || meanReprojectionPx(l) > opt.outlier_reprojection_px) {
+        it = landmarks.erase(it);
+        ++removed;
+      } else {
+        ++it;
+      }
+    }
+    report.outliers_removed = removed;
+  }
+
+  void repropagateIfNeeded() {
+    int n = 0;
+    for (std::size_t k = 1; k < window.size(); ++k) {
+      Frame& a = *window[k - 1];
+      Frame& b = *window[k];
+      ImuPreintegration& pre = *b.preintegration;
+      if ((a.ba() - pre.linearizedBiasAccel()).norm() > opt.repropagate_accel_bias ||
+          (a.bg() - pre.linearizedBiasGyro()).norm() > opt.repropagate_gyro_bias) {
+        pre.repropagate(a.ba(), a.bg());
+        b.imu_factor->refreshInformation();
+        ++n;
+      }
+    }
+    report.repropagated = n;
+  }
+
+  /// Non-empty reason when the newest state has diverged.
+  std::string divergence(const Vector3d& previous_position) const {
+    const Frame& f = *window.back();
+    std::ostringstream os;
+    const NavState s = f.state();
+    if (!s.T_world_body.allFinite() || !s.v_world.allFinite() || !s.bias_accel.allFinite() ||
+        !s.bias_gyro.allFinite()) {
+      return "estimate is not finite";
+    }
+    if (s.v_world.norm() > opt.max_speed_mps) os << "speed " << s.v_world.norm() << " m/s > max_speed_mps";
+    else if (s.bias_accel.norm() > opt.max_accel_bias) os << "accel bias " << s.bias_accel.norm() << " > max_accel_bias";
+    else if (s.bias_gyro.norm() > opt.max_gyro_bias) os << "gyro bias " << s.bias_gyro.norm() << " > max_gyro_bias";
+    else if ((s.T_world_body.translation() - previous_position).norm() > opt.max_frame_jump_m)
+      os << "position jumped " << (s.T_world_body.translation() - previous_position).norm()
+         << " m > max_frame_jump_m";
+    return os.str();
+  }
+
+  // ------------------------------------------------------ marginalization --
+  void declareAll(Marginalizer& m) {
+    for (auto& f : window) {
+      m.declareBlock({f->pose, 7, true});
+      m.declareBlock({f->speed_bias, 9, false});
+    }
+    m.declareBlock({extrinsic, 7, true});
+    if (!opt.estimate_extrinsic) m.setConstant(extrinsic);
+    for (auto& [id, l] : landmarks) m.declareBlock({&l.inv_depth, 1, false});
+  }
+
+  void marginalizeOldest() {
+    Frame& f0 = *window[0];
+    Frame& f1 = *window[1];
+    Marginalizer m(opt.marginalization_eigen_threshold);
+    declareAll(m);
+    if (prior && (prior->involves(f0.pose) || prior->involves(f0.speed_bias))) {
+      m.addTerm(prior.get(), prior->blockPointers());
+    }
+    m.addTerm(f1.imu_factor.get(), {f0.pose, f0.speed_bias, f1.pose, f1.speed_bias});
+    std::vector<std::unique_ptr<ReprojectionFactor>> factors;
+    for (auto& [id, l] : landmarks) {
+      if (!usable(l) || l.obs[0].frame_id != f0.id) continue;
+      for (std::size_t k = 1; k < l.obs.size(); ++k) {
+        Frame& b = *window[static_cast<std::size_t>(indexOf(l.obs[k].frame_id))];
+        factors.push_back(visualFactor(l, l.obs[k]));
+        m.addTerm(factors.back().get(), {f0.pose, b.pose, extrinsic, &l.inv_depth}, robustLoss());
+      }
+      m.marginalize(&l.inv_depth);
+    }
+    m.marginalize(f0.pose);
+    m.marginalize(f0.speed_bias);
+    Status st;
+    std::unique_ptr<PriorFactor> next = m.build(&st);
+    if (!next) message = "marginalization failed (" + st.message() + "); prior dropped";
+    removeObservationsOf(f0.id);
+    prior = std::move(next);
+    window.pop_front();
+    window.front()->preintegration.reset();
+    window.front()->imu_factor.reset();
+    report.marginalized = "oldest";
+  }
+
+  void dropSecondNewest() {
+    const std::size_t n = window.size();
+    Frame& drop = *window[n - 2];
+    Frame& newest = *window[n - 1];
+    if (prior && (prior->involves(drop.pose) || prior->involves(drop.speed_bias))) {
+      Marginalizer m(opt.marginalization_eigen_threshold);
+      declareAll(m);
+      m.addTerm(prior.get(), prior->blockPointers());
+      m.marginalize(drop.pose);
+      m.marginalize(drop.speed_bias);
+      Status st;
+      prior = m.build(&st);
+    }
+    // Keep the IMU information: newest's pre-integration now starts at the
+    // frame before the dropped one.
+    (void)drop.preintegration->append(*newest.preintegration);
+    newest.preintegration = std::move(drop.preintegration);
+    newest.imu_factor = std::make_unique<ImuFactor>(newest.preintegration.get());
+    removeObservationsOf(drop.id);
+    window.erase(window.end() - 2);
+    report.marginalized = "second_newest";
+  }
+
+  // --------------------------------------------------------------- frame --
+  EstimatorOutput addFrame(Timestamp stamp, const Features& features) {
+    EstimatorOutput out;
+    out.state.stamp = stamp;
+    report = BackendSolverReport();
+    if (initialized && stamp <= window.back()->stamp) {
+      out.status = EstimatorStatus::kTracking;
+      out.state = window.back()->state();
+      out.message = "frame stamp is not after the previous frame's; ignored";
+      return out;
+    }
+    if (!initialized) {
+      NavState s;
+      if (!initialStateAt(stamp, &s)) {
+        out.status = EstimatorStatus::kInitializing;
+        out.message = message;
+        return out;
+      }
+      clearWindow();
+      auto f = std::make_unique<Frame>();
+      f->id = next_frame_id++;
+      f->stamp = stamp;
+      f->setState(s);
+      addInitialPrior(*f);
+      window.push_back(std::move(f));
+      addObservations(*window.back(), features);
+      pending_initial.reset();
+      initialized = true;
+      message.clear();
+      trimImu(stamp);
+      out.status = EstimatorStatus::kTracking;
+      out.state = window.back()->state();
+      return out;
+    }
+
+    Frame& prev = *window.back();
+    auto pre = preintegrate(prev.stamp, stamp, prev.ba(), prev.bg());
+    if (!pre) {
+      out.status = EstimatorStatus::kTracking;
+      out.state = prev.state();
+      out.message = "no IMU samples to propagate to this frame; ignored";
+      return out;
+    }
+    auto f = std::make_unique<Frame>();
+    f->id = next_frame_id++;
+    f->stamp = stamp;
+    {
+      NavState p = prev.state();
+      Vector3d pos, vel;
+      Quaterniond q;
+      pre->predict(p.T_world_body.translation(), p.T_world_body.rotation(), p.v_world, p.bias_accel, p.bias_gyro,
+                   &pos, &q, &vel);
+      p.T_world_body = Pose3(q, pos);
+      p.v_world = vel;
+      p.stamp = stamp;
+      f->setState(p);
+    }
+    const Vector3d previous_position = prev.state().T_world_body.translation();
+    f->preintegration = std::move(pre);
+    f->imu_factor = std::make_unique<ImuFactor>(f->preintegration.get());
+    window.push_back(std::move(f));
+    const int tracked = addObservations(*window.back(), features);
+    const bool keyframe = secondNewestIsKeyframe(tracked);
+    report.second_newest_keyframe = keyframe;
+
+    triangulate();
+    solve();
+    removeOutliers();
+    repropagateIfNeeded();
+
+    const std::string reason = divergence(previous_position);
+    if (!reason.empty()) {
+      out.status = EstimatorStatus::kLost;
+      out.state = window.back()->state();
+      out.message = "diverged: " + reason + "; waiting for a new initialization";
+      clearWindow();
+      message = out.message;
+      return out;
+    }
+    out.status = EstimatorStatus::kTracking;
+    out.state = window.back()->state();
+
+    if (static_cast<int>(window.size()) > opt.window_size) {
+      if (keyframe) {
+        marginalizeOldest();
+      } else {
+        dropSecondNewest();
+      }
+    }
+    trimImu(window.back()->stamp);
+    return out;
+  }
+};
+
+SlidingWindowEstimator::SlidingWindowEstimator(const SlidingWindowEstimatorOptions& options,
+                                               const ImuNoiseOptions& imu, const Pose3& T_body_cam)
+    : impl_(std::make_unique<Impl>(options, imu, T_body_cam)) {}
+
+SlidingWindowEstimator::~SlidingWindowEstimator() = default;
+
+Status SlidingWindowEstimator::addImu(const ImuSample& sample) {
+  Impl& d = *impl_;
+  Status s = checkImuSample(sample, d.has_last_imu, d.last_imu.stamp);
+  if (!s.ok()) return s;
+  d.imu_buffer.push_back(sample);
+  d.last_imu = sample;
+  d.has_last_imu = true;
+  if (!d.initialized) d.trimImu(sample.stamp);
+  return Status::Ok();
+}
+
+EstimatorOutput SlidingWindowEstimator::addFrame(Timestamp stamp, const Features& features) {
+  return impl_->addFrame(stamp, features);
+}
+
+void SlidingWindowEstimator::reset() {
+  Impl& d = *impl_;
+  d.clearWindow();
+  d.imu_buffer.clear();
+  d.has_last_imu = false;
+  d.pending_initial.reset();
+  d.report = BackendSolverReport();
+  backend::poseToArray(d.T_body_cam_configured, d.extrinsic);
+  d.message = "waiting for an initial state or a still start";
+}
+
+Status SlidingWindowEstimator::setInitialState(const NavState& state) {
+  if (!state.T_world_body.allFinite() || !state.v_world.allFinite() || !state.bias_accel.allFinite() ||
+      !state.bias_gyro.allFinite()) {
+    return Status::InvalidArgument("SlidingWindowEstimator::setInitialState: state has a non-finite value");
+  }
+  impl_->clearWindow();
+  impl_->pending_initial = state;
+  return Status::Ok();
+}
+
+std::vector<NavState> SlidingWindowEstimator::windowStates() const {
+  std::vector<NavState> out;
+  for (const auto& f : impl_->window) out.push_back(f->state());
+  return out;
+}
+
+std::vector<BackendLandmark> SlidingWindowEstimator::landmarks() const {
+  std::vector<BackendLandmark> out;
+  for (const auto& [id, l] : impl_->landmarks) {
+    if (!impl_->usable(l)) continue;
+    BackendLandmark b;
+    b.id = id;
+    b.p_world = impl_->worldPoint(l);
+    b.observations = static_cast<int>(l.obs.size());
+    b.anchor_stamp = impl_->window[static_cast<std::size_t>(impl_->indexOf(l.obs[0].frame_id))]->stamp;
+    out.push_back(b);
+  }
+  return out;
+}
+
+const BackendSolverReport& SlidingWindowEstimator::lastSolverReport() const { return impl_->report; }
+
+Pose3 SlidingWindowEstimator::bodyTCam() const { return backend::poseFromArray(impl_->extrinsic); }
+
+const SlidingWindowEstimatorOptions& SlidingWindowEstimator::options() const { return impl_->opt; }
+
+}  // namespace stagvio
