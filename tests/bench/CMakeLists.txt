@@ -2,6 +2,7 @@
 # BM_<Stage>_... benchmarks here. Built by default, never run by CI.
 add_executable(stagvio_bench
   bench_main.cpp
+  bench_backend.cpp
   bench_foundation.cpp
 )
 stagvio_target_defaults(stagvio_bench)
