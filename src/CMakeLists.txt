@@ -3,6 +3,12 @@
 add_library(stagvio
   adaptive_kalman_prompt_tracker.cpp
   anms_redistributor.cpp
+  backend/factor.cpp
+  backend/imu_factor.cpp
+  backend/imu_preintegration.cpp
+  backend/marginalization.cpp
+  backend/reprojection_factor.cpp
+  backend/sliding_window_estimator.cpp
   binary_morphology.cpp
   box.cpp
   box_kalman_filter.cpp

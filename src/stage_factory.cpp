@@ -4,6 +4,7 @@
 
 #include "stagvio/adaptive_kalman_prompt_tracker.hpp"
 #include "stagvio/anms_redistributor.hpp"
+#include "stagvio/backend/sliding_window_estimator.hpp"
 #include "stagvio/box_segmenter.hpp"
 #include "stagvio/darknet_yolo_detector.hpp"
 #include "stagvio/grabcut_segmenter.hpp"
@@ -32,7 +33,7 @@ const std::map<std::string, std::vector<std::string>>& typeTable() {
       {"mask_refiner", {"identity", "morphological"}},
       {"feature_tracker", {"klt"}},
       {"redistributor", {"vins", "anms"}},
-      {"estimator", {"strapdown"}},
+      {"estimator", {"strapdown", "sliding_window"}},
   };
   return table;
 }
@@ -145,6 +146,9 @@ std::unique_ptr<IFeatureRedistributor> makeRedistributor(const Config& c) {
 
 std::unique_ptr<IEstimator> makeEstimator(const Config& c) {
   if (c.estimator_type == "strapdown") return std::make_unique<StrapdownEstimator>(c.strapdown_estimator);
+  if (c.estimator_type == "sliding_window") {
+    return std::make_unique<SlidingWindowEstimator>(c.sliding_window_estimator, c.imu, c.T_body_cam);
+  }
   unknownType(c, "estimator", c.estimator_type);
 }
 

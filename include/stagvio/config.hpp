@@ -18,6 +18,7 @@
 
 #include "stagvio/adaptive_kalman_prompt_tracker.hpp"
 #include "stagvio/anms_redistributor.hpp"
+#include "stagvio/backend/sliding_window_estimator.hpp"
 #include "stagvio/box_segmenter.hpp"
 #include "stagvio/camera.hpp"
 #include "stagvio/darknet_yolo_detector.hpp"
@@ -72,6 +73,7 @@ struct STAGVIO_EXPORT Config {
   VinsRedistributorOptions vins_redistributor;  ///< max_cnt, min_dist at top level
   AnmsRedistributorOptions anms_redistributor;  ///< max_cnt at top level
   StrapdownEstimatorOptions strapdown_estimator;
+  SlidingWindowEstimatorOptions sliding_window_estimator;
   PipelineOptions pipeline;  ///< image size is taken from the camera
 
   /// Detection-replay file of the `replay` detector (relative paths in the

@@ -9,7 +9,7 @@
 ///  - mask_refiner:    identity, morphological
 ///  - feature_tracker: klt
 ///  - redistributor:   vins, anms
-///  - estimator:       strapdown
+///  - estimator:       strapdown, sliding_window
 /// Unknown names throw ConfigError listing the known ones.
 
 #include <memory>
