@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "commands.hpp"
+#include "stagvio/backend/sliding_window_estimator.hpp"
 #include "stagvio/config.hpp"
 #include "stagvio/dataset/euroc_dataset.hpp"
 #include "stagvio/eval/evaluation.hpp"
@@ -29,6 +30,7 @@ struct RunArgs {
   std::string dataset, config, out, mode = "stag", visualize, detections;
   long max_frames = -1;
   bool quiet = false;
+  bool init_from_gt = false;
 };
 
 std::string tumStamp(Timestamp t) {
@@ -36,6 +38,42 @@ std::string tumStamp(Timestamp t) {
   std::snprintf(buf, sizeof(buf), "%lld.%09lld", static_cast<long long>(t / kNanosPerSecond),
                 static_cast<long long>(t % kNanosPerSecond));
   return buf;
+}
+
+// The ground-truth state (EuRoC columns: p, q wxyz, v, b_w, b_a) of the first
+// row at or after `stamp`.
+NavState groundTruthStateAt(const std::string& path, Timestamp stamp) {
+  std::ifstream f(path);
+  if (!f) throw IoError("cannot read " + path);
+  std::string line;
+  std::size_t n = 0;
+  while (std::getline(f, line)) {
+    ++n;
+    if (line.empty() || line[0] == '#') continue;
+    std::vector<double> v;
+    std::istringstream is(line);
+    std::string field;
+    Timestamp t = 0;
+    bool first = true;
+    while (std::getline(is, field, ',')) {
+      if (first) {
+        t = static_cast<Timestamp>(std::stoll(field));
+        first = false;
+      } else {
+        v.push_back(std::stod(field));
+      }
+    }
+    if (v.size() < 16) throw IoError(path + ":" + std::to_string(n) + ": expected 17 EuRoC ground-truth columns");
+    if (t < stamp) continue;
+    NavState s;
+    s.stamp = t;
+    s.T_world_body = Pose3(Eigen::Quaterniond(v[3], v[4], v[5], v[6]), Eigen::Vector3d(v[0], v[1], v[2]));
+    s.v_world = Eigen::Vector3d(v[7], v[8], v[9]);
+    s.bias_gyro = Eigen::Vector3d(v[10], v[11], v[12]);
+    s.bias_accel = Eigen::Vector3d(v[13], v[14], v[15]);
+    return s;
+  }
+  throw IoError(path + ": no ground truth at or after t=" + std::to_string(stamp) + " ns");
 }
 
 // The paper's comparisons as one switch (see `stagvio run --help`).
@@ -105,6 +143,12 @@ int runDataset(const RunArgs& a) {
   }
   applyMode(a.mode, &config);
   Pipeline pipeline = Pipeline::fromConfig(config);
+  if (a.init_from_gt) {
+    auto* swe = dynamic_cast<SlidingWindowEstimator*>(pipeline.stages().estimator.get());
+    if (swe == nullptr) throw InvalidArgumentError("--init-from-gt needs estimator type sliding_window");
+    if (ds.groundTruthPath().empty()) throw IoError(a.dataset + ": --init-from-gt but the dataset has no ground truth");
+    throwIfError(swe->setInitialState(groundTruthStateAt(ds.groundTruthPath(), ds.imageEntry(0).stamp + config.td)));
+  }
 
   std::error_code ec;
   fs::create_directories(a.out, ec);
@@ -256,6 +300,9 @@ void registerRunCommand(CLI::App& app, int* exit_code) {
       ->check(CLI::ExistingFile);
   cmd->add_option("--visualize", a->visualize, "Write overlays: a folder of PNGs, or FILE.avi / FILE.mp4");
   cmd->add_option("--max-frames", a->max_frames, "Process at most this many frames")->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--init-from-gt", a->init_from_gt,
+                "Start the sliding-window estimator from the dataset's ground-truth state at the first frame "
+                "(for benchmarking, until visual-inertial initialization lands)");
   cmd->add_flag("--quiet", a->quiet, "No progress bar");
   cmd->callback([a, exit_code] { *exit_code = runDataset(*a); });
 }

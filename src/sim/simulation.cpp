@@ -131,7 +131,8 @@ void writeConfig(const SimulationOptions& o, const fs::path& path) {
     << "\nmax_cnt: 150\nmin_dist: 30\n\n"
     << "# The simulated detector's output is replayed; switch segmenter to oracle for ideal masks.\n"
     << "stagvio:\n  detector:\n    type: replay\n    replay: { file: mav0/stagvio/detections.csv }\n"
-    << "  segmenter:\n    type: box\n    oracle: { instances_dir: mav0/cam0/instances }\n";
+    << "  segmenter:\n    type: box\n    oracle: { instances_dir: mav0/cam0/instances }\n"
+    << "  estimator: { type: sliding_window }\n";
 }
 
 }  // namespace

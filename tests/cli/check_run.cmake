@@ -1,9 +1,11 @@
 # Runs `stagvio run` in each mode on the fixture sequence and checks that it
-# exits 0, writes every output and one TUM pose per tracked frame.
+# exits 0, writes every output and one TUM pose per tracked frame, and
+# reports the ATE against the sequence's ground truth.
 foreach(mode stag no-stabilization baseline)
   set(out "${OUT}/${mode}")
   file(REMOVE_RECURSE "${out}")
   execute_process(COMMAND "${STAGVIO}" run "${SEQ}" --out "${out}" --mode ${mode} --quiet --visualize "${out}/vis"
+                          --init-from-gt
                   RESULT_VARIABLE rc OUTPUT_VARIABLE stdout ERROR_VARIABLE stderr)
   if(NOT rc EQUAL 0)
     message(FATAL_ERROR "stagvio run --mode ${mode} failed (${rc}):\n${stdout}\n${stderr}")
@@ -17,6 +19,12 @@ foreach(mode stag no-stabilization baseline)
   list(LENGTH poses n_poses)
   file(READ "${out}/summary.json" summary)
   string(REGEX MATCH "\"frames_tracked\": ([0-9]+)" _ "${summary}")
+  if(n_poses LESS 25)  # 31 frames; the estimator starts from the ground truth
+    message(FATAL_ERROR "--mode ${mode}: only ${n_poses} poses tracked")
+  endif()
+  if(NOT stdout MATCHES "ATE \\(posyaw-aligned\\) RMSE")
+    message(FATAL_ERROR "--mode ${mode}: no ATE line in the output:\n${stdout}")
+  endif()
   if(NOT CMAKE_MATCH_1 EQUAL n_poses)
     message(FATAL_ERROR "--mode ${mode}: ${n_poses} poses in trajectory.tum but frames_tracked ${CMAKE_MATCH_1}")
   endif()
