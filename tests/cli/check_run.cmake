@@ -25,6 +25,12 @@ foreach(mode stag no-stabilization baseline)
   if(NOT stdout MATCHES "ATE \\(posyaw-aligned\\) RMSE")
     message(FATAL_ERROR "--mode ${mode}: no ATE line in the output:\n${stdout}")
   endif()
+  # 1.5 s of a highly dynamic drive started from the ground truth: the ATE
+  # stays at centimetres (measured 0.04 m); 0.3 m means the chain is broken.
+  string(REGEX MATCH "\"ate_rmse_m\": ([0-9.]+)" _ "${summary}")
+  if(NOT CMAKE_MATCH_1 OR CMAKE_MATCH_1 GREATER 0.3)
+    message(FATAL_ERROR "--mode ${mode}: ATE RMSE ${CMAKE_MATCH_1} m (expected < 0.3 m)")
+  endif()
   string(REGEX MATCH "\"frames_tracked\": ([0-9]+)" _ "${summary}")  # (the MATCHES above reset CMAKE_MATCH_1)
   if(NOT CMAKE_MATCH_1 EQUAL n_poses)
     message(FATAL_ERROR "--mode ${mode}: ${n_poses} poses in trajectory.tum but frames_tracked ${CMAKE_MATCH_1}")

@@ -13,6 +13,7 @@
 #include "stagvio/sim/imu_simulator.hpp"
 #include "stagvio/sim/trajectory.hpp"
 #include "stagvio/so3.hpp"
+#include "test_util.hpp"
 
 namespace stagvio::backend {
 namespace {
@@ -237,18 +238,7 @@ TEST(ImuPreintegration, PropagatedCovarianceMatchesMonteCarlo) {
 
 // ----------------------------------------------------------- real data --
 
-std::string sharedData(const std::string& sub) {
-  std::filesystem::path root;
-  if (const char* d = std::getenv("STAGVIO_SHARED_DIR")) {
-    root = d;
-  } else if (const char* s = std::getenv("STAGVIO_SOURCE_DIR")) {
-    root = std::filesystem::path(s) / ".." / "shared";
-  } else {
-    return "";
-  }
-  const std::filesystem::path p = root / "data" / sub;
-  return std::filesystem::is_directory(p) ? p.string() : "";
-}
+std::string sharedData(const std::string& sub) { return test::sharedDataDir(sub); }
 
 std::vector<std::vector<double>> readCsv(const std::string& path, std::vector<Timestamp>* stamps) {
   std::ifstream in(path);

@@ -7,6 +7,7 @@
 #include "stagvio/dataset/euroc_dataset.hpp"
 #include "stagvio/replay_detector.hpp"
 #include "stagvio/sim/simulation.hpp"
+#include "test_util.hpp"
 
 namespace stagvio {
 namespace {
@@ -142,11 +143,8 @@ TEST(ReplayDetector, MalformedLinesNameTheLine) {
 }
 
 TEST(EurocDataset, ReadsTheRealEurocSliceWhenPresent) {
-  const char* env = std::getenv("STAGVIO_SHARED_DIR");
-  const char* src = std::getenv("STAGVIO_SOURCE_DIR");
-  const fs::path shared = env ? fs::path(env) : (src ? fs::path(src) / ".." / "shared" : fs::path());
-  const fs::path root = shared / "data" / "euroc-v1_01-micro";
-  if (shared.empty() || !fs::exists(root / "mav0")) {
+  const fs::path root = test::sharedDataDir("euroc-v1_01-micro");
+  if (root.empty() || !fs::exists(root / "mav0")) {
     GTEST_SKIP() << "shared EuRoC slice not found (set STAGVIO_SHARED_DIR); a user's clone does not have it";
   }
   EurocDataset ds(root.string());

@@ -9,22 +9,12 @@
 
 #include "stagvio/eval/evaluation.hpp"
 #include "stagvio/eval/trajectory_io.hpp"
+#include "test_util.hpp"
 
 namespace stagvio::eval {
 namespace {
 
-std::string sharedData(const std::string& sub) {
-  std::filesystem::path root;
-  if (const char* d = std::getenv("STAGVIO_SHARED_DIR")) {
-    root = d;
-  } else if (const char* s = std::getenv("STAGVIO_SOURCE_DIR")) {
-    root = std::filesystem::path(s) / ".." / "shared";
-  } else {
-    return "";
-  }
-  const std::filesystem::path p = root / "data" / sub;
-  return std::filesystem::is_directory(p) ? p.string() : "";
-}
+std::string sharedData(const std::string& sub) { return test::sharedDataDir(sub); }
 
 #define REQUIRE_SHARED(var, sub)                                                                  \
   const std::string var = sharedData(sub);                                                        \

@@ -58,4 +58,12 @@ inline std::string sharedDir() {
   return std::filesystem::is_directory(d) ? d : std::string();
 }
 
+/// ../shared/data/<sub>, or "" when absent.
+inline std::string sharedDataDir(const std::string& sub) {
+  const std::string root = sharedDir();
+  if (root.empty()) return {};
+  const std::string d = root + "/data/" + sub;
+  return std::filesystem::is_directory(d) ? d : std::string();
+}
+
 }  // namespace stagvio::test
