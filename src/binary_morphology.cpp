@@ -230,15 +230,20 @@ cv::Mat binarised(const cv::Mat& m) {
 
 }  // namespace
 
+// The packed path handles masks up to 4096 px wide and runs up to 255 px.
+bool packable(const cv::Mat& mask, const std::vector<int>& hw) {
+  return mask.cols <= 64 * 64 && *std::max_element(hw.begin(), hw.end()) <= 127;
+}
+
 bool isCentredRunElement(const cv::Mat& element) {
   std::vector<int> hw;
-  return rowHalfWidths(element, &hw);
+  return rowHalfWidths(element, &hw) && *std::max_element(hw.begin(), hw.end()) <= 127;
 }
 
 cv::Mat dilateBinary(const cv::Mat& mask, const cv::Mat& element) {
   checkMask(mask, element, "dilateBinary");
   std::vector<int> hw;
-  if (!rowHalfWidths(element, &hw)) {
+  if (!rowHalfWidths(element, &hw) || !packable(mask, hw)) {
     cv::Mat out;
     cv::dilate(binarised(mask), out, element);
     return out;
@@ -249,7 +254,7 @@ cv::Mat dilateBinary(const cv::Mat& mask, const cv::Mat& element) {
 cv::Mat erodeBinary(const cv::Mat& mask, const cv::Mat& element) {
   checkMask(mask, element, "erodeBinary");
   std::vector<int> hw;
-  if (!rowHalfWidths(element, &hw)) {
+  if (!rowHalfWidths(element, &hw) || !packable(mask, hw)) {
     cv::Mat out;
     cv::erode(binarised(mask), out, element);
     return out;
@@ -261,7 +266,8 @@ cv::Mat dilateThenErodeBinary(const cv::Mat& mask, const cv::Mat& dilate_element
   checkMask(mask, dilate_element, "dilateThenErodeBinary");
   checkMask(mask, erode_element, "dilateThenErodeBinary");
   std::vector<int> hd, he;
-  if (!rowHalfWidths(dilate_element, &hd) || !rowHalfWidths(erode_element, &he)) {
+  if (!rowHalfWidths(dilate_element, &hd) || !rowHalfWidths(erode_element, &he) || !packable(mask, hd) ||
+      !packable(mask, he)) {
     return erodeBinary(dilateBinary(mask, dilate_element), erode_element);
   }
   const Packed d = dilateBits(pack(mask), mask.rows, mask.cols, hd);

@@ -1,5 +1,7 @@
 #include "stagvio/config.hpp"
 
+#include <cmath>
+#include <limits>
 #include <opencv2/core.hpp>
 #include <array>
 #include <set>
@@ -48,7 +50,9 @@ class MapReader {
     }
     if (n.isReal()) {
       const double v = static_cast<double>(n);
-      if (v == static_cast<double>(static_cast<int>(v))) {
+      // Range check first: casting a NaN or out-of-range double is UB.
+      if (std::isfinite(v) && v >= std::numeric_limits<int>::min() && v <= std::numeric_limits<int>::max() &&
+          v == std::trunc(v)) {
         *out = static_cast<int>(v);
         return;
       }
@@ -288,6 +292,11 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
     Eigen::Matrix4d T;
     for (int i = 0; i < 4; ++i)
       for (int j = 0; j < 4; ++j) T(i, j) = m.at<double>(i, j);
+    const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
+    if (!T.allFinite() || !T.row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1), 1e-9) ||
+        std::abs(R.determinant() - 1.0) > 1e-3 || !(R.transpose() * R).isApprox(Eigen::Matrix3d::Identity(), 1e-3)) {
+      top.fail("body_T_cam0", "is not a rigid transform (rotation block and bottom row 0 0 0 1)");
+    }
     c.T_body_cam = Pose3::fromMatrix(T);
   } else {
     Eigen::Matrix3d R = Eigen::Matrix3d::Identity();

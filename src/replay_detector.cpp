@@ -46,6 +46,7 @@ ReplayDetector::ReplayDetector(const std::string& path) {
       if (used != fields[0].size()) fail("bad timestamp");
       for (int k = 0; k < 5; ++k) {
         v[k] = std::stod(fields[1 + k], &used);
+        if (used != fields[1 + k].size()) fail("bad number '" + fields[1 + k] + "'");
         if (!std::isfinite(v[k])) fail("non-finite value");
       }
       cls = std::stoi(fields[6], &used);

@@ -12,7 +12,8 @@
 /// row by O(log w) shift-and-OR doubling steps, and an output row is the OR of
 /// the grown source rows the element's rows reach (erosion is the complement
 /// of the dilated complement). Rows with nothing set are skipped.
-/// Even-sized elements or elements with off-centre runs go to OpenCV.
+/// Even-sized elements, elements with off-centre runs or runs wider than
+/// 255 px, and masks wider than 4096 px go to OpenCV.
 
 #include <opencv2/core.hpp>
 

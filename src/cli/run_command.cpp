@@ -55,13 +55,17 @@ NavState groundTruthStateAt(const std::string& path, Timestamp stamp) {
     std::string field;
     Timestamp t = 0;
     bool first = true;
-    while (std::getline(is, field, ',')) {
-      if (first) {
-        t = static_cast<Timestamp>(std::stoll(field));
-        first = false;
-      } else {
-        v.push_back(std::stod(field));
+    try {
+      while (std::getline(is, field, ',')) {
+        if (first) {
+          t = static_cast<Timestamp>(std::stoll(field));
+          first = false;
+        } else {
+          v.push_back(std::stod(field));
+        }
       }
+    } catch (const std::exception&) {
+      throw IoError(path + ":" + std::to_string(n) + ": bad number '" + field + "'");
     }
     if (v.size() < 16) throw IoError(path + ":" + std::to_string(n) + ": expected 17 EuRoC ground-truth columns");
     if (t < stamp) continue;
@@ -243,10 +247,11 @@ int runDataset(const RunArgs& a) {
   std::string ate_line;
   const std::string gt_path = ds.groundTruthPath();
   if (!gt_path.empty() && estimate.stamps.size() >= 3) {
-    const eval::Trajectory gt = eval::readTrajectory(gt_path);
     eval::EvalOptions eo;
     eo.alignment.method = eval::AlignmentMethod::kPosYaw;  // 4-DoF: what VIO can observe
     try {
+      // A bad ground-truth file must not lose the run's outputs.
+      const eval::Trajectory gt = eval::readTrajectory(gt_path);
       const eval::EvalResult r = eval::evaluate(gt, estimate, eo, a.mode);
       std::ostringstream os;
       os << std::fixed << std::setprecision(4) << "ATE (posyaw-aligned) RMSE " << r.ate.rmse << " m over "

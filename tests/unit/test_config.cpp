@@ -137,6 +137,17 @@ TEST(Config, ErrorsNameTheFileAndTheKey) {
   e = errorOf(yaml);
   EXPECT_NE(e.find("extrinsicRotation"), std::string::npos) << e;
 
+  yaml = kVinsMono;
+  yaml.replace(yaml.find("max_cnt: 150"), 12, "max_cnt: 3e9");
+  e = errorOf(yaml);
+  EXPECT_NE(e.find("max_cnt"), std::string::npos) << e;
+  EXPECT_NE(e.find("integer"), std::string::npos) << e;
+
+  e = errorOf("%YAML:1.0\nbody_T_cam0: !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n"
+              "   data: [0, 0, 0, 0,  0, 0, 0, 0,  0, 0, 0, 0,  0, 0, 0, 1]\n");
+  EXPECT_NE(e.find("body_T_cam0"), std::string::npos) << e;
+  EXPECT_NE(e.find("rigid"), std::string::npos) << e;
+
   e = errorOf("%YAML:1.0\nimage_width: [1, 2\n");
   EXPECT_NE(e.find("test.yaml"), std::string::npos) << e;
 }

@@ -132,6 +132,7 @@ TEST(ReplayDetector, MalformedLinesNameTheLine) {
       {"1,20,0,10,10,0.5,0\n", "x1 < x0"},                  // inverted box
       {"1,0,0,10,10,1.5,0\n", "score outside"},             // bad score
       {"1,0,0,10,10,0.5,2.5\n", "bad class id"},
+      {"1,10,20,30px,40,0.9,2\n", "bad number '30px'"},  // trailing junk is not silently dropped
   };
   for (const auto& [text, expected] : cases) {
     writeFile(d / "det.csv", text);

@@ -73,6 +73,23 @@ TEST(BinaryMorphology, EqualsOpenCvForRandomMasksAndElements) {
   cv::dilate(corner, rd, e4);
   EXPECT_EQ(cv::countNonZero(dilateBinary(corner, e4) != rd), 0);
   EXPECT_THROW(dilateBinary(cv::Mat::zeros(5, 5, CV_32F), e25), InvalidArgumentError);
+  // Beyond the packed path (runs > 255 px, masks > 4096 px wide): OpenCV, same result.
+  const cv::Mat wide_e = cv::getStructuringElement(cv::MORPH_RECT, {257, 1});
+  EXPECT_FALSE(isCentredRunElement(wide_e));
+  cv::Mat wide_ref;
+  cv::dilate(corner, wide_ref, wide_e);
+  EXPECT_EQ(cv::countNonZero(dilateBinary(corner, wide_e) != wide_ref), 0);
+  cv::Mat big = cv::Mat::zeros(20, 5000, CV_8UC1);
+  big.at<unsigned char>(10, 4900) = 255;
+  cv::Mat big_ref;
+  cv::dilate(big, big_ref, e25);
+  EXPECT_EQ(cv::countNonZero(dilateThenErodeBinary(big, e25, cv::getStructuringElement(cv::MORPH_ELLIPSE, {3, 3})) !=
+                             [&] {
+                               cv::Mat r;
+                               cv::erode(big_ref, r, cv::getStructuringElement(cv::MORPH_ELLIPSE, {3, 3}));
+                               return r;
+                             }()),
+            0);
 }
 
 TEST(MorphologicalMaskRefiner, IsDilateThenErodeExactly) {  // Eq. 5-6
