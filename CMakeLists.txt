@@ -15,6 +15,9 @@ option(STAGVIO_BUILD_EXAMPLES "Build the example host programs" ON)
 option(STAGVIO_BUILD_CLI "Build the stagvio command" ON)
 option(STAGVIO_SANITIZE "Instrument stagvio, its tests and tools with ASan+UBSan" OFF)
 option(STAGVIO_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
+set(STAGVIO_WITH_ROSBAG AUTO CACHE STRING
+  "ROS 1 bag reader (RosbagDataset): AUTO builds it when the ROS packages are found, ON requires them, OFF skips it")
+set_property(CACHE STAGVIO_WITH_ROSBAG PROPERTY STRINGS AUTO ON OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -34,6 +37,24 @@ find_package(OpenCV 4 REQUIRED
   COMPONENTS core imgproc features2d video calib3d dnn imgcodecs videoio)
 find_package(Ceres 2.0 REQUIRED)
 find_package(Threads REQUIRED)
+
+# Optional: ROS 1 bags (docs/datasets.md).
+set(STAGVIO_HAVE_ROSBAG OFF)
+if(NOT STAGVIO_WITH_ROSBAG MATCHES "^(AUTO|ON|OFF)$")
+  message(FATAL_ERROR "STAGVIO_WITH_ROSBAG must be AUTO, ON or OFF (got '${STAGVIO_WITH_ROSBAG}')")
+endif()
+if(NOT STAGVIO_WITH_ROSBAG STREQUAL "OFF")
+  include(StagvioRosbag)
+  if(STAGVIO_ROSBAG_FOUND)
+    set(STAGVIO_HAVE_ROSBAG ON)
+    message(STATUS "ROS 1 bag support: ON")
+  elseif(STAGVIO_WITH_ROSBAG STREQUAL "ON")
+    message(FATAL_ERROR "STAGVIO_WITH_ROSBAG=ON but not found: ${STAGVIO_ROSBAG_MISSING} "
+      "(Debian: librosbag-storage-dev libsensor-msgs-dev libgeometry-msgs-dev libnav-msgs-dev)")
+  else()
+    message(STATUS "ROS 1 bag support: OFF (not found: ${STAGVIO_ROSBAG_MISSING})")
+  endif()
+endif()
 
 # ---------------------------------------------------------------------------
 # The library

@@ -33,3 +33,12 @@ stagvio:
   segmenter: { type: box }
   mask_refiner: { type: morphological }
   redistributor: { type: anms }
+  # The bag's topics (docs/datasets.md). For the oracle segmenter
+  # (segmenter: { type: oracle }) list the colours of VIODE's dynamic objects
+  # in /cam0/segmentation as dynamic_colors: [[R, G, B], ...] from the
+  # dataset's own documentation; stagvio does not ship VIODE's palette.
+  rosbag:
+    image_topic: /cam0/image_raw
+    imu_topic: /imu0
+    ground_truth_topic: /odometry
+    segmentation_topic: /cam0/segmentation

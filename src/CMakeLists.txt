@@ -16,6 +16,7 @@ add_library(stagvio
   camera.cpp
   config.cpp
   darknet_yolo_detector.cpp
+  dataset/dataset.cpp
   dataset/euroc_dataset.cpp
   detector.cpp
   diagnostics.cpp
@@ -66,6 +67,16 @@ add_library(stagvio
   yolo_decoding.cpp
 )
 add_library(stagvio::stagvio ALIAS stagvio)
+
+# The ROS 1 bag reader, or a stub that says how to get it. ROS stays PRIVATE
+# (headers as SYSTEM: their warnings are not ours).
+if(STAGVIO_HAVE_ROSBAG)
+  target_sources(stagvio PRIVATE dataset/rosbag_dataset.cpp)
+  target_include_directories(stagvio SYSTEM PRIVATE ${STAGVIO_ROSBAG_INCLUDE_DIRS})
+  target_link_libraries(stagvio PRIVATE ${STAGVIO_ROSBAG_LIBRARIES})
+else()
+  target_sources(stagvio PRIVATE dataset/rosbag_dataset_stub.cpp)
+endif()
 
 stagvio_target_defaults(stagvio)
 set_target_properties(stagvio PROPERTIES

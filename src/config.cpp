@@ -113,6 +113,25 @@ class MapReader {
     }
     *out = std::move(v);
   }
+  /// A list of [R, G, B] triples, e.g. [[255, 0, 0], [0, 128, 255]].
+  void readColorList(const char* key, std::vector<std::array<int, 3>>* out) {
+    used_.insert(key);
+    if (!has(key)) return;
+    const cv::FileNode n = node_[key];
+    const char* what = "expected a list of [R, G, B] triples of integers in [0, 255], e.g. [[255, 0, 0]]";
+    if (!n.isSeq()) fail(key, what);
+    std::vector<std::array<int, 3>> v;
+    for (const cv::FileNode& e : n) {
+      if (!e.isSeq() || e.size() != 3) fail(key, what);
+      std::array<int, 3> c{};
+      for (int i = 0; i < 3; ++i) {
+        if (!e[i].isInt() || static_cast<int>(e[i]) < 0 || static_cast<int>(e[i]) > 255) fail(key, what);
+        c[i] = static_cast<int>(e[i]);
+      }
+      v.push_back(c);
+    }
+    *out = std::move(v);
+  }
   void readDouble3(const char* key, std::array<double, 3>* out) {
     used_.insert(key);
     if (!has(key)) return;
@@ -527,6 +546,26 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
     r.readDouble("reencode_threshold", &c.pipeline.encoder.change_threshold);
     r.finish();
   }
+  {
+    MapReader r = s.child("rosbag");
+    RosbagDatasetOptions& b = c.rosbag;
+    r.readString("image_topic", &b.image_topic);
+    r.readString("imu_topic", &b.imu_topic);
+    r.readString("accel_topic", &b.accel_topic);
+    r.readString("gyro_topic", &b.gyro_topic);
+    r.readString("ground_truth_topic", &b.ground_truth_topic);
+    r.readString("segmentation_topic", &b.segmentation_topic);
+    // Split accelerometer/gyro topics replace the default combined one.
+    if (!r.has("imu_topic") && (!b.accel_topic.empty() || !b.gyro_topic.empty())) b.imu_topic.clear();
+    r.readBool("use_header_stamps", &b.use_header_stamps);
+    r.readDouble("mono16_scale", &b.mono16_scale);
+    r.readColorList("dynamic_colors", &b.dynamic_colors);
+    double tol_s = toSeconds(b.segmentation_tolerance);
+    r.readDouble("segmentation_tolerance", &tol_s);
+    if (!std::isfinite(tol_s) || tol_s < 0.0 || tol_s > 1.0) r.fail("segmentation_tolerance", "expected seconds in [0, 1]");
+    b.segmentation_tolerance = fromSeconds(tol_s);
+    r.finish();
+  }
   s.finish();
 
   c.pipeline.image_width = c.camera.image_width;
@@ -545,7 +584,7 @@ Status Config::validate() const {
                           morphological_mask_refiner.validate(), klt_feature_tracker.validate(), vins_redistributor.validate(),
                           anms_redistributor.validate(),
                           strapdown_estimator.validate(), sliding_window_estimator.validate(),
-                          pipeline.validate()}) {
+                          pipeline.validate(), rosbag.validate()}) {
     if (!s.ok()) return s;
   }
   if (!T_body_cam.allFinite()) return Status::InvalidArgument("Config.T_body_cam: must be finite");

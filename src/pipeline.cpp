@@ -82,7 +82,9 @@ Pipeline::Pipeline(const PipelineOptions& options, PipelineStages stages) : impl
   impl_->schedule = EncoderSchedule(options.encoder);
 }
 
-Pipeline Pipeline::fromConfig(const Config& config) {
+Pipeline Pipeline::fromConfig(const Config& config) { return fromConfig(config, nullptr); }
+
+Pipeline Pipeline::fromConfig(const Config& config, std::shared_ptr<IInstanceImageSource> instances) {
   if (Status s = config.validate(); !s.ok()) {
     throw ConfigError((config.source_path.empty() ? std::string("config") : config.source_path) + ": " +
                       s.message());
@@ -90,7 +92,7 @@ Pipeline Pipeline::fromConfig(const Config& config) {
   PipelineOptions options = config.pipeline;
   options.image_width = config.camera.image_width;
   options.image_height = config.camera.image_height;
-  return Pipeline(options, makeStages(config));
+  return Pipeline(options, makeStages(config, std::move(instances)));
 }
 
 Pipeline::Pipeline(Pipeline&&) noexcept = default;

@@ -98,7 +98,12 @@ std::unique_ptr<IPromptTracker> makePromptTracker(const Config& c) {
   unknownType(c, "prompt_tracker", c.prompt_tracker_type);
 }
 
-std::unique_ptr<ISegmenter> makeSegmenter(const Config& c) {
+std::unique_ptr<ISegmenter> makeSegmenter(const Config& c) { return makeSegmenter(c, nullptr); }
+
+std::unique_ptr<ISegmenter> makeSegmenter(const Config& c, std::shared_ptr<IInstanceImageSource> instances) {
+  if (c.segmenter_type == "oracle" && instances) {
+    return std::make_unique<OracleSegmenter>(c.oracle_segmenter, std::move(instances));
+  }
   if (c.segmenter_type == "box") return std::make_unique<BoxSegmenter>(c.box_segmenter);
   if (c.segmenter_type == "grabcut") return std::make_unique<GrabCutSegmenter>(c.grabcut_segmenter);
   if (c.segmenter_type == "oracle") {
@@ -152,11 +157,13 @@ std::unique_ptr<IEstimator> makeEstimator(const Config& c) {
   unknownType(c, "estimator", c.estimator_type);
 }
 
-PipelineStages makeStages(const Config& c) {
+PipelineStages makeStages(const Config& c) { return makeStages(c, nullptr); }
+
+PipelineStages makeStages(const Config& c, std::shared_ptr<IInstanceImageSource> instances) {
   PipelineStages s;
   s.detector = makeDetector(c);
   s.prompt_tracker = makePromptTracker(c);
-  s.segmenter = makeSegmenter(c);
+  s.segmenter = makeSegmenter(c, std::move(instances));
   s.mask_refiner = makeMaskRefiner(c);
   s.feature_tracker = makeFeatureTracker(c);
   s.redistributor = makeRedistributor(c);

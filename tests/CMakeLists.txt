@@ -19,6 +19,7 @@ add_executable(stagvio_tests
   unit/test_pipeline.cpp
   unit/test_prompt_to_mask.cpp
   unit/test_prompt_tracker.cpp
+  unit/test_rosbag_dataset.cpp
   unit/test_sim.cpp
   unit/test_so3_pose.cpp
   unit/test_stage_contracts.cpp
@@ -30,6 +31,14 @@ target_link_libraries(stagvio_tests PRIVATE stagvio::stagvio GTest::gtest GTest:
 # The back-end tests use the private, header-only Ceres adapters (src/backend).
 target_include_directories(stagvio_tests PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(stagvio_tests PRIVATE Ceres::ceres)
+# The bag tests write bags with rosbag::Bag; without ROS they report a skip.
+if(STAGVIO_HAVE_ROSBAG)
+  target_compile_definitions(stagvio_tests PRIVATE STAGVIO_TEST_HAVE_ROSBAG=1)
+  target_include_directories(stagvio_tests SYSTEM PRIVATE ${STAGVIO_ROSBAG_INCLUDE_DIRS})
+  target_link_libraries(stagvio_tests PRIVATE ${STAGVIO_ROSBAG_LIBRARIES})
+else()
+  target_compile_definitions(stagvio_tests PRIVATE STAGVIO_TEST_HAVE_ROSBAG=0)
+endif()
 gtest_discover_tests(stagvio_tests
   PROPERTIES ENVIRONMENT "STAGVIO_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
   DISCOVERY_TIMEOUT 60)
@@ -93,6 +102,26 @@ if(STAGVIO_BUILD_CLI)
     -DSTAGVIO=$<TARGET_FILE:stagvio_cli> -DSEQ=${CMAKE_CURRENT_BINARY_DIR}/run_seq
     -DOUT=${CMAKE_CURRENT_BINARY_DIR}/run_out -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_run.cmake)
   set_tests_properties(cli.run_writes_every_output PROPERTIES FIXTURES_REQUIRED run_seq)
+  if(STAGVIO_HAVE_ROSBAG)
+    # The fixture sequence converted to a bag (tests/tools/euroc_to_bag.cpp):
+    # the bag run must reproduce the folder run, oracle masks included.
+    add_executable(stagvio_euroc_to_bag tools/euroc_to_bag.cpp)
+    stagvio_target_defaults(stagvio_euroc_to_bag)
+    target_include_directories(stagvio_euroc_to_bag SYSTEM PRIVATE ${STAGVIO_ROSBAG_INCLUDE_DIRS})
+    target_link_libraries(stagvio_euroc_to_bag PRIVATE stagvio::stagvio ${STAGVIO_ROSBAG_LIBRARIES})
+    add_test(NAME cli.run_bag_fixture COMMAND stagvio_euroc_to_bag ${CMAKE_CURRENT_BINARY_DIR}/run_seq
+      ${CMAKE_CURRENT_BINARY_DIR}/run_seq.bag)
+    set_tests_properties(cli.run_bag_fixture PROPERTIES FIXTURES_REQUIRED run_seq FIXTURES_SETUP run_bag)
+    add_test(NAME cli.run_bag_matches_folder_run COMMAND ${CMAKE_COMMAND}
+      -DSTAGVIO=$<TARGET_FILE:stagvio_cli> -DSEQ=${CMAKE_CURRENT_BINARY_DIR}/run_seq
+      -DBAG=${CMAKE_CURRENT_BINARY_DIR}/run_seq.bag -DOUT=${CMAKE_CURRENT_BINARY_DIR}/run_bag_out
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_run_bag.cmake)
+    set_tests_properties(cli.run_bag_matches_folder_run PROPERTIES FIXTURES_REQUIRED "run_seq;run_bag")
+  else()
+    add_test(NAME cli.run_bag_without_rosbag_support_is_a_clear_error COMMAND ${CMAKE_COMMAND}
+      -DSTAGVIO=$<TARGET_FILE:stagvio_cli> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/run_nobag
+      -DCONFIG=${PROJECT_SOURCE_DIR}/config/viode.yaml -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_run_nobag.cmake)
+  endif()
   add_test(NAME cli.run_missing_dataset COMMAND stagvio_cli run /nonexistent/seq --out ${CMAKE_CURRENT_BINARY_DIR}/x)
   set_tests_properties(cli.run_missing_dataset PROPERTIES PASS_REGULAR_EXPRESSION "/nonexistent/seq")
   add_test(NAME cli.run_wrong_image_size COMMAND stagvio_cli run ${CMAKE_CURRENT_BINARY_DIR}/run_seq

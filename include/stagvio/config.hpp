@@ -22,6 +22,7 @@
 #include "stagvio/box_segmenter.hpp"
 #include "stagvio/camera.hpp"
 #include "stagvio/darknet_yolo_detector.hpp"
+#include "stagvio/dataset/rosbag_dataset.hpp"
 #include "stagvio/export.hpp"
 #include "stagvio/grabcut_segmenter.hpp"
 #include "stagvio/imu.hpp"
@@ -79,6 +80,10 @@ struct STAGVIO_EXPORT Config {
   /// Detection-replay file of the `replay` detector (relative paths in the
   /// file are resolved against the config's folder).
   std::string replay_detections_file;
+
+  /// Topics and decoding of ROS 1 bags (`stagvio.rosbag`, docs/datasets.md);
+  /// used by `stagvio run` when the dataset is a .bag file.
+  RosbagDatasetOptions rosbag;
 
   std::string source_path;  ///< file it was loaded from, for messages
 

@@ -31,6 +31,7 @@
 namespace stagvio {
 
 struct Config;
+class IInstanceImageSource;
 
 struct STAGVIO_EXPORT PipelineOptions {
   int image_width = 752;   ///< every image must be this wide, px, >= 16
@@ -89,6 +90,9 @@ class STAGVIO_EXPORT Pipeline {
   /// Builds every stage from a loaded config (see config.hpp and
   /// stage_factory.hpp). Throws ConfigError / InvalidArgumentError.
   static Pipeline fromConfig(const Config& config);
+  /// As above; an oracle segmenter reads `instances` (a dataset's ground-truth
+  /// instance images) instead of the config's instances_dir when non-null.
+  static Pipeline fromConfig(const Config& config, std::shared_ptr<IInstanceImageSource> instances);
 
   Pipeline(Pipeline&&) noexcept;
   Pipeline& operator=(Pipeline&&) noexcept;

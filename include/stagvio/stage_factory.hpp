@@ -29,6 +29,12 @@ STAGVIO_EXPORT std::unique_ptr<IFeatureRedistributor> makeRedistributor(const Co
 STAGVIO_EXPORT std::unique_ptr<IEstimator> makeEstimator(const Config& config);
 /// All seven.
 STAGVIO_EXPORT PipelineStages makeStages(const Config& config);
+/// As above, but an oracle segmenter reads `instances` (e.g. a dataset's
+/// IDataset::instanceImages()) instead of segmenter.oracle.instances_dir.
+/// A null `instances` means the config's directory.
+STAGVIO_EXPORT std::unique_ptr<ISegmenter> makeSegmenter(const Config& config,
+                                                         std::shared_ptr<IInstanceImageSource> instances);
+STAGVIO_EXPORT PipelineStages makeStages(const Config& config, std::shared_ptr<IInstanceImageSource> instances);
 
 /// Type names accepted for a stage ("detector", "prompt_tracker", ...).
 STAGVIO_EXPORT std::vector<std::string> knownStageTypes(const std::string& stage);

@@ -1,4 +1,4 @@
-// `stagvio run`: the whole pipeline on a dataset folder.
+// `stagvio run`: the whole pipeline on a dataset (EuRoC/ASL folder or ROS 1 bag).
 
 #include <chrono>
 #include <cstdio>
@@ -9,12 +9,13 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 #include <sstream>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include "commands.hpp"
 #include "stagvio/backend/sliding_window_estimator.hpp"
 #include "stagvio/config.hpp"
-#include "stagvio/dataset/euroc_dataset.hpp"
+#include "stagvio/dataset/dataset.hpp"
 #include "stagvio/eval/evaluation.hpp"
 #include "stagvio/eval/trajectory_io.hpp"
 #include "stagvio/stage_factory.hpp"
@@ -40,44 +41,19 @@ std::string tumStamp(Timestamp t) {
   return buf;
 }
 
-// The ground-truth state (EuRoC columns: p, q wxyz, v, b_w, b_a) of the first
-// row at or after `stamp`.
-NavState groundTruthStateAt(const std::string& path, Timestamp stamp) {
-  std::ifstream f(path);
-  if (!f) throw IoError("cannot read " + path);
-  std::string line;
-  std::size_t n = 0;
-  while (std::getline(f, line)) {
-    ++n;
-    if (line.empty() || line[0] == '#') continue;
-    std::vector<double> v;
-    std::istringstream is(line);
-    std::string field;
-    Timestamp t = 0;
-    bool first = true;
-    try {
-      while (std::getline(is, field, ',')) {
-        if (first) {
-          t = static_cast<Timestamp>(std::stoll(field));
-          first = false;
-        } else {
-          v.push_back(std::stod(field));
-        }
-      }
-    } catch (const std::exception&) {
-      throw IoError(path + ":" + std::to_string(n) + ": bad number '" + field + "'");
-    }
-    if (v.size() < 16) throw IoError(path + ":" + std::to_string(n) + ": expected 17 EuRoC ground-truth columns");
-    if (t < stamp) continue;
-    NavState s;
-    s.stamp = t;
-    s.T_world_body = Pose3(Eigen::Quaterniond(v[3], v[4], v[5], v[6]), Eigen::Vector3d(v[0], v[1], v[2]));
-    s.v_world = Eigen::Vector3d(v[7], v[8], v[9]);
-    s.bias_gyro = Eigen::Vector3d(v[10], v[11], v[12]);
-    s.bias_accel = Eigen::Vector3d(v[13], v[14], v[15]);
-    return s;
-  }
-  throw IoError(path + ": no ground truth at or after t=" + std::to_string(stamp) + " ns");
+// Resident set size now, MiB (Linux /proc; -1 elsewhere).
+double rssMiB() {
+  std::ifstream f("/proc/self/statm");
+  long pages_total = 0, pages_resident = 0;
+  if (!(f >> pages_total >> pages_resident)) return -1.0;
+  return static_cast<double>(pages_resident) * static_cast<double>(sysconf(_SC_PAGESIZE)) / (1024.0 * 1024.0);
+}
+
+// Peak resident set size of the process so far, MiB (ru_maxrss is KiB on Linux).
+double peakRssMiB() {
+  rusage u{};
+  if (getrusage(RUSAGE_SELF, &u) != 0) return -1.0;
+  return static_cast<double>(u.ru_maxrss) / 1024.0;
 }
 
 // The paper's comparisons as one switch (see `stagvio run --help`).
@@ -128,30 +104,42 @@ class Visualizer {
 };
 
 int runDataset(const RunArgs& a) {
-  EurocDataset ds(a.dataset);
-  const std::string config_path = a.config.empty() ? ds.configPath() : a.config;
-  if (config_path.empty()) {
-    throw ConfigError(a.dataset + " has no config.yaml: pass --config FILE (e.g. config/euroc.yaml)");
+  const double rss_start = rssMiB();
+  // The reader by path: a folder is EuRoC/ASL, a .bag a ROS 1 bag (topics from the config).
+  std::unique_ptr<IDataset> ds;
+  Config config;
+  if (!a.config.empty()) {
+    config = loadConfig(a.config);
+    ds = openDataset(a.dataset, config.rosbag);
+  } else {
+    if (!fs::is_directory(a.dataset)) {
+      throw ConfigError(a.dataset + ": pass --config FILE with the bag's topics (e.g. config/viode.yaml)");
+    }
+    ds = openDataset(a.dataset, config.rosbag);
+    if (ds->configPath().empty()) {
+      throw ConfigError(a.dataset + " has no config.yaml: pass --config FILE (e.g. config/euroc.yaml)");
+    }
+    config = loadConfig(ds->configPath());
   }
-  Config config = loadConfig(config_path);
   if (!a.detections.empty()) {
     config.detector_type = "replay";
     config.replay_detections_file = a.detections;
   } else if (config.detector_type == "replay" && !fs::exists(config.replay_detections_file) &&
-             !ds.detectionsPath().empty()) {
-    config.replay_detections_file = ds.detectionsPath();  // the dataset's own simulated detections
+             !ds->detectionsPath().empty()) {
+    config.replay_detections_file = ds->detectionsPath();  // the dataset's own simulated detections
   }
-  if (config.segmenter_type == "oracle" && !fs::is_directory(config.oracle_instances_dir) &&
-      !ds.instancesDir().empty()) {
-    config.oracle_instances_dir = ds.instancesDir();
+  // The oracle reads the dataset's own instance images (sim folder, bag segmentation topic).
+  std::shared_ptr<IInstanceImageSource> instances;
+  if (config.segmenter_type == "oracle" && !fs::is_directory(config.oracle_instances_dir)) {
+    instances = ds->instanceImages();
   }
   applyMode(a.mode, &config);
-  Pipeline pipeline = Pipeline::fromConfig(config);
+  Pipeline pipeline = Pipeline::fromConfig(config, instances);
+  SlidingWindowEstimator* init_swe = nullptr;  // set from ground truth at the first frame
   if (a.init_from_gt) {
-    auto* swe = dynamic_cast<SlidingWindowEstimator*>(pipeline.stages().estimator.get());
-    if (swe == nullptr) throw InvalidArgumentError("--init-from-gt needs estimator type sliding_window");
-    if (ds.groundTruthPath().empty()) throw IoError(a.dataset + ": --init-from-gt but the dataset has no ground truth");
-    throwIfError(swe->setInitialState(groundTruthStateAt(ds.groundTruthPath(), ds.imageEntry(0).stamp + config.td)));
+    init_swe = dynamic_cast<SlidingWindowEstimator*>(pipeline.stages().estimator.get());
+    if (init_swe == nullptr) throw InvalidArgumentError("--init-from-gt needs estimator type sliding_window");
+    if (!ds->hasGroundTruth()) throw IoError(a.dataset + ": --init-from-gt but the dataset has no ground truth");
   }
 
   std::error_code ec;
@@ -199,38 +187,51 @@ int runDataset(const RunArgs& a) {
     if (vis) vis->write(drawPipelineOverlay(current_image, o, positions), o.stamp);
   });
 
-  const std::size_t n = a.max_frames >= 0 ? std::min<std::size_t>(ds.imageCount(), a.max_frames) : ds.imageCount();
+  const std::size_t n = a.max_frames >= 0 ? std::min<std::size_t>(ds->imageCount(), a.max_frames) : ds->imageCount();
   const bool tty = !a.quiet && isatty(STDERR_FILENO);
   const auto start = std::chrono::steady_clock::now();
   std::uint64_t imu_rejected = 0, images_missing = 0;
+  // Memory at 10 % / 50 % of the frames: the readers stream, so it must stay flat.
+  double rss_p10 = -1.0, rss_p50 = -1.0;
+  Timestamp first_stamp = 0, last_stamp = 0;
+  bool have_first = false;
   ImuSample pending;
-  bool has_pending = ds.nextImu(&pending);
+  bool has_pending = ds->nextImu(&pending);
   for (std::size_t i = 0; i < n; ++i) {
-    const EurocImageEntry& entry = ds.imageEntry(i);
+    ImageFrame frame;
+    try {
+      if (!ds->nextImage(&frame)) break;
+    } catch (const IoError& e) {
+      // Documented recovery: an unreadable frame is skipped (reported, and
+      // the pipeline sees the gap in seq).
+      if (++images_missing <= 5) std::cerr << "stagvio run: frame skipped: " << e.what() << '\n';
+      continue;
+    }
+    if (init_swe != nullptr) {
+      // Before any IMU sample reaches the estimator.
+      throwIfError(init_swe->setInitialState(ds->groundTruthStateAt(frame.stamp + config.td)));
+      init_swe = nullptr;
+    }
+    if (!have_first) first_stamp = frame.stamp;
+    have_first = true;
+    last_stamp = frame.stamp;
     // IMU up to the image's time in the IMU clock (t_imu = t_cam + td).
-    const Timestamp until = entry.stamp + config.td;
+    const Timestamp until = frame.stamp + config.td;
     while (has_pending && pending.stamp <= until) {
       if (Status s = pipeline.onImu(pending); !s.ok()) {
         if (++imu_rejected <= 5) std::cerr << "stagvio run: IMU sample skipped: " << s.message() << '\n';
       }
-      has_pending = ds.nextImu(&pending);
-    }
-    ImageFrame frame;
-    try {
-      frame = ds.loadImage(i);
-    } catch (const IoError& e) {
-      // Documented recovery: a missing frame is skipped (reported, and the
-      // pipeline sees the gap in seq).
-      if (++images_missing <= 5) std::cerr << "stagvio run: frame skipped: " << e.what() << '\n';
-      continue;
+      has_pending = ds->nextImu(&pending);
     }
     current_image = frame.image;
     if (Status s = pipeline.onImage(frame); !s.ok()) {
-      throw Error("frame " + entry.path + ": " + s.toString());
+      throw Error("frame " + ds->currentImageName() + ": " + s.toString());
     }
+    if (rss_p10 < 0 && (i + 1) * 10 >= n) rss_p10 = rssMiB();
+    if (rss_p50 < 0 && (i + 1) * 2 >= n) rss_p50 = rssMiB();
     if (tty && (i % 5 == 0 || i + 1 == n)) {
       const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      const double seq_s = toSeconds(entry.stamp - ds.imageEntry(0).stamp);
+      const double seq_s = toSeconds(frame.stamp - first_stamp);
       const int bar = static_cast<int>(30.0 * (i + 1) / n);
       std::cerr << "\r[" << std::string(bar, '#') << std::string(30 - bar, '.') << "] " << (i + 1) << '/' << n << "  "
                 << std::fixed << std::setprecision(1) << (i + 1) / std::max(el, 1e-9) << " fps  "
@@ -240,18 +241,18 @@ int runDataset(const RunArgs& a) {
   if (tty) std::cerr << '\n';
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (frames == 0) throw Error("no frame was processed");
-  const double seq_s = toSeconds(ds.imageEntry(n - 1).stamp - ds.imageEntry(0).stamp);
+  const double seq_s = toSeconds(last_stamp - first_stamp);
+  const double rss_end = rssMiB(), rss_peak = peakRssMiB();
 
   // Accuracy against the dataset's ground truth, when it has one.
   std::ostringstream ate_json;
   std::string ate_line;
-  const std::string gt_path = ds.groundTruthPath();
-  if (!gt_path.empty() && estimate.stamps.size() >= 3) {
+  if (ds->hasGroundTruth() && estimate.stamps.size() >= 3) {
     eval::EvalOptions eo;
     eo.alignment.method = eval::AlignmentMethod::kPosYaw;  // 4-DoF: what VIO can observe
     try {
       // A bad ground-truth file must not lose the run's outputs.
-      const eval::Trajectory gt = eval::readTrajectory(gt_path);
+      const eval::Trajectory gt = ds->groundTruth();
       const eval::EvalResult r = eval::evaluate(gt, estimate, eo, a.mode);
       std::ostringstream os;
       os << std::fixed << std::setprecision(4) << "ATE (posyaw-aligned) RMSE " << r.ate.rmse << " m over "
@@ -275,7 +276,9 @@ int runDataset(const RunArgs& a) {
           << ", \"redistribute\": " << sums.timings.redistribute_ms * inv
           << ", \"estimate\": " << sums.timings.estimate_ms * inv << ", \"total\": " << sums.timings.total_ms * inv
           << "}, \"mean_features\": " << sums.features_total * inv
-          << ", \"mean_mask_coverage\": " << sums.mask_coverage_refined * inv << ate_json.str() << "}\n";
+          << ", \"mean_mask_coverage\": " << sums.mask_coverage_refined * inv << ate_json.str()
+          << ", \"rss_mib\": {\"start\": " << rss_start << ", \"at_10pct\": " << rss_p10
+          << ", \"at_50pct\": " << rss_p50 << ", \"end\": " << rss_end << ", \"peak\": " << rss_peak << "}}\n";
   std::cout << std::fixed << std::setprecision(2) << "stagvio run: " << frames << " frames (" << tracked
             << " tracked) in " << wall << " s, " << frames / wall << " fps, " << seq_s / wall
             << "x real time; mean " << sums.timings.total_ms * inv << " ms/frame, " << sums.features_total * inv
@@ -285,6 +288,8 @@ int runDataset(const RunArgs& a) {
               << " rejected IMU samples\n";
   }
   if (!ate_line.empty()) std::cout << "stagvio run: " << ate_line << '\n';
+  std::cout << "stagvio run: memory (RSS) " << rss_start << " MiB at start, " << rss_p10 << " at 10 %, " << rss_p50
+            << " at 50 %, " << rss_end << " at the end; peak " << rss_peak << " MiB\n";
   std::cout << "stagvio run: wrote " << (out / "trajectory.tum").string() << ", diagnostics.csv, summary.json\n";
   return 0;
 }
@@ -293,9 +298,15 @@ int runDataset(const RunArgs& a) {
 
 void registerRunCommand(CLI::App& app, int* exit_code) {
   auto a = std::make_shared<RunArgs>();
-  CLI::App* cmd = app.add_subcommand("run", "Run the pipeline on a dataset (EuRoC/ASL folder, e.g. from stagvio sim)");
-  cmd->add_option("dataset", a->dataset, "Dataset folder (contains mav0/)")->required()->check(CLI::ExistingDirectory);
-  cmd->add_option("--config", a->config, "Config file (default: DATASET/config.yaml)")->check(CLI::ExistingFile);
+  CLI::App* cmd = app.add_subcommand(
+      "run", "Run the pipeline on a dataset: an EuRoC/ASL folder (e.g. from stagvio sim) or a ROS 1 .bag");
+  cmd->add_option("dataset", a->dataset,
+                  "Dataset: a folder containing mav0/ (EuRoC/ASL), or a ROS 1 .bag file (topics from the config's "
+                  "stagvio.rosbag section; needs stagvio built with ROS bag support)")
+      ->required()
+      ->check(CLI::ExistingPath);
+  cmd->add_option("--config", a->config, "Config file (default: DATASET/config.yaml; required for a bag)")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--out", a->out, "Output folder: trajectory.tum, diagnostics.csv, summary.json")->required();
   cmd->add_option("--mode", a->mode,
                   "stag: the configured chain; no-stabilization: raw detections as prompts (the paper's ablation); "

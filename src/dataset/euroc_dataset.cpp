@@ -5,6 +5,8 @@
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
+#include "stagvio/eval/trajectory_io.hpp"
+#include "stagvio/oracle_segmenter.hpp"
 #include "stagvio/status.hpp"
 
 namespace stagvio {
@@ -133,5 +135,54 @@ std::string EurocDataset::groundTruthPath() const {
 std::string EurocDataset::detectionsPath() const { return ifExists(fs::path(root_) / "mav0" / "stagvio" / "detections.csv"); }
 std::string EurocDataset::instancesDir() const { return ifExists(fs::path(root_) / "mav0" / camera_ / "instances"); }
 std::string EurocDataset::configPath() const { return ifExists(fs::path(root_) / "config.yaml"); }
+
+bool EurocDataset::nextImage(ImageFrame* frame) {
+  if (next_image_ >= images_.size()) return false;
+  const std::size_t i = next_image_++;  // advance first: a failed frame is passed over
+  *frame = loadImage(i);
+  return true;
+}
+
+std::string EurocDataset::currentImageName() const {
+  return next_image_ == 0 ? root_ : images_[next_image_ - 1].path;
+}
+
+eval::Trajectory EurocDataset::groundTruth() {
+  const std::string p = groundTruthPath();
+  if (p.empty()) throw IoError(root_ + ": no ground truth (mav0/state_groundtruth_estimate0/data.csv)");
+  return eval::readTrajectory(p);
+}
+
+NavState EurocDataset::groundTruthStateAt(Timestamp stamp) {
+  const std::string path = groundTruthPath();
+  if (path.empty()) throw IoError(root_ + ": no ground truth (mav0/state_groundtruth_estimate0/data.csv)");
+  std::ifstream f(path);
+  if (!f) throw IoError("cannot read " + path);
+  std::string line;
+  std::size_t n = 0;
+  while (std::getline(f, line)) {
+    ++n;
+    if (skippable(line)) continue;
+    const auto fields = splitCsv(line);
+    if (fields.size() < 17) lineError(path, n, "expected 17 EuRoC ground-truth columns");
+    const Timestamp t = parseStamp(fields[0], path, n);
+    if (t < stamp) continue;
+    double v[16];
+    for (int k = 0; k < 16; ++k) v[k] = parseNumber(fields[1 + k], path, n);
+    NavState s;
+    s.stamp = t;
+    s.T_world_body = Pose3(Eigen::Quaterniond(v[3], v[4], v[5], v[6]), Eigen::Vector3d(v[0], v[1], v[2]));
+    s.v_world = Eigen::Vector3d(v[7], v[8], v[9]);
+    s.bias_gyro = Eigen::Vector3d(v[10], v[11], v[12]);
+    s.bias_accel = Eigen::Vector3d(v[13], v[14], v[15]);
+    return s;
+  }
+  throw IoError(path + ": no ground truth at or after t=" + std::to_string(stamp) + " ns");
+}
+
+std::shared_ptr<IInstanceImageSource> EurocDataset::instanceImages() {
+  const std::string dir = instancesDir();
+  return dir.empty() ? nullptr : std::make_shared<InstanceImageDirectory>(dir);
+}
 
 }  // namespace stagvio

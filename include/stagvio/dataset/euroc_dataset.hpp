@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "stagvio/dataset/dataset.hpp"
 #include "stagvio/export.hpp"
 #include "stagvio/image_frame.hpp"
 #include "stagvio/imu.hpp"
@@ -28,17 +29,17 @@ struct EurocImageEntry {
   std::string path;  ///< absolute or relative to the working directory
 };
 
-class STAGVIO_EXPORT EurocDataset {
+class STAGVIO_EXPORT EurocDataset final : public IDataset {
  public:
   /// `root` is the folder that contains `mav0/`. Throws IoError when
   /// mav0/<camera>/data.csv or mav0/<imu>/data.csv is missing or malformed.
   explicit EurocDataset(const std::string& root, const std::string& camera = "cam0", const std::string& imu = "imu0");
-  ~EurocDataset();
+  ~EurocDataset() override;
   EurocDataset(EurocDataset&&) noexcept;
   EurocDataset& operator=(EurocDataset&&) noexcept;
 
   const std::string& root() const { return root_; }
-  std::size_t imageCount() const { return images_.size(); }
+  std::size_t imageCount() const override { return images_.size(); }
   const EurocImageEntry& imageEntry(std::size_t i) const { return images_.at(i); }
   /// Decodes image i as 8-bit grey (colour images are converted), seq = i.
   /// Throws IoError when the file is missing or cannot be decoded.
@@ -46,21 +47,36 @@ class STAGVIO_EXPORT EurocDataset {
 
   /// Next IMU sample in file order; false at the end. Throws IoError on a
   /// malformed line (with its number).
-  bool nextImu(ImuSample* sample);
+  bool nextImu(ImuSample* sample) override;
   /// Rewinds the IMU stream to the first sample.
   void rewindImu();
 
   /// Paths of optional files, empty when absent.
   std::string groundTruthPath() const;  ///< mav0/state_groundtruth_estimate0/data.csv
-  std::string detectionsPath() const;   ///< mav0/stagvio/detections.csv (stagvio sim)
+  std::string detectionsPath() const override;  ///< mav0/stagvio/detections.csv (stagvio sim)
   std::string instancesDir() const;     ///< mav0/cam0/instances (stagvio sim)
-  std::string configPath() const;       ///< config.yaml at the root (stagvio sim)
+  std::string configPath() const override;  ///< config.yaml at the root (stagvio sim)
+
+  // IDataset. nextImage() walks the image list with loadImage(); a frame
+  // that fails to load throws and is passed over on the next call.
+  std::string source() const override { return root_; }
+  bool nextImage(ImageFrame* frame) override;
+  std::string currentImageName() const override;
+  bool hasGroundTruth() const override { return !groundTruthPath().empty(); }
+  /// Reads the ground-truth CSV (eval::readTrajectory).
+  eval::Trajectory groundTruth() override;
+  /// The EuRoC state row (p, q, v, b_w, b_a) at or after `stamp`; IoError
+  /// naming the line on a malformed row.
+  NavState groundTruthStateAt(Timestamp stamp) override;
+  /// InstanceImageDirectory over instancesDir(), null when absent.
+  std::shared_ptr<IInstanceImageSource> instanceImages() override;
 
  private:
   std::string root_, camera_, imu_path_;
   std::vector<EurocImageEntry> images_;
   std::unique_ptr<std::ifstream> imu_stream_;
   std::size_t imu_line_ = 0;
+  std::size_t next_image_ = 0;
 };
 
 }  // namespace stagvio

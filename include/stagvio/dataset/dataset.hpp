@@ -1,0 +1,73 @@
+#pragma once
+/// \file dataset/dataset.hpp
+/// `IDataset`: a recorded sequence as a host program replays it — camera
+/// frames and IMU samples as two streams in time order, plus optional ground
+/// truth and ground-truth instance images. Implemented by `EurocDataset`
+/// (EuRoC/ASL folders, the layout `stagvio sim` writes) and `RosbagDataset`
+/// (ROS 1 bags); `openDataset` picks one by path. See docs/datasets.md.
+///
+/// Both streams are read lazily from disk, one item per call, so memory
+/// does not grow with the sequence length.
+
+#include <cstddef>
+#include <memory>
+#include <string>
+
+#include "stagvio/eval/trajectory.hpp"
+#include "stagvio/export.hpp"
+#include "stagvio/image_frame.hpp"
+#include "stagvio/imu.hpp"
+#include "stagvio/nav_state.hpp"
+
+namespace stagvio {
+
+class IInstanceImageSource;
+struct RosbagDatasetOptions;
+
+class STAGVIO_EXPORT IDataset {
+ public:
+  virtual ~IDataset();
+
+  /// The folder or file the data comes from, for messages.
+  virtual std::string source() const = 0;
+  /// Number of camera frames in the sequence (known up front).
+  virtual std::size_t imageCount() const = 0;
+  /// Next camera frame as 8-bit grey (seq = its index in the camera stream);
+  /// false at the end. Throws IoError naming the frame when it cannot be read
+  /// or decoded; the stream has then moved past it, so a caller may skip the
+  /// frame and continue.
+  virtual bool nextImage(ImageFrame* frame) = 0;
+  /// Where the frame returned by the last nextImage() (or the one that just
+  /// failed) came from: a file path, or "BAG topic TOPIC message N".
+  virtual std::string currentImageName() const = 0;
+  /// Next IMU sample in time order; false at the end. Throws IoError on
+  /// malformed data, naming the file (and line or message).
+  virtual bool nextImu(ImuSample* sample) = 0;
+
+  /// True when the dataset carries ground truth.
+  virtual bool hasGroundTruth() const = 0;
+  /// The whole ground-truth trajectory (T_world_body). Throws IoError when the
+  /// dataset has none or it is malformed.
+  virtual eval::Trajectory groundTruth() = 0;
+  /// The ground-truth state of the first ground-truth sample at or after
+  /// `stamp` (velocity and biases where the format has them, else zero /
+  /// estimated as documented by the implementation). Throws IoError when
+  /// there is none.
+  virtual NavState groundTruthStateAt(Timestamp stamp) = 0;
+
+  /// Ground-truth instance images for the oracle segmenter, or null when the
+  /// dataset has none. The source stays valid after the dataset is destroyed.
+  virtual std::shared_ptr<IInstanceImageSource> instanceImages() = 0;
+  /// A detection-replay file shipped with the dataset (stagvio sim), or "".
+  virtual std::string detectionsPath() const { return {}; }
+  /// A config file shipped with the dataset (stagvio sim), or "".
+  virtual std::string configPath() const { return {}; }
+};
+
+/// Opens `path` by its kind: a directory is read as an EuRoC/ASL folder, a
+/// `*.bag` file as a ROS 1 bag with `bag_options` (topics etc.). Throws
+/// IoError for other paths, and Error when a bag is given but stagvio was
+/// built without ROS bag support (CMake option STAGVIO_WITH_ROSBAG).
+STAGVIO_EXPORT std::unique_ptr<IDataset> openDataset(const std::string& path, const RosbagDatasetOptions& bag_options);
+
+}  // namespace stagvio

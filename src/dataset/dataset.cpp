@@ -1,0 +1,81 @@
+#include "stagvio/dataset/dataset.hpp"
+
+#include <cmath>
+#include <filesystem>
+
+#include "internal/validation.hpp"
+#include "stagvio/dataset/euroc_dataset.hpp"
+#include "stagvio/dataset/rosbag_dataset.hpp"
+
+namespace stagvio {
+
+namespace fs = std::filesystem;
+
+IDataset::~IDataset() = default;
+
+std::unique_ptr<IDataset> openDataset(const std::string& path, const RosbagDatasetOptions& bag_options) {
+  if (fs::is_directory(path)) return std::make_unique<EurocDataset>(path);
+  if (fs::path(path).extension() == ".bag") {
+    if (!fs::exists(path)) throw IoError(path + ": no such file");
+    return std::make_unique<RosbagDataset>(path, bag_options);
+  }
+  if (!fs::exists(path)) throw IoError(path + ": no such file or folder");
+  throw IoError(path + ": not a dataset (expected an EuRoC/ASL folder containing mav0/, or a ROS 1 .bag file)");
+}
+
+Status RosbagDatasetOptions::validate() const {
+  constexpr const char* kOwner = "RosbagDatasetOptions";
+  STAGVIO_REQUIRE_FIELD(!image_topic.empty(), kOwner, "image_topic", "non-empty", "\"\"");
+  const bool split = !accel_topic.empty() || !gyro_topic.empty();
+  STAGVIO_REQUIRE_FIELD(imu_topic.empty() == split, kOwner, "imu_topic",
+                        "non-empty, or empty with accel_topic and gyro_topic set (not both)", imu_topic);
+  STAGVIO_REQUIRE_FIELD(!split || (!accel_topic.empty() && !gyro_topic.empty()), kOwner, "accel_topic",
+                        "given together with gyro_topic", accel_topic + " / " + gyro_topic);
+  STAGVIO_REQUIRE_FIELD(image_width >= 0, kOwner, "image_width", ">= 0 (0 = any)", image_width);
+  STAGVIO_REQUIRE_FIELD(image_height >= 0, kOwner, "image_height", ">= 0 (0 = any)", image_height);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(mono16_scale) && mono16_scale >= 0.0, kOwner, "mono16_scale",
+                        ">= 0 (0 refuses 16-bit images)", mono16_scale);
+  STAGVIO_REQUIRE_FIELD(segmentation_tolerance >= 0, kOwner, "segmentation_tolerance", ">= 0 ns",
+                        segmentation_tolerance);
+  STAGVIO_REQUIRE_FIELD(dynamic_colors.size() < 65535, kOwner, "dynamic_colors", "fewer than 65535 colours",
+                        dynamic_colors.size());
+  for (const auto& c : dynamic_colors) {
+    for (int v : c) STAGVIO_REQUIRE_FIELD(v >= 0 && v <= 255, kOwner, "dynamic_colors", "R, G, B in [0, 255]", v);
+  }
+  return Status::Ok();
+}
+
+cv::Mat RosbagDataset::colorsToInstanceIds(const cv::Mat& bgr, const std::vector<std::array<int, 3>>& dynamic_colors) {
+  if (bgr.type() != CV_8UC3) throw InvalidArgumentError("RosbagDataset::colorsToInstanceIds: expected CV_8UC3 BGR");
+  cv::Mat ids = cv::Mat::zeros(bgr.size(), CV_16UC1);
+  // Packed 0xRRGGBB -> id; a short list, so a linear scan per distinct run is cheap.
+  std::vector<std::uint32_t> packed;
+  for (const auto& c : dynamic_colors) {
+    packed.push_back((static_cast<std::uint32_t>(c[0]) << 16) | (static_cast<std::uint32_t>(c[1]) << 8) |
+                     static_cast<std::uint32_t>(c[2]));
+  }
+  for (int y = 0; y < bgr.rows; ++y) {
+    const auto* in = bgr.ptr<cv::Vec3b>(y);
+    auto* out = ids.ptr<std::uint16_t>(y);
+    std::uint32_t last = 0xFFFFFFFFu;
+    std::uint16_t last_id = 0;
+    for (int x = 0; x < bgr.cols; ++x) {
+      const std::uint32_t p = (static_cast<std::uint32_t>(in[x][2]) << 16) |
+                              (static_cast<std::uint32_t>(in[x][1]) << 8) | static_cast<std::uint32_t>(in[x][0]);
+      if (p != last) {
+        last = p;
+        last_id = 0;
+        for (std::size_t k = 0; k < packed.size(); ++k) {
+          if (packed[k] == p) {
+            last_id = static_cast<std::uint16_t>(k + 1);
+            break;
+          }
+        }
+      }
+      out[x] = last_id;
+    }
+  }
+  return ids;
+}
+
+}  // namespace stagvio

@@ -1,0 +1,33 @@
+// RosbagDataset without ROS 1 bag support (STAGVIO_WITH_ROSBAG off or the
+// packages missing): every entry point says how to get it.
+
+#include "stagvio/dataset/rosbag_dataset.hpp"
+
+#include "stagvio/oracle_segmenter.hpp"
+
+namespace stagvio {
+
+struct RosbagDataset::Impl {};
+
+namespace {
+[[noreturn]] void notBuilt(const std::string& path) {
+  throw Error(path + ": this stagvio was built without ROS 1 bag support; install librosbag-storage-dev, "
+                     "libsensor-msgs-dev, libgeometry-msgs-dev and libnav-msgs-dev (scripts/install-deps.sh) and "
+                     "reconfigure with -DSTAGVIO_WITH_ROSBAG=ON");
+}
+}  // namespace
+
+bool RosbagDataset::supported() { return false; }
+RosbagDataset::RosbagDataset(const std::string& bag_path, const RosbagDatasetOptions&) { notBuilt(bag_path); }
+RosbagDataset::~RosbagDataset() = default;
+std::string RosbagDataset::source() const { return {}; }
+std::size_t RosbagDataset::imageCount() const { return 0; }
+bool RosbagDataset::nextImage(ImageFrame*) { return false; }
+std::string RosbagDataset::currentImageName() const { return {}; }
+bool RosbagDataset::nextImu(ImuSample*) { return false; }
+bool RosbagDataset::hasGroundTruth() const { return false; }
+eval::Trajectory RosbagDataset::groundTruth() { notBuilt("RosbagDataset"); }
+NavState RosbagDataset::groundTruthStateAt(Timestamp) { notBuilt("RosbagDataset"); }
+std::shared_ptr<IInstanceImageSource> RosbagDataset::instanceImages() { return nullptr; }
+
+}  // namespace stagvio
