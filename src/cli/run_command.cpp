@@ -242,7 +242,8 @@ int runDataset(const RunArgs& a) {
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (frames == 0) throw Error("no frame was processed");
   const double seq_s = toSeconds(last_stamp - first_stamp);
-  const double rss_end = rssMiB(), rss_peak = peakRssMiB();
+  const double rss_end = rssMiB();
+  const double rss_peak = std::max(peakRssMiB(), rss_end);  // the kernel's high-water mark lags a little
 
   // Accuracy against the dataset's ground truth, when it has one.
   std::ostringstream ate_json;
