@@ -3,9 +3,13 @@
 // /odometry, /cam0/segmentation as an rgb8 colour image with instance id k
 // drawn as RGB (k % 256, k / 256, 0)), plus two configs next to the bag:
 // BAG_folder.yaml (the folder run, oracle segmenter on the instance PNGs)
-// and BAG_bag.yaml (the same for the bag, masks from the segmentation topic).
+// and BAG_bag.yaml (the same for the bag, masks from the segmentation topic;
+// the sim's box segmenter with --no-segmentation).
 //
-//   stagvio_euroc_to_bag SEQ OUT.bag
+//   stagvio_euroc_to_bag SEQ OUT.bag [--no-segmentation]
+//
+// --no-segmentation leaves /cam0/segmentation out (a smaller bag, e.g. for
+// measuring memory on a long sequence).
 
 #include <nav_msgs/Odometry.h>
 #include <rosbag/bag.h>
@@ -61,8 +65,9 @@ std::string replaceOnce(std::string s, const std::string& from, const std::strin
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 3) {
-    std::cerr << "usage: stagvio_euroc_to_bag SEQ OUT.bag\n";
+  const bool segmentation = !(argc == 4 && std::string(argv[3]) == "--no-segmentation");
+  if (argc != 3 && segmentation) {
+    std::cerr << "usage: stagvio_euroc_to_bag SEQ OUT.bag [--no-segmentation]\n";
     return 2;
   }
   try {
@@ -76,6 +81,7 @@ int main(int argc, char** argv) {
     for (std::size_t i = 0; i < ds.imageCount(); ++i) {
       const stagvio::ImageFrame f = ds.loadImage(i);
       bag.write("/cam0/image_raw", rosTime(f.stamp), toMsg(f.image, "mono8", f.stamp));
+      if (!segmentation) continue;
       const cv::Mat ids = cv::imread(instances + "/" + std::to_string(f.stamp) + ".png", cv::IMREAD_UNCHANGED);
       if (ids.type() != CV_16UC1) throw std::runtime_error("bad instance image for t=" + std::to_string(f.stamp));
       cv::Mat rgb(ids.size(), CV_8UC3);
@@ -134,7 +140,7 @@ int main(int argc, char** argv) {
     // Configs: the sim's own, with absolute paths and the oracle segmenter.
     std::string base = readText(seq / "config.yaml");
     base = replaceOnce(base, "file: mav0/stagvio/detections.csv", "file: " + (seq / "mav0/stagvio/detections.csv").string());
-    base = replaceOnce(base, "    type: box\n", "    type: oracle\n");
+    if (segmentation) base = replaceOnce(base, "    type: box\n", "    type: oracle\n");
     const std::string oracle_line = "    oracle: { instances_dir: mav0/cam0/instances }\n";
     const std::string folder = replaceOnce(base, oracle_line, "    oracle: { instances_dir: " + instances + " }\n");
     std::string colours;
@@ -143,8 +149,9 @@ int main(int argc, char** argv) {
     }
     const std::string bag_cfg = replaceOnce(
         replaceOnce(base, oracle_line, ""), "stagvio:\n",
-        "stagvio:\n  rosbag:\n    ground_truth_topic: /odometry\n    segmentation_topic: /cam0/segmentation\n"
-        "    dynamic_colors: [" + colours + "]\n");
+        "stagvio:\n  rosbag:\n    ground_truth_topic: /odometry\n" +
+            (segmentation ? "    segmentation_topic: /cam0/segmentation\n    dynamic_colors: [" + colours + "]\n"
+                          : std::string()));
     const fs::path stem = out.parent_path() / out.stem();
     std::ofstream(stem.string() + "_folder.yaml") << folder;
     std::ofstream(stem.string() + "_bag.yaml") << bag_cfg;

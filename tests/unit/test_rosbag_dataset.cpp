@@ -12,8 +12,10 @@
 
 #include "stagvio/config.hpp"
 #include "stagvio/dataset/dataset.hpp"
+#include "stagvio/dataset/euroc_dataset.hpp"
 #include "stagvio/dataset/rosbag_dataset.hpp"
 #include "stagvio/oracle_segmenter.hpp"
+#include "stagvio/sim/simulation.hpp"
 
 #if STAGVIO_TEST_HAVE_ROSBAG
 #include <nav_msgs/Odometry.h>
@@ -162,6 +164,59 @@ TEST(Dataset, OpenDatasetPicksTheReaderByPath) {
             std::string::npos);
   // A folder is read as EuRoC/ASL: without mav0/ that reader says so.
   EXPECT_NE(errorOf<IoError>([&] { (void)openDataset(d.string(), {}); }).find("no mav0/"), std::string::npos);
+  fs::remove_all(d);
+}
+
+TEST(Dataset, EurocFolderThroughTheInterface) {
+  const fs::path d = tempDir("euroc_iface");
+  sim::SimulationOptions so;
+  so.scene.duration_s = 0.5;
+  so.scene.level = sim::DynamicLevel::kHigh;
+  so.camera.image_width = 188;
+  so.camera.image_height = 120;
+  so.camera.fx = so.camera.fy = 94.0;
+  so.camera.cx = 94.0;
+  so.camera.cy = 60.0;
+  sim::writeSimulation(so, d.string());
+  const std::unique_ptr<IDataset> ds = openDataset(d.string(), {});
+  ASSERT_GE(ds->imageCount(), 5u);
+  EXPECT_FALSE(ds->configPath().empty());
+  EXPECT_FALSE(ds->detectionsPath().empty());
+  ASSERT_TRUE(ds->hasGroundTruth());
+  EXPECT_GT(ds->groundTruth().size(), ds->imageCount());
+  // A missing frame throws naming it, and the stream moves on past it.
+  auto* euroc = dynamic_cast<EurocDataset*>(ds.get());
+  ASSERT_NE(euroc, nullptr);
+  fs::remove(euroc->imageEntry(2).path);
+  const std::shared_ptr<IInstanceImageSource> inst = ds->instanceImages();
+  ASSERT_NE(inst, nullptr);
+  std::size_t read = 0;
+  Timestamp last = -1;
+  for (std::size_t i = 0; i < ds->imageCount(); ++i) {
+    ImageFrame f;
+    if (i == 2) {
+      EXPECT_NE(errorOf<IoError>([&] { ds->nextImage(&f); }).find(euroc->imageEntry(2).path), std::string::npos);
+      EXPECT_EQ(ds->currentImageName(), euroc->imageEntry(2).path);
+      continue;
+    }
+    ASSERT_TRUE(ds->nextImage(&f));
+    EXPECT_EQ(f.seq, i);
+    EXPECT_GT(f.stamp, last);
+    last = f.stamp;
+    EXPECT_EQ(ds->currentImageName(), euroc->imageEntry(i).path);
+    EXPECT_EQ(inst->instanceImage(f).type(), CV_16UC1);
+    ++read;
+  }
+  ImageFrame f;
+  EXPECT_FALSE(ds->nextImage(&f));
+  EXPECT_EQ(read, ds->imageCount() - 1);
+  // The EuRoC state row carries velocity and biases.
+  const NavState s = ds->groundTruthStateAt(euroc->imageEntry(0).stamp);
+  EXPECT_GE(s.stamp, euroc->imageEntry(0).stamp);
+  EXPECT_GT(s.v_world.norm(), 0.1);  // the simulated drive is moving
+  EXPECT_NE(errorOf<IoError>([&] { (void)ds->groundTruthStateAt(last + 10 * kNanosPerSecond); })
+                .find("no ground truth at or after"),
+            std::string::npos);
   fs::remove_all(d);
 }
 
