@@ -8,7 +8,9 @@
 # libstagvio and no ROS type reaches a public header, so the installed
 # package never needs ROS.
 #
-# Sets STAGVIO_ROSBAG_FOUND, STAGVIO_ROSBAG_INCLUDE_DIRS, STAGVIO_ROSBAG_LIBRARIES
+# Sets STAGVIO_ROSBAG_FOUND, STAGVIO_ROSBAG_INCLUDE_DIRS, STAGVIO_ROSBAG_LIBRARIES,
+# STAGVIO_ROSBAG_COMPILE_OPTIONS (-isystem flags for the few sources that
+# include ROS headers, so every other source compiles exactly as without ROS)
 # and STAGVIO_ROSBAG_MISSING (what was not found).
 
 set(STAGVIO_ROSBAG_MISSING "")
@@ -45,6 +47,13 @@ foreach(spec
   endif()
 endforeach()
 list(REMOVE_DUPLICATES STAGVIO_ROSBAG_INCLUDE_DIRS)
+set(STAGVIO_ROSBAG_COMPILE_OPTIONS "")
+foreach(dir ${STAGVIO_ROSBAG_INCLUDE_DIRS})
+  # Never the compiler's own dirs (-isystem /usr/include breaks #include_next).
+  if(NOT dir IN_LIST CMAKE_CXX_IMPLICIT_INCLUDE_DIRECTORIES)
+    list(APPEND STAGVIO_ROSBAG_COMPILE_OPTIONS -isystem "${dir}")
+  endif()
+endforeach()
 
 foreach(lib rosbag_storage roscpp_serialization rostime cpp_common console_bridge)
   string(MAKE_C_IDENTIFIER "STAGVIO_ROS_LIB_${lib}" var)

@@ -68,11 +68,12 @@ add_library(stagvio
 )
 add_library(stagvio::stagvio ALIAS stagvio)
 
-# The ROS 1 bag reader, or a stub that says how to get it. ROS stays PRIVATE
-# (headers as SYSTEM: their warnings are not ours).
+# The ROS 1 bag reader, or a stub that says how to get it. ROS stays PRIVATE,
+# its headers reach only rosbag_dataset.cpp, as system headers (their
+# warnings are not ours).
 if(STAGVIO_HAVE_ROSBAG)
   target_sources(stagvio PRIVATE dataset/rosbag_dataset.cpp)
-  target_include_directories(stagvio SYSTEM PRIVATE ${STAGVIO_ROSBAG_INCLUDE_DIRS})
+  set_source_files_properties(dataset/rosbag_dataset.cpp PROPERTIES COMPILE_OPTIONS "${STAGVIO_ROSBAG_COMPILE_OPTIONS}")
   target_link_libraries(stagvio PRIVATE ${STAGVIO_ROSBAG_LIBRARIES})
 else()
   target_sources(stagvio PRIVATE dataset/rosbag_dataset_stub.cpp)

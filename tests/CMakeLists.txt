@@ -32,12 +32,13 @@ target_link_libraries(stagvio_tests PRIVATE stagvio::stagvio GTest::gtest GTest:
 target_include_directories(stagvio_tests PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(stagvio_tests PRIVATE Ceres::ceres)
 # The bag tests write bags with rosbag::Bag; without ROS they report a skip.
+# (Flags on that one source only, so the other tests compile as without ROS.)
 if(STAGVIO_HAVE_ROSBAG)
-  target_compile_definitions(stagvio_tests PRIVATE STAGVIO_TEST_HAVE_ROSBAG=1)
-  target_include_directories(stagvio_tests SYSTEM PRIVATE ${STAGVIO_ROSBAG_INCLUDE_DIRS})
+  set_source_files_properties(unit/test_rosbag_dataset.cpp PROPERTIES
+    COMPILE_DEFINITIONS STAGVIO_TEST_HAVE_ROSBAG=1 COMPILE_OPTIONS "${STAGVIO_ROSBAG_COMPILE_OPTIONS}")
   target_link_libraries(stagvio_tests PRIVATE ${STAGVIO_ROSBAG_LIBRARIES})
 else()
-  target_compile_definitions(stagvio_tests PRIVATE STAGVIO_TEST_HAVE_ROSBAG=0)
+  set_source_files_properties(unit/test_rosbag_dataset.cpp PROPERTIES COMPILE_DEFINITIONS STAGVIO_TEST_HAVE_ROSBAG=0)
 endif()
 gtest_discover_tests(stagvio_tests
   PROPERTIES ENVIRONMENT "STAGVIO_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
