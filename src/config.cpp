@@ -180,6 +180,14 @@ void readSlidingWindowOptions(MapReader o, SlidingWindowEstimatorOptions* w) {
   o.readDouble("max_depth_m", &w->max_depth_m);
   o.readDouble("outlier_reprojection_px", &w->outlier_reprojection_px);
   o.readBool("estimate_extrinsic", &w->estimate_extrinsic);
+  o.readDouble("extrinsic_rotation_sigma_rad", &w->extrinsic_rotation_sigma_rad);
+  o.readDouble("extrinsic_translation_sigma_m", &w->extrinsic_translation_sigma_m);
+  o.readInt("calibration_min_frames", &w->calibration_min_frames);
+  o.readDouble("extrinsic_min_excitation_rad", &w->extrinsic_min_excitation_rad);
+  o.readBool("estimate_td", &w->estimate_td);
+  o.readDouble("td_s", &w->td_s);
+  o.readDouble("max_td_s", &w->max_td_s);
+  o.readDouble("td_sigma_s", &w->td_sigma_s);
   o.readDouble("repropagate_accel_bias", &w->repropagate_accel_bias);
   o.readDouble("repropagate_gyro_bias", &w->repropagate_gyro_bias);
   o.readDouble("marginalization_eigen_threshold", &w->marginalization_eigen_threshold);
@@ -324,6 +332,17 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
   double td_s = 0.0;
   top.readDouble("td", &td_s);
   c.td = fromSeconds(td_s);
+  // The same VINS keys drive the sliding-window back-end's calibration
+  // (the stagvio section, read later, overrides): estimate_extrinsic 0 keeps
+  // the extrinsic fixed, 1 and 2 refine it online (2, VINS's calibration from
+  // scratch, is not implemented: refined from the configured value).
+  c.sliding_window_estimator.td_s = td_s;
+  int vins_estimate = -1;
+  top.readInt("estimate_extrinsic", &vins_estimate);
+  if (vins_estimate >= 0) c.sliding_window_estimator.estimate_extrinsic = vins_estimate != 0;
+  vins_estimate = -1;
+  top.readInt("estimate_td", &vins_estimate);
+  if (vins_estimate >= 0) c.sliding_window_estimator.estimate_td = vins_estimate != 0;
   top.readInt("max_cnt", &c.vins_redistributor.max_features);
   top.readDouble("min_dist", &c.vins_redistributor.min_distance_px);
   // N_max is the same budget for both redistributors; D_min keeps the

@@ -1,6 +1,7 @@
 include(GoogleTest)
 
 add_executable(stagvio_tests
+  unit/test_backend_calibration.cpp
   unit/test_backend_estimator.cpp
   unit/test_backend_factors.cpp
   unit/test_backend_preintegration.cpp

@@ -21,6 +21,18 @@ ReprojectionFactor::ReprojectionFactor(const Eigen::Vector2d& m_i, const Eigen::
   tangent_.col(1) = b_j_.cross(e1);
 }
 
+ReprojectionFactor::ReprojectionFactor(const Eigen::Vector2d& m_i, const Eigen::Vector2d& v_i, double td_i,
+                                       const Eigen::Vector2d& m_j, const Eigen::Vector2d& v_j, double td_j,
+                                       ReprojectionResidual type, double sqrt_information)
+    : ReprojectionFactor(m_i, m_j, type, sqrt_information) {
+  has_td_ = true;
+  v_i_ = Vector3d(v_i.x(), v_i.y(), 0.0);
+  v_j_ = Vector3d(v_j.x(), v_j.y(), 0.0);
+  td_i_ = td_i;
+  td_j_ = td_j;
+  sizes_.push_back(1);
+}
+
 namespace {
 
 struct Chain {
@@ -46,26 +58,32 @@ Chain chain(double const* const* x, const Vector3d& m_i) {
 }  // namespace
 
 Vector3d ReprojectionFactor::pointInCameraJ(double const* const* parameters) const {
-  return chain(parameters, m_i_).P_cj;
+  const Vector3d m_i = has_td_ ? Vector3d(m_i_ - (parameters[4][0] - td_i_) * v_i_) : m_i_;
+  return chain(parameters, m_i).P_cj;
 }
 
 bool ReprojectionFactor::evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
   const double rho = parameters[3][0];
   if (!(std::abs(rho) > 1e-12)) return false;
-  const Chain c = chain(parameters, m_i_);
+  // Observations moved to the states' instants (time-offset variant).
+  const double td = has_td_ ? parameters[4][0] : 0.0;
+  const Vector3d m_i = has_td_ ? Vector3d(m_i_ - (td - td_i_) * v_i_) : m_i_;
+  const Vector3d m_j = has_td_ ? Vector3d(m_j_ - (td - td_j_) * v_j_) : m_j_;
+  const Vector3d b_j = has_td_ ? m_j.normalized() : b_j_;
+  const Chain c = chain(parameters, m_i);
   Eigen::Matrix<double, 2, 3> reduce;  // d(residual)/d(P_cj), whitened
   Map<Eigen::Vector2d> r(residuals);
   if (type_ == ReprojectionResidual::kUnitPlane) {
     const double z = c.P_cj.z();
     if (!(z > 1e-9)) return false;
-    r = sqrt_information_ * (c.P_cj.head<2>() / z - m_j_.head<2>());
+    r = sqrt_information_ * (c.P_cj.head<2>() / z - m_j.head<2>());
     reduce << 1.0 / z, 0.0, -c.P_cj.x() / (z * z),  //
         0.0, 1.0 / z, -c.P_cj.y() / (z * z);
   } else {
     const double n = c.P_cj.norm();
     if (!(n > 1e-12)) return false;
     const Vector3d u = c.P_cj / n;
-    r = sqrt_information_ * (tangent_.transpose() * (u - b_j_));
+    r = sqrt_information_ * (tangent_.transpose() * (u - b_j));
     reduce = tangent_.transpose() * (Matrix3d::Identity() - u * u.transpose()) / n;
   }
   reduce *= sqrt_information_;
@@ -101,7 +119,17 @@ bool ReprojectionFactor::evaluate(double const* const* parameters, double* resid
   }
   if (jacobians[3] != nullptr) {  // inverse depth
     Map<Eigen::Vector2d> J(jacobians[3]);
-    J = reduce * (RbcT_RjT * c.Ri * c.Rbc * (-m_i_ / (rho * rho)));
+    J = reduce * (RbcT_RjT * c.Ri * c.Rbc * (-m_i / (rho * rho)));
+  }
+  if (has_td_ && jacobians[4] != nullptr) {  // td: dm_i/dtd = -v_i moves P_ci, dm_j/dtd = -v_j the target
+    Map<Eigen::Vector2d> J(jacobians[4]);
+    J = reduce * (RbcT_RjT * c.Ri * c.Rbc * (-v_i_ / rho));
+    if (type_ == ReprojectionResidual::kUnitPlane) {
+      J += sqrt_information_ * v_j_.head<2>();
+    } else {
+      const double nm = m_j.norm();
+      J += sqrt_information_ * (tangent_.transpose() * ((Matrix3d::Identity() - b_j * b_j.transpose()) / nm * v_j_));
+    }
   }
   return true;
 }

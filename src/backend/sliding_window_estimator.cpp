@@ -58,6 +58,18 @@ Status SlidingWindowEstimatorOptions::validate() const {
                         "> 0 rad/s", repropagate_gyro_bias);
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(marginalization_eigen_threshold), kOwner,
                         "marginalization_eigen_threshold", "> 0", marginalization_eigen_threshold);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(extrinsic_rotation_sigma_rad), kOwner, "extrinsic_rotation_sigma_rad",
+                        "> 0 rad", extrinsic_rotation_sigma_rad);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(extrinsic_translation_sigma_m), kOwner, "extrinsic_translation_sigma_m",
+                        "> 0 m", extrinsic_translation_sigma_m);
+  STAGVIO_REQUIRE_FIELD(calibration_min_frames >= 2, kOwner, "calibration_min_frames", ">= 2", calibration_min_frames);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(extrinsic_min_excitation_rad) && extrinsic_min_excitation_rad >= 0.0, kOwner,
+                        "extrinsic_min_excitation_rad", ">= 0 rad", extrinsic_min_excitation_rad);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(max_td_s) && max_td_s > 0.0 && max_td_s <= 0.5, kOwner, "max_td_s",
+                        "in (0, 0.5] s", max_td_s);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(td_s) && std::abs(td_s) <= max_td_s, kOwner, "td_s", "|td_s| <= max_td_s",
+                        td_s);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(td_sigma_s), kOwner, "td_sigma_s", "> 0 s", td_sigma_s);
   STAGVIO_REQUIRE_FIELD(alignment_samples >= 1, kOwner, "alignment_samples", ">= 1", alignment_samples);
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(max_alignment_accel_std), kOwner, "max_alignment_accel_std",
                         "> 0 m/s^2", max_alignment_accel_std);
@@ -87,7 +99,8 @@ namespace {
 
 struct Frame {
   std::int64_t id = 0;
-  Timestamp stamp = 0;
+  Timestamp stamp = 0;  ///< IMU clock: camera stamp + td_capture
+  double td_capture = 0.0;  ///< td (s) the camera stamp was shifted by
   double pose[7];
   double speed_bias[9];
   std::unique_ptr<ImuPreintegration> preintegration;  ///< previous frame -> this one (null for the first)
@@ -116,6 +129,8 @@ struct Frame {
 struct Observation {
   std::int64_t frame_id;
   Vector2d m;  ///< undistorted normalized point
+  Vector2d velocity = Vector2d::Zero();  ///< normalized-plane velocity, 1/s
+  double td_capture = 0.0;               ///< the frame's td_capture, s
 };
 
 struct Landmark {
@@ -131,6 +146,11 @@ struct SlidingWindowEstimator::Impl {
   ImuNoiseOptions imu;
   double extrinsic[7];
   Pose3 T_body_cam_configured;
+  double td[1] = {0.0};  ///< camera-IMU time offset estimate, s
+  /// Calibration gates (see the options); latched until clearWindow.
+  bool extrinsic_active = false;
+  bool td_active = false;
+  std::unique_ptr<PriorFactor> extrinsic_prior, td_prior;
 
   std::deque<ImuSample> imu_buffer;
   bool has_last_imu = false;
@@ -152,6 +172,18 @@ struct SlidingWindowEstimator::Impl {
     throwIfError(imu.validate());
     if (!T_bc.allFinite()) throw InvalidArgumentError("SlidingWindowEstimator: T_body_cam must be finite");
     backend::poseToArray(T_bc, extrinsic);
+    td[0] = opt.td_s;
+    // Calibration priors on the configured values (tangent [dp, dtheta]).
+    Eigen::VectorXd w(6);
+    w << Vector3d::Constant(1.0 / opt.extrinsic_translation_sigma_m),
+        Vector3d::Constant(1.0 / opt.extrinsic_rotation_sigma_rad);
+    extrinsic_prior = std::make_unique<PriorFactor>(std::vector<ParameterBlockInfo>{{extrinsic, 7, true}},
+                                                    std::vector<double>(extrinsic, extrinsic + 7),
+                                                    Eigen::MatrixXd(w.asDiagonal()), Eigen::VectorXd::Zero(6));
+    td_prior = std::make_unique<PriorFactor>(std::vector<ParameterBlockInfo>{{td, 1, false}},
+                                             std::vector<double>{opt.td_s},
+                                             Eigen::MatrixXd::Constant(1, 1, 1.0 / opt.td_sigma_s),
+                                             Eigen::VectorXd::Zero(1));
   }
 
   void clearWindow() {
@@ -159,7 +191,14 @@ struct SlidingWindowEstimator::Impl {
     landmarks.clear();
     prior.reset();
     initialized = false;
+    // The prior that carried the calibration information is gone: gate again.
+    extrinsic_active = false;
+    td_active = false;
   }
+
+  /// An observation moved to its frame's state instant with the current td
+  /// (reprojection_factor.hpp); the raw point unless td moved since capture.
+  Vector2d point(const Observation& o) const { return o.m - (td[0] - o.td_capture) * o.velocity; }
 
   int indexOf(std::int64_t frame_id) const {
     for (std::size_t k = 0; k < window.size(); ++k)
@@ -311,6 +350,10 @@ struct SlidingWindowEstimator::Impl {
   }
 
   // ------------------------------------------------------------ features --
+  static Vector2d velocityOf(const Feature& ft) {
+    return ft.velocity.allFinite() ? ft.velocity : Vector2d::Zero();
+  }
+
   int addObservations(const Frame& f, const Features& features) {
     int tracked = 0;
     for (const Feature& ft : features) {
@@ -318,11 +361,11 @@ struct SlidingWindowEstimator::Impl {
       auto it = landmarks.find(ft.id);
       if (it == landmarks.end()) {
         Landmark l;
-        l.obs.push_back({f.id, ft.normalized});
+        l.obs.push_back({f.id, ft.normalized, velocityOf(ft), f.td_capture});
         landmarks.emplace(ft.id, std::move(l));
       } else {
         if (!it->second.obs.empty() && it->second.obs.back().frame_id == f.id) continue;  // duplicate id
-        it->second.obs.push_back({f.id, ft.normalized});
+        it->second.obs.push_back({f.id, ft.normalized, velocityOf(ft), f.td_capture});
         ++tracked;
       }
     }
@@ -346,9 +389,10 @@ struct SlidingWindowEstimator::Impl {
         if (o.frame_id == b.id) ob = &o;
       }
       if (oa == nullptr || ob == nullptr) continue;
-      const Vector3d r = R_cb_ca * Vector3d(oa->m.x(), oa->m.y(), 1.0);
+      const Vector2d ma = point(*oa);
+      const Vector3d r = R_cb_ca * Vector3d(ma.x(), ma.y(), 1.0);
       if (r.z() <= 1e-6) continue;
-      sum += (r.head<2>() / r.z() - ob->m).norm();
+      sum += (r.head<2>() / r.z() - point(*ob)).norm();
       ++n;
     }
     if (n == 0) return true;
@@ -380,8 +424,9 @@ struct SlidingWindowEstimator::Impl {
         Eigen::Matrix<double, 3, 4> P;
         P.leftCols<3>() = T_ck_ca.rotationMatrix();
         P.col(3) = T_ck_ca.translation();
-        A.row(row++) = o.m.x() * P.row(2) - P.row(0);
-        A.row(row++) = o.m.y() * P.row(2) - P.row(1);
+        const Vector2d m = point(o);
+        A.row(row++) = m.x() * P.row(2) - P.row(0);
+        A.row(row++) = m.y() * P.row(2) - P.row(1);
       }
       Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
       const Eigen::Vector4d h = svd.matrixV().col(3);
@@ -395,10 +440,16 @@ struct SlidingWindowEstimator::Impl {
 
   bool usable(const Landmark& l) const { return l.has_depth && l.obs.size() >= 2; }
 
+  /// (m, 1) of the anchor observation, td-compensated.
+  Vector3d anchorRay(const Landmark& l) const {
+    const Vector2d m = point(l.obs[0]);
+    return Vector3d(m.x(), m.y(), 1.0);
+  }
+
   /// World point of a landmark with depth.
   Vector3d worldPoint(const Landmark& l) const {
     const Frame& a = *window[static_cast<std::size_t>(indexOf(l.obs[0].frame_id))];
-    return worldTCam(a) * (Vector3d(l.obs[0].m.x(), l.obs[0].m.y(), 1.0) / l.inv_depth);
+    return worldTCam(a) * (anchorRay(l) / l.inv_depth);
   }
 
   /// Removes frame `frame_id`'s observations; features anchored there move
@@ -436,7 +487,42 @@ struct SlidingWindowEstimator::Impl {
 
   // -------------------------------------------------------------- solve --
   std::unique_ptr<ReprojectionFactor> visualFactor(const Landmark& l, const Observation& o) const {
+    if (opt.estimate_td) {
+      const Observation& a = l.obs[0];
+      return std::make_unique<ReprojectionFactor>(a.m, a.velocity, a.td_capture, o.m, o.velocity, o.td_capture,
+                                                  opt.residual, sqrtInfo());
+    }
     return std::make_unique<ReprojectionFactor>(l.obs[0].m, o.m, opt.residual, sqrtInfo());
+  }
+
+  /// Blocks of a visual factor (the td block only in the time-offset variant).
+  std::vector<double*> visualBlocks(Frame& a, Frame& b, Landmark& l) {
+    std::vector<double*> v{a.pose, b.pose, extrinsic, &l.inv_depth};
+    if (opt.estimate_td) v.push_back(td);
+    return v;
+  }
+
+  /// RMS rotation angle (rad) of the window's frames relative to the
+  /// oldest: without rotation (still or straight, level driving) the
+  /// extrinsic rotation is not observable and must not move.
+  double rotationExcitation() const {
+    if (window.size() < 2) return 0.0;
+    double sum = 0.0;
+    const Quaterniond q0 = backend::poseFromArray(window.front()->pose).rotation();
+    for (std::size_t k = 1; k < window.size(); ++k) {
+      sum += so3::log(q0.conjugate() * backend::poseFromArray(window[k]->pose).rotation()).squaredNorm();
+    }
+    return std::sqrt(sum / static_cast<double>(window.size() - 1));
+  }
+
+  void updateCalibrationGates() {
+    const bool enough_frames = static_cast<int>(window.size()) >= opt.calibration_min_frames;
+    report.rotation_excitation_rad = rotationExcitation();
+    if (opt.estimate_extrinsic && !extrinsic_active && enough_frames &&
+        report.rotation_excitation_rad >= opt.extrinsic_min_excitation_rad) {
+      extrinsic_active = true;
+    }
+    if (opt.estimate_td && !td_active && enough_frames) td_active = true;
   }
 
   void solve() {
@@ -452,7 +538,21 @@ struct SlidingWindowEstimator::Impl {
       problem.AddParameterBlock(f->speed_bias, 9);
     }
     problem.AddParameterBlock(extrinsic, 7, &pose_manifold);
-    if (!opt.estimate_extrinsic) problem.SetParameterBlockConstant(extrinsic);
+    if (extrinsic_active) {
+      problem.AddResidualBlock(new backend::CeresFactor(extrinsic_prior.get()), nullptr, extrinsic);
+    } else {
+      problem.SetParameterBlockConstant(extrinsic);
+    }
+    if (opt.estimate_td) {
+      problem.AddParameterBlock(td, 1);
+      if (td_active) {
+        problem.AddResidualBlock(new backend::CeresFactor(td_prior.get()), nullptr, td);
+        problem.SetParameterLowerBound(td, 0, -opt.max_td_s);
+        problem.SetParameterUpperBound(td, 0, opt.max_td_s);
+      } else {
+        problem.SetParameterBlockConstant(td);
+      }
+    }
     if (prior) {
       problem.AddResidualBlock(new backend::CeresFactor(prior.get()), nullptr, prior->blockPointers());
     } else {
@@ -473,8 +573,7 @@ struct SlidingWindowEstimator::Impl {
       for (std::size_t k = 1; k < l.obs.size(); ++k) {
         Frame& b = *window[static_cast<std::size_t>(indexOf(l.obs[k].frame_id))];
         factors.push_back(visualFactor(l, l.obs[k]));
-        problem.AddResidualBlock(new backend::CeresFactor(factors.back().get()), loss.get(), a.pose, b.pose,
-                                 extrinsic, &l.inv_depth);
+        problem.AddResidualBlock(new backend::CeresFactor(factors.back().get()), loss.get(), visualBlocks(a, b, l));
       }
     }
 
@@ -503,18 +602,27 @@ struct SlidingWindowEstimator::Impl {
     report.frames = static_cast<int>(window.size());
     report.landmarks = n_landmarks;
     report.visual_residuals = static_cast<int>(factors.size());
+    td[0] = std::clamp(td[0], -opt.max_td_s, opt.max_td_s);  // the bounds hold it; defensive
+    fillCalibrationReport();
+  }
+
+  void fillCalibrationReport() {
+    report.extrinsic_estimated = extrinsic_active;
+    report.td_estimated = td_active;
+    report.T_body_cam = backend::poseFromArray(extrinsic);
+    report.td_s = td[0];
   }
 
   /// Mean reprojection error (px at focal_length_px) of a usable landmark.
   double meanReprojectionPx(const Landmark& l) const {
     const Pose3 T_w_ca = worldTCam(*window[static_cast<std::size_t>(indexOf(l.obs[0].frame_id))]);
-    const Vector3d pw = T_w_ca * (Vector3d(l.obs[0].m.x(), l.obs[0].m.y(), 1.0) / l.inv_depth);
+    const Vector3d pw = T_w_ca * (anchorRay(l) / l.inv_depth);
     double sum = 0.0;
     for (std::size_t k = 1; k < l.obs.size(); ++k) {
       const Vector3d pc =
           worldTCam(*window[static_cast<std::size_t>(indexOf(l.obs[k].frame_id))]).inverse() * pw;
       if (pc.z() <= 0.0) return std::numeric_limits<double>::infinity();
-      sum += (pc.head<2>() / pc.z() - l.obs[k].m).norm();
+      sum += (pc.head<2>() / pc.z() - point(l.obs[k])).norm();
     }
     return sum / static_cast<double>(l.obs.size() - 1) * opt.focal_length_px;
   }
@@ -528,7 +636,7 @@ struct SlidingWindowEstimator::Impl {
         continue;
       }
       const bool bad_depth = !(l.inv_depth > 0.0) || !std::isfinite(l.inv_depth) ||
-                             !depthValid(l, Vector3d(l.obs[0].m.x(), l.obs[0].m.y(), 1.0) / l.inv_depth);
+                             !depthValid(l, anchorRay(l) / l.inv_depth);
       if (bad_depth || meanReprojectionPx(l) > opt.outlier_reprojection_px) {
         it = landmarks.erase(it);
         ++removed;
@@ -580,7 +688,9 @@ struct SlidingWindowEstimator::Impl {
       m.declareBlock({f->speed_bias, 9, false});
     }
     m.declareBlock({extrinsic, 7, true});
-    if (!opt.estimate_extrinsic) m.setConstant(extrinsic);
+    if (!extrinsic_active) m.setConstant(extrinsic);
+    m.declareBlock({td, 1, false});
+    if (!td_active) m.setConstant(td);
     for (auto& [id, l] : landmarks) m.declareBlock({&l.inv_depth, 1, false});
   }
 
@@ -599,7 +709,7 @@ struct SlidingWindowEstimator::Impl {
       for (std::size_t k = 1; k < l.obs.size(); ++k) {
         Frame& b = *window[static_cast<std::size_t>(indexOf(l.obs[k].frame_id))];
         factors.push_back(visualFactor(l, l.obs[k]));
-        m.addTerm(factors.back().get(), {f0.pose, b.pose, extrinsic, &l.inv_depth}, robustLoss());
+        m.addTerm(factors.back().get(), visualBlocks(f0, b, l), robustLoss());
       }
       m.marginalize(&l.inv_depth);
     }
@@ -640,10 +750,16 @@ struct SlidingWindowEstimator::Impl {
   }
 
   // --------------------------------------------------------------- frame --
-  EstimatorOutput addFrame(Timestamp stamp, const Features& features) {
+  EstimatorOutput addFrame(Timestamp camera_stamp, const Features& features) {
+    // The frame's instant in the IMU clock, with the current td estimate
+    // (t_imu = t_cam + td); later td changes are absorbed by the
+    // velocity-compensated factors, as in Qin & Shen 2018.
+    const Duration td_shift = fromSeconds(td[0]);
+    const Timestamp stamp = camera_stamp + td_shift;
     EstimatorOutput out;
     out.state.stamp = stamp;
     report = BackendSolverReport();
+    fillCalibrationReport();
     if (initialized && stamp <= window.back()->stamp) {
       out.status = EstimatorStatus::kTracking;
       out.state = window.back()->state();
@@ -661,6 +777,7 @@ struct SlidingWindowEstimator::Impl {
       auto f = std::make_unique<Frame>();
       f->id = next_frame_id++;
       f->stamp = stamp;
+      f->td_capture = toSeconds(td_shift);
       f->setState(s);
       addInitialPrior(*f);
       window.push_back(std::move(f));
@@ -685,6 +802,7 @@ struct SlidingWindowEstimator::Impl {
     auto f = std::make_unique<Frame>();
     f->id = next_frame_id++;
     f->stamp = stamp;
+    f->td_capture = toSeconds(td_shift);
     {
       NavState p = prev.state();
       Vector3d pos, vel;
@@ -705,6 +823,7 @@ struct SlidingWindowEstimator::Impl {
     report.second_newest_keyframe = keyframe;
 
     triangulate();
+    updateCalibrationGates();
     solve();
     removeOutliers();
     repropagateIfNeeded();
@@ -762,6 +881,7 @@ void SlidingWindowEstimator::reset() {
   d.pending_initial.reset();
   d.report = BackendSolverReport();
   backend::poseToArray(d.T_body_cam_configured, d.extrinsic);
+  d.td[0] = d.opt.td_s;
   d.message = "waiting for an initial state or a still start";
 }
 
@@ -798,6 +918,8 @@ std::vector<BackendLandmark> SlidingWindowEstimator::landmarks() const {
 const BackendSolverReport& SlidingWindowEstimator::lastSolverReport() const { return impl_->report; }
 
 Pose3 SlidingWindowEstimator::bodyTCam() const { return backend::poseFromArray(impl_->extrinsic); }
+
+double SlidingWindowEstimator::timeOffset() const { return impl_->td[0]; }
 
 const SlidingWindowEstimatorOptions& SlidingWindowEstimator::options() const { return impl_->opt; }
 

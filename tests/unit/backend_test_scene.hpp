@@ -32,6 +32,10 @@ struct SceneOptions {
   double focal_px = 376.0;
   int width = 752, height = 480;
   bool stationary = false;      ///< platform at rest at the trajectory's start pose
+  /// Camera clock offset td (VINS convention t_imu = t_cam + td): the
+  /// frames' stamps are true time - td (truth.stamp stays the true time).
+  double time_offset_s = 0.0;
+  sim::TrajectoryOptions trajectory;  ///< the drive (defaults: the simulator's)
 };
 
 struct Frame {
@@ -44,13 +48,16 @@ struct Sequence {
   std::vector<ImuSample> imu;
   std::vector<Frame> frames;
   Pose3 T_body_cam;
+  Timestamp start_stamp = 0;  ///< true time of the trajectory's t = 0
+  sim::TrajectoryOptions trajectory_options;
   double path_length_m = 0.0;
   sim::ImuSimOptions imu_options;
 };
 
 inline Sequence makeSequence(const SceneOptions& o) {
   Sequence seq;
-  sim::Trajectory traj;
+  sim::Trajectory traj(o.trajectory);
+  seq.trajectory_options = o.trajectory;
   seq.T_body_cam = sim::defaultBodyTCam();
   auto state_at = [&](double t) {
     sim::KinematicState k = traj.at(o.stationary ? 0.0 : t);
@@ -90,6 +97,7 @@ inline Sequence makeSequence(const SceneOptions& o) {
   seq.imu_options.rate_hz = o.imu_rate_hz;
   sim::ImuSimulator imu_sim(seq.imu_options, o.seed);
   const Timestamp t0 = 1'000'000'000LL;
+  seq.start_stamp = t0;
   const int n_imu = static_cast<int>(o.duration_s * o.imu_rate_hz) + 1;
   std::vector<Eigen::Vector3d> ba(static_cast<std::size_t>(n_imu)), bg(static_cast<std::size_t>(n_imu));
   for (int k = 0; k < n_imu; ++k) {
@@ -104,15 +112,20 @@ inline Sequence makeSequence(const SceneOptions& o) {
   std::map<int, FeatureId> tracked;  // landmark index -> feature id
   FeatureId next_id = 0;
   std::map<FeatureId, int> lengths;
+  // Features' velocity as the KLT tracker computes it: backward difference
+  // of the normalized point over the frame interval, zero for a new feature.
+  std::map<FeatureId, Eigen::Vector2d> last_normalized;
+  std::map<FeatureId, Eigen::Vector2d> this_normalized;
+  const double frame_dt = 1.0 / o.camera_rate_hz;
   const int n_frames = static_cast<int>(o.duration_s * o.camera_rate_hz) + 1;
   Eigen::Vector3d last_p = Eigen::Vector3d::Zero();
   for (int f = 0; f < n_frames; ++f) {
     const double t = f / o.camera_rate_hz;
     const int imu_index = static_cast<int>(std::lround(t * o.imu_rate_hz));
     Frame fr;
-    fr.stamp = t0 + fromSeconds(t);
+    fr.stamp = t0 + fromSeconds(t) - fromSeconds(o.time_offset_s);
     const sim::KinematicState ks = state_at(t);
-    fr.truth.stamp = fr.stamp;
+    fr.truth.stamp = t0 + fromSeconds(t);
     fr.truth.T_world_body = ks.T_world_body();
     fr.truth.v_world = ks.v_world;
     fr.truth.bias_accel = ba[static_cast<std::size_t>(std::min(imu_index, n_imu - 1))];
@@ -136,6 +149,10 @@ inline Sequence makeSequence(const SceneOptions& o) {
                                       (ft.pixel.y() - (o.height - 1) / 2.0) / o.focal_px);
       ft.bearing = Eigen::Vector3d(ft.normalized.x(), ft.normalized.y(), 1.0).normalized();
       ft.track_length = ++lengths[id];
+      const auto last = last_normalized.find(id);
+      ft.velocity = last == last_normalized.end() ? Eigen::Vector2d::Zero()
+                                                  : Eigen::Vector2d((ft.normalized - last->second) / frame_dt);
+      this_normalized[id] = ft.normalized;
       fr.features.push_back(ft);
       next[i] = id;
     };
@@ -154,6 +171,8 @@ inline Sequence makeSequence(const SceneOptions& o) {
       if (project(i, &px)) emit(i, next_id++, px);
     }
     tracked = next;
+    last_normalized.swap(this_normalized);
+    this_normalized.clear();
     seq.frames.push_back(std::move(fr));
   }
   return seq;

@@ -233,6 +233,46 @@ TEST(ReprojectionFactor, ZeroAtTruthAndRejectsPointsBehind) {
   EXPECT_FALSE(f.evaluate(pp.data(), r.data(), nullptr));
 }
 
+TEST(ReprojectionFactor, TimeOffsetJacobiansMatchNumeric) {
+  std::mt19937 rng(23);
+  std::normal_distribution<double> n(0.0, 1.0);
+  for (ReprojectionResidual type : {ReprojectionResidual::kUnitPlane, ReprojectionResidual::kUnitSphere}) {
+    for (int trial = 0; trial < 4; ++trial) {
+      ReprojectionCase c = randomReprojection(rng, 0.5 + trial);
+      const Eigen::Vector2d v_i(0.5 * n(rng), 0.5 * n(rng)), v_j(0.5 * n(rng), 0.5 * n(rng));
+      ReprojectionFactor f(c.m_i, v_i, 0.01 * n(rng), c.m_j, v_j, 0.01 * n(rng), type, 460.0 / 1.5);
+      ASSERT_TRUE(f.hasTimeOffset());
+      ASSERT_EQ(f.parameterSizes().size(), 5u);
+      c.params.push_back({0.02 * n(rng)});
+      expectJacobiansMatch(f, c.params, 1e-7, 1e-5,
+                           std::string(type == ReprojectionResidual::kUnitPlane ? "plane" : "sphere") + " td");
+    }
+  }
+}
+
+TEST(ReprojectionFactor, TimeOffsetAtCaptureValueEqualsPlainFactorAndCompensatesMotion) {
+  std::mt19937 rng(29);
+  for (ReprojectionResidual type : {ReprojectionResidual::kUnitPlane, ReprojectionResidual::kUnitSphere}) {
+    ReprojectionCase c = randomReprojection(rng, 0.7);
+    const Eigen::Vector2d v_i(0.3, -0.2), v_j(-0.4, 0.1);
+    const double td_i = 0.004, td_j = -0.003;
+    ReprojectionFactor plain(c.m_i, c.m_j, type, 300.0);
+    // td equal to both capture values: no compensation.
+    ReprojectionFactor same(c.m_i, v_i, 0.01, c.m_j, v_j, 0.01, type, 300.0);
+    auto p5 = c.params;
+    p5.push_back({0.01});
+    EXPECT_LT((residual(plain, c.params) - residual(same, p5)).norm(), 1e-12);
+    // Observations taken as if the image were (td - td_k) late: the
+    // compensated factor matches the plain factor at the true points (unit
+    // plane; the sphere's tangent basis comes from the raw bearing).
+    if (type != ReprojectionResidual::kUnitPlane) continue;
+    ReprojectionFactor tdf(c.m_i + (0.02 - td_i) * v_i, v_i, td_i, c.m_j + (0.02 - td_j) * v_j, v_j, td_j, type,
+                           300.0);
+    p5.back() = {0.02};
+    EXPECT_LT((residual(plain, c.params) - residual(tdf, p5)).norm(), 1e-9);
+  }
+}
+
 TEST(RobustLoss, MatchesCeresLosses) {
   for (auto type : {RobustLoss::Type::kHuber, RobustLoss::Type::kCauchy}) {
     RobustLoss l{type, 1.3};

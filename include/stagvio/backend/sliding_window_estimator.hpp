@@ -36,6 +36,12 @@
 /// initial_*_sigma standard deviations, which fixes the gauge (position and
 /// yaw) and weighs the initial state.
 ///
+/// Calibration (docs/calibration.md): optional online refinement of
+/// T_body_cam and of the camera-IMU time offset td, gated on the window's
+/// length and rotation excitation, with priors on the configured values.
+/// Frame stamps are taken in the camera clock and placed at stamp + td in
+/// the IMU clock; the output state's stamp is that IMU-clock stamp.
+///
 /// Health: kTracking after each solve; kLost when the estimate diverges
 /// (speed, bias or per-frame jump limits), after which the window is cleared
 /// and the estimator waits for a new initialization.
@@ -96,8 +102,31 @@ struct STAGVIO_EXPORT SlidingWindowEstimatorOptions {
   /// After the solve a feature whose mean reprojection error exceeds this
   /// is removed. px at focal_length_px, > 0 (VINS-Mono: 3).
   double outlier_reprojection_px = 3.0;
-  /// Optimize T_body_cam too (else it is a constant parameter block).
+  /// Online camera-IMU calibration (docs/calibration.md); both off by
+  /// default. estimate_extrinsic: refine T_body_cam in the window problem
+  /// and the marginalization prior (VINS-Mono's estimate_extrinsic 1),
+  /// starting from the configured one.
   bool estimate_extrinsic = false;
+  /// Prior on the configured T_body_cam while it is refined, standard
+  /// deviations: keeps the unobservable directions where they were (> 0).
+  double extrinsic_rotation_sigma_rad = 0.1;   ///< rad (about 5.7 deg)
+  double extrinsic_translation_sigma_m = 0.02; ///< m
+  /// Gating: the calibration blocks stay constant until the window holds at
+  /// least calibration_min_frames frames (>= 2) and, for the extrinsic, the
+  /// window's rotation excitation (BackendSolverReport::rotation_excitation_rad:
+  /// the RMS rotation angle of the window's frames relative to the oldest)
+  /// reaches extrinsic_min_excitation_rad (>= 0). Once on, a block stays
+  /// estimated until the window is cleared.
+  int calibration_min_frames = 10;
+  double extrinsic_min_excitation_rad = 0.02;
+  /// Camera-IMU time offset td, VINS convention t_imu = t_cam + td (Qin &
+  /// Shen, IROS 2018). Frames are placed at stamp + td (the estimate when the
+  /// frame arrives); estimate_td refines td with velocity-compensated
+  /// reprojection factors (VINS-Mono's estimate_td).
+  bool estimate_td = false;
+  double td_s = 0.0;        ///< initial (or fixed) td, s, |td_s| <= max_td_s
+  double max_td_s = 0.1;    ///< bound on |td|, s, in (0, 0.5]
+  double td_sigma_s = 0.05; ///< prior on td_s while estimated, s, > 0
   /// Re-integrate a pre-integration when the bias estimate is this far from
   /// its linearization point: m/s^2 and rad/s, > 0.
   double repropagate_accel_bias = 0.1;
@@ -145,6 +174,13 @@ struct BackendSolverReport {
   bool second_newest_keyframe = false;
   /// "none", "oldest" or "second_newest".
   std::string marginalized = "none";
+  /// Calibration (after the solve): whether each block was free, and the
+  /// estimates (the configured values while not estimated).
+  bool extrinsic_estimated = false;
+  bool td_estimated = false;
+  double rotation_excitation_rad = 0.0;  ///< see extrinsic_min_excitation_rad
+  Pose3 T_body_cam;
+  double td_s = 0.0;
 };
 
 /// A landmark of the window.
@@ -181,6 +217,8 @@ class STAGVIO_EXPORT SlidingWindowEstimator final : public IEstimator {
   const BackendSolverReport& lastSolverReport() const;
   /// The current extrinsic (the configured one unless estimated).
   Pose3 bodyTCam() const;
+  /// The current camera-IMU time offset td (t_imu = t_cam + td), s.
+  double timeOffset() const;
   const SlidingWindowEstimatorOptions& options() const;
 
  private:
