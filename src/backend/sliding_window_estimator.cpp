@@ -100,7 +100,7 @@ namespace {
 struct Frame {
   std::int64_t id = 0;
   Timestamp stamp = 0;  ///< IMU clock: camera stamp + td_capture
-  double td_capture = 0.0;  ///< td (s) the camera stamp was shifted by
+  double td_capture = 0.0;  ///< td estimate (s) when the frame arrived (its stamp shift, to the ns)
   double pose[7];
   double speed_bias[9];
   std::unique_ptr<ImuPreintegration> preintegration;  ///< previous frame -> this one (null for the first)
@@ -777,7 +777,7 @@ struct SlidingWindowEstimator::Impl {
       auto f = std::make_unique<Frame>();
       f->id = next_frame_id++;
       f->stamp = stamp;
-      f->td_capture = toSeconds(td_shift);
+      f->td_capture = td[0];  // exact: no compensation until td moves
       f->setState(s);
       addInitialPrior(*f);
       window.push_back(std::move(f));
@@ -802,7 +802,7 @@ struct SlidingWindowEstimator::Impl {
     auto f = std::make_unique<Frame>();
     f->id = next_frame_id++;
     f->stamp = stamp;
-    f->td_capture = toSeconds(td_shift);
+    f->td_capture = td[0];  // exact: no compensation until td moves
     {
       NavState p = prev.state();
       Vector3d pos, vel;

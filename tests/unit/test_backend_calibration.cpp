@@ -206,6 +206,7 @@ TEST(BackendCalibration, TimeOffsetRecoveredAndImprovesTrajectory) {
   backend_test::SceneOptions so = calibScene();
   so.time_offset_s = 0.02;  // camera stamps 20 ms early
   so.pixel_noise_px = 0.2;
+  so.max_features = 100;  // keeps the two runs fast
   // td is observable through changes of motion (a constant-velocity drive
   // hides it): a livelier drive than the default city loop.
   so.trajectory.lap_time_s = 30.0;
@@ -221,8 +222,8 @@ TEST(BackendCalibration, TimeOffsetRecoveredAndImprovesTrajectory) {
   const CalibRun off = runCalibration(seq, opt, seq.T_body_cam);
   printHistory("td20_off", off);
   ASSERT_GE(on.tracked, on.frames - 1);  // the first frame precedes the initial state's (true) stamp
-  // Measured (docs/calibration.md): td converges slowly on a drive, 14.5 ms
-  // after 12 s; the trajectory improves much earlier.
+  // Measured (docs/calibration.md): td converges slowly on a drive, 14.2 ms
+  // after 12 s; the trajectory improves much earlier (ATE 1.1 vs 4.1 m).
   EXPECT_NEAR(on.final_td_s, 0.02, 0.008);
   EXPECT_LT(on.ate_rmse_m, off.ate_rmse_m);
   // Gated: td held at its initial value while the window fills.

@@ -15,9 +15,9 @@
 /// returns false when the point is behind camera j (or at its centre) for
 /// the unit plane, so Ceres rejects that step.
 ///
-/// Time-offset variant (online temporal calibration, Qin & Shen, IROS 2018,
-/// Eq. 7-8): with the camera-IMU offset td (t_imu = t_cam + td) a frame's
-/// state sits at the image stamp shifted by td_k, the estimate when frame k
+/// Time-offset variant (online temporal calibration, Qin & Shen, IROS
+/// 2018): with the camera-IMU offset td (t_imu = t_cam + td) a frame's state
+/// sits at the image stamp shifted by td_k, the estimate when frame k
 /// arrived; with the current estimate td the image was really taken
 /// (td - td_k) later than the state's instant, so the point observed at the
 /// state's instant is approximately
