@@ -195,6 +195,15 @@ void readSlidingWindowOptions(MapReader o, SlidingWindowEstimatorOptions* w) {
   o.readDouble("max_accel_bias", &w->max_accel_bias);
   o.readDouble("max_gyro_bias", &w->max_gyro_bias);
   o.readDouble("max_frame_jump_m", &w->max_frame_jump_m);
+  o.readDouble("max_frame_rotation_rad", &w->max_frame_rotation_rad);
+  o.readDouble("max_angular_rate_rps", &w->max_angular_rate_rps);
+  o.readDouble("max_imu_position_deviation_m", &w->max_imu_position_deviation_m);
+  o.readDouble("max_imu_rotation_deviation_rad", &w->max_imu_rotation_deviation_rad);
+  o.readInt("min_visual_features", &w->min_visual_features);
+  o.readDouble("max_imu_only_s", &w->max_imu_only_s);
+  o.readInt("max_warm_restarts", &w->max_warm_restarts);
+  o.readDouble("restart_sigma_scale", &w->restart_sigma_scale);
+  o.readBool("align_new_segments", &w->align_new_segments);
   MapReader so = o.child("solver");
   s.clear();
   so.readString("linear_solver", &s);

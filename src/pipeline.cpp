@@ -62,6 +62,14 @@ struct Pipeline::Impl {
   Timestamp last_image_stamp = 0;
   std::uint64_t last_seq = 0;
   EncoderSchedule schedule;
+  // Health bookkeeping (PipelineStats): the previous processed frame.
+  bool has_estimate = false;
+  Timestamp last_estimate_stamp = 0;
+  EstimatorStatus last_estimate_status = EstimatorStatus::kInitializing;
+  bool has_segment = false;
+  int last_segment = 0;
+
+  void accountEstimate(Timestamp stamp, const EstimatorOutput& e);
   std::shared_ptr<const ImageEmbedding> embedding;  // cached for reuse on the next frames
 
   PipelineOutput process(const ImageFrame& frame, std::uint64_t missing);
@@ -161,8 +169,33 @@ Status Pipeline::onImage(const ImageFrame& frame) {
     return Status::Internal("stage '" + f.stage + "' failed on image seq " + std::to_string(frame.seq) + ": " +
                             f.what);
   }
+  d.accountEstimate(frame.stamp, out.estimate);
   if (d.callback) d.callback(out);
   return Status::Ok();
+}
+
+void Pipeline::Impl::accountEstimate(Timestamp stamp, const EstimatorOutput& e) {
+  if (has_estimate) {
+    const double dt = toSeconds(stamp - last_estimate_stamp);
+    switch (last_estimate_status) {
+      case EstimatorStatus::kInitializing: stats.time_initializing_s += dt; break;
+      case EstimatorStatus::kTracking: stats.time_tracking_s += dt; break;
+      case EstimatorStatus::kLost: stats.time_lost_s += dt; break;
+    }
+  }
+  has_estimate = true;
+  last_estimate_stamp = stamp;
+  last_estimate_status = e.status;
+  switch (e.status) {
+    case EstimatorStatus::kInitializing: ++stats.frames_initializing; break;
+    case EstimatorStatus::kTracking: ++stats.frames_tracking; break;
+    case EstimatorStatus::kLost: ++stats.frames_lost; break;
+  }
+  if (e.status == EstimatorStatus::kTracking && (!has_segment || e.segment != last_segment)) {
+    ++stats.segments;
+    has_segment = true;
+    last_segment = e.segment;
+  }
 }
 
 PipelineOutput Pipeline::Impl::process(const ImageFrame& frame, std::uint64_t missing) {
@@ -242,6 +275,8 @@ PipelineOutput Pipeline::Impl::process(const ImageFrame& frame, std::uint64_t mi
   // Back-end: P_t^static -> x_t
   out.estimate = timed("estimator", &t.estimate_ms, [&] { return stages.estimator->addFrame(frame.stamp, out.features); });
   diag.estimator_status = toString(out.estimate.status);
+  diag.estimator_segment = out.estimate.segment;
+  diag.estimator_reason = out.estimate.reason;
   t.total_ms = msSince(start);
   return out;
 }

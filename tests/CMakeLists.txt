@@ -4,6 +4,7 @@ add_executable(stagvio_tests
   unit/test_backend_estimator.cpp
   unit/test_backend_factors.cpp
   unit/test_backend_preintegration.cpp
+  unit/test_backend_recovery.cpp
   unit/test_box_mask_imu.cpp
   unit/test_camera.cpp
   unit/test_config.cpp

@@ -41,6 +41,8 @@ struct FrameDiagnostics {
   int features_added = 0;              ///< by the redistributor
   int features_total = 0;              ///< passed to the estimator
   std::string estimator_status;
+  int estimator_segment = 0;       ///< EstimatorOutput::segment
+  std::string estimator_reason;    ///< EstimatorOutput::reason ("" when nominal)
   StageTimings timings;
 };
 

@@ -18,6 +18,7 @@ enum class EstimatorStatus {
   kInitializing,  ///< not enough data yet; `state` is not meaningful
   kTracking,      ///< `state` is a valid estimate
   kLost,          ///< tracking failed; the estimator is re-initializing
+                  ///< (`state` is the last good estimate, or not meaningful)
 };
 
 STAGVIO_EXPORT const char* toString(EstimatorStatus status);
@@ -25,7 +26,14 @@ STAGVIO_EXPORT const char* toString(EstimatorStatus status);
 struct EstimatorOutput {
   EstimatorStatus status = EstimatorStatus::kInitializing;
   NavState state;       ///< at the frame's stamp
-  std::string message;  ///< why it is not tracking, when it is not
+  std::string message;  ///< why it is not tracking, when it is not (or a degraded/restart note)
+  /// Trajectory segment: 0 for the first initialization, incremented at each
+  /// restart (an estimator that never restarts keeps 0). Poses of one
+  /// segment are consistent; an estimator documents how segments join.
+  int segment = 0;
+  /// Short snake-case token for a degraded, restarted or lost frame
+  /// ("imu_only", or the failure, e.g. "rotation_jump"); empty when nominal.
+  std::string reason;
 };
 
 /// Contract:

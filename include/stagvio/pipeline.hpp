@@ -80,6 +80,17 @@ struct PipelineStats {
   std::uint64_t images_rejected = 0;
   std::uint64_t images_failed = 0;   ///< accepted but a stage threw
   std::uint64_t frames_missing = 0;  ///< total seq gaps between accepted frames
+  /// Estimator health over the processed frames. The interval from a frame
+  /// to the next processed one counts with the first frame's status (as
+  /// OpenLORIS-Scene's correct rate does), so the three times sum to the
+  /// span from the first to the last processed frame.
+  std::uint64_t frames_initializing = 0;
+  std::uint64_t frames_tracking = 0;
+  std::uint64_t frames_lost = 0;
+  double time_initializing_s = 0.0;  ///< before the first tracked frame
+  double time_tracking_s = 0.0;
+  double time_lost_s = 0.0;          ///< kLost frames: failed, waiting to re-initialize
+  int segments = 0;                  ///< distinct EstimatorOutput::segment values of tracked frames
 };
 
 class STAGVIO_EXPORT Pipeline {

@@ -77,13 +77,58 @@ Status SlidingWindowEstimatorOptions::validate() const {
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(max_gyro_bias), kOwner, "max_gyro_bias", "> 0 rad/s", max_gyro_bias);
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(max_frame_jump_m), kOwner, "max_frame_jump_m", "> 0 m",
                         max_frame_jump_m);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(max_frame_rotation_rad), kOwner, "max_frame_rotation_rad", "> 0 rad",
+                        max_frame_rotation_rad);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(max_angular_rate_rps), kOwner, "max_angular_rate_rps", "> 0 rad/s",
+                        max_angular_rate_rps);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(max_imu_position_deviation_m), kOwner, "max_imu_position_deviation_m",
+                        "> 0 m", max_imu_position_deviation_m);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(max_imu_rotation_deviation_rad), kOwner,
+                        "max_imu_rotation_deviation_rad", "> 0 rad", max_imu_rotation_deviation_rad);
+  STAGVIO_REQUIRE_FIELD(min_visual_features >= 0, kOwner, "min_visual_features", ">= 0", min_visual_features);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(max_imu_only_s), kOwner, "max_imu_only_s", "> 0 s", max_imu_only_s);
+  STAGVIO_REQUIRE_FIELD(max_warm_restarts >= 0, kOwner, "max_warm_restarts", ">= 0", max_warm_restarts);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(restart_sigma_scale) && restart_sigma_scale >= 1.0, kOwner,
+                        "restart_sigma_scale", ">= 1", restart_sigma_scale);
   if (Status s = solver.validate(); !s.ok()) {
     return Status::InvalidArgument("SlidingWindowEstimatorOptions.solver." + s.message());
   }
   return Status::Ok();
 }
 
+const char* toString(BackendFailure failure) {
+  switch (failure) {
+    case BackendFailure::kNone: return "none";
+    case BackendFailure::kTooFewFeatures: return "too_few_features";
+    case BackendFailure::kSolverFailure: return "solver_failure";
+    case BackendFailure::kNonFinite: return "non_finite";
+    case BackendFailure::kSpeed: return "speed";
+    case BackendFailure::kAccelBias: return "accel_bias";
+    case BackendFailure::kGyroBias: return "gyro_bias";
+    case BackendFailure::kPositionJump: return "position_jump";
+    case BackendFailure::kRotationJump: return "rotation_jump";
+    case BackendFailure::kImuPositionDeviation: return "imu_position_deviation";
+    case BackendFailure::kImuRotationDeviation: return "imu_rotation_deviation";
+  }
+  return "unknown";
+}
+
 namespace {
+
+/// A detected failure: what and the numbers behind it.
+struct Failure {
+  BackendFailure kind = BackendFailure::kNone;
+  std::string message;
+  explicit operator bool() const { return kind != BackendFailure::kNone; }
+};
+
+double rotationAngle(const Quaterniond& a, const Quaterniond& b) {
+  return Eigen::AngleAxisd((a.conjugate() * b).normalized()).angle();
+}
+
+bool stateFinite(const NavState& s) {
+  return s.T_world_body.allFinite() && s.v_world.allFinite() && s.bias_accel.allFinite() && s.bias_gyro.allFinite();
+}
 
 struct Frame {
   std::int64_t id = 0;
@@ -145,6 +190,21 @@ struct SlidingWindowEstimator::Impl {
   BackendSolverReport report;
   std::string message = "waiting for an initial state or a still start";
   backend::PoseManifold pose_manifold;
+
+  // Failure detection and recovery (see the header's "Health and recovery").
+  BackendRecoveryStats rstats;
+  int segment = -1;                        ///< current segment, -1 before the first
+  std::optional<NavState> last_good;       ///< newest state of the last tracked frame
+  std::optional<NavState> restart_anchor;  ///< last good state at a cold restart
+  bool lost = false;                       ///< waiting for re-initialization after a loss
+  Timestamp last_visual_stamp = 0;         ///< last frame with visual support (or segment start)
+  int warm_restarts_in_row = 0;
+  int frames_since_restart = 0;
+  bool has_accounted = false;              ///< time bookkeeping: the previous processed frame
+  Timestamp accounted_stamp = 0;
+  EstimatorStatus accounted_status = EstimatorStatus::kInitializing;
+  bool accounted_imu_only = false;
+  Pose3 segment_T_old_new;                 ///< new segment's world -> lost segment's world
 
   Impl(const SlidingWindowEstimatorOptions& o, const ImuNoiseOptions& n, const Pose3& T_bc)
       : opt(o), imu(n), T_body_cam_configured(T_bc) {
@@ -555,22 +615,247 @@ struct SlidingWindowEstimator::Impl {
     report.repropagated = n;
   }
 
-  /// Non-empty reason when the newest state has diverged.
-  std::string divergence(const Vector3d& previous_position) const {
-    const Frame& f = *window.back();
+  /// A failure of the limits on a state alone (speed, biases, finiteness).
+  Failure stateFailure(const NavState& s) const {
+    Failure f;
     std::ostringstream os;
-    const NavState s = f.state();
-    if (!s.T_world_body.allFinite() || !s.v_world.allFinite() || !s.bias_accel.allFinite() ||
-        !s.bias_gyro.allFinite()) {
-      return "estimate is not finite";
+    if (!stateFinite(s)) {
+      f.kind = BackendFailure::kNonFinite;
+      os << "estimate is not finite";
+    } else if (s.v_world.norm() > opt.max_speed_mps) {
+      f.kind = BackendFailure::kSpeed;
+      os << "speed " << s.v_world.norm() << " m/s > max_speed_mps " << opt.max_speed_mps;
+    } else if (s.bias_accel.norm() > opt.max_accel_bias) {
+      f.kind = BackendFailure::kAccelBias;
+      os << "accel bias " << s.bias_accel.norm() << " m/s^2 > max_accel_bias " << opt.max_accel_bias;
+    } else if (s.bias_gyro.norm() > opt.max_gyro_bias) {
+      f.kind = BackendFailure::kGyroBias;
+      os << "gyro bias " << s.bias_gyro.norm() << " rad/s > max_gyro_bias " << opt.max_gyro_bias;
     }
-    if (s.v_world.norm() > opt.max_speed_mps) os << "speed " << s.v_world.norm() << " m/s > max_speed_mps";
-    else if (s.bias_accel.norm() > opt.max_accel_bias) os << "accel bias " << s.bias_accel.norm() << " > max_accel_bias";
-    else if (s.bias_gyro.norm() > opt.max_gyro_bias) os << "gyro bias " << s.bias_gyro.norm() << " > max_gyro_bias";
-    else if ((s.T_world_body.translation() - previous_position).norm() > opt.max_frame_jump_m)
-      os << "position jumped " << (s.T_world_body.translation() - previous_position).norm()
-         << " m > max_frame_jump_m";
-    return os.str();
+    f.message = os.str();
+    return f;
+  }
+
+  /// Failure of the newest state after the solve. `previous`: the previous
+  /// frame's estimate before this solve (what was output); `predicted`: the
+  /// newest frame's IMU prediction from it.
+  Failure divergence(const NavState& previous, const NavState& predicted) {
+    Failure f;
+    std::ostringstream os;
+    if (!report.usable || !std::isfinite(report.final_cost)) {
+      f.kind = BackendFailure::kSolverFailure;
+      os << "solver failed (" << report.termination << ", final cost " << report.final_cost << ")";
+      f.message = os.str();
+      return f;
+    }
+    const NavState s = window.back()->state();
+    f = stateFailure(s);
+    if (f) return f;
+    const double dt = toSeconds(s.stamp - previous.stamp);
+    const double jump = (s.T_world_body.translation() - previous.T_world_body.translation()).norm();
+    const double turn = rotationAngle(previous.T_world_body.rotation(), s.T_world_body.rotation());
+    const double dev_p = (s.T_world_body.translation() - predicted.T_world_body.translation()).norm();
+    const double dev_r = rotationAngle(predicted.T_world_body.rotation(), s.T_world_body.rotation());
+    report.imu_position_deviation_m = dev_p;
+    report.imu_rotation_deviation_rad = dev_r;
+    const double max_jump = std::max(opt.max_frame_jump_m, opt.max_speed_mps * dt);
+    const double max_turn = std::max(opt.max_frame_rotation_rad, opt.max_angular_rate_rps * dt);
+    if (jump > max_jump) {
+      f.kind = BackendFailure::kPositionJump;
+      os << "position jumped " << jump << " m from the previous frame in " << dt << " s (limit " << max_jump << " m)";
+    } else if (turn > max_turn) {
+      f.kind = BackendFailure::kRotationJump;
+      os << "rotation jumped " << turn << " rad from the previous frame in " << dt << " s (limit " << max_turn
+         << " rad)";
+    } else if (dev_p > opt.max_imu_position_deviation_m) {
+      f.kind = BackendFailure::kImuPositionDeviation;
+      os << "position " << dev_p << " m from the IMU prediction > max_imu_position_deviation_m "
+         << opt.max_imu_position_deviation_m;
+    } else if (dev_r > opt.max_imu_rotation_deviation_rad) {
+      f.kind = BackendFailure::kImuRotationDeviation;
+      os << "rotation " << dev_r << " rad from the IMU prediction > max_imu_rotation_deviation_rad "
+         << opt.max_imu_rotation_deviation_rad;
+    }
+    f.message = os.str();
+    return f;
+  }
+
+  bool windowFinite() const {
+    for (const auto& f : window)
+      if (!stateFinite(f->state())) return false;
+    return true;
+  }
+
+  // ----------------------------------------------------------- recovery --
+  /// `s` propagated with the buffered IMU to `stamp` (its own biases).
+  bool propagate(const NavState& s, Timestamp stamp, NavState* out) const {
+    if (stamp == s.stamp) {
+      *out = s;
+      return true;
+    }
+    if (stamp < s.stamp) return false;
+    auto pre = preintegrate(s.stamp, stamp, s.bias_accel, s.bias_gyro);
+    if (!pre) return false;
+    Vector3d p, v;
+    Quaterniond q;
+    pre->predict(s.T_world_body.translation(), s.T_world_body.rotation(), s.v_world, s.bias_accel, s.bias_gyro, &p,
+                 &q, &v);
+    *out = s;
+    out->T_world_body = Pose3(q.normalized(), p);
+    out->v_world = v;
+    out->stamp = stamp;
+    return stateFinite(*out);
+  }
+
+  /// Starts a new trajectory segment with the state `s` of its first frame.
+  /// Both the (re-)initialization path and the warm restart call this. After
+  /// a cold restart, unless `s` is an explicit state (setInitialState) or
+  /// alignment is off, `s` is moved into the lost segment's world frame:
+  /// the yaw and translation that put it onto the lost segment's last good
+  /// state propagated to s.stamp (IMU, else constant velocity, else held).
+  /// Initializers producing several states map the others with the same
+  /// transform: call `toSegmentWorld` on them after this.
+  NavState beginSegment(const NavState& s, bool explicit_state) {
+    segment_T_old_new = Pose3();
+    NavState out = s;
+    if (restart_anchor && !explicit_state && opt.align_new_segments) {
+      const NavState& a = *restart_anchor;
+      const double span = toSeconds(s.stamp - a.stamp);
+      NavState ref = a;
+      NavState imu;
+      if (span <= opt.max_imu_only_s && propagate(a, s.stamp, &imu) && !stateFailure(imu)) {
+        ref = imu;
+      } else if (span <= opt.max_imu_only_s && span > 0.0) {
+        ref.T_world_body = Pose3(a.T_world_body.rotation(), a.T_world_body.translation() + a.v_world * span);
+      }
+      // Best rotation about z taking the new attitude onto the reference.
+      const Matrix3d M = ref.T_world_body.rotationMatrix() * s.T_world_body.rotationMatrix().transpose();
+      const double yaw = std::atan2(M(1, 0) - M(0, 1), M(0, 0) + M(1, 1));
+      const Quaterniond q_yaw(Eigen::AngleAxisd(yaw, Vector3d::UnitZ()));
+      segment_T_old_new = Pose3(q_yaw, ref.T_world_body.translation() - (q_yaw * s.T_world_body.translation()));
+      out = toSegmentWorld(s);
+    }
+    ++segment;
+    ++rstats.segments;
+    restart_anchor.reset();
+    lost = false;
+    last_visual_stamp = s.stamp;
+    frames_since_restart = 0;
+    return out;
+  }
+
+  /// A state of the new segment's initializer in the aligned world frame.
+  NavState toSegmentWorld(const NavState& s) const {
+    NavState out = s;
+    out.T_world_body = segment_T_old_new * s.T_world_body;
+    out.v_world = segment_T_old_new.rotation() * s.v_world;
+    return out;
+  }
+
+  /// The initial prior with its sigmas (but the position's) scaled.
+  void addStatePrior(Frame& f, double scale) {
+    Eigen::VectorXd w(15);
+    w << Vector3d::Constant(1.0 / opt.initial_position_sigma_m),
+        Vector3d::Constant(1.0 / (scale * opt.initial_rotation_sigma_rad)),
+        Vector3d::Constant(1.0 / (scale * opt.initial_velocity_sigma_mps)),
+        Vector3d::Constant(1.0 / (scale * opt.initial_accel_bias_sigma)),
+        Vector3d::Constant(1.0 / (scale * opt.initial_gyro_bias_sigma));
+    std::vector<ParameterBlockInfo> blocks = {{f.pose, 7, true}, {f.speed_bias, 9, false}};
+    std::vector<double> x_lin(f.pose, f.pose + 7);
+    x_lin.insert(x_lin.end(), f.speed_bias, f.speed_bias + 9);
+    prior = std::make_unique<PriorFactor>(std::move(blocks), std::move(x_lin), Eigen::MatrixXd(w.asDiagonal()),
+                                          Eigen::VectorXd::Zero(15));
+  }
+
+  /// Handles `failure` detected on the frame at `stamp`: a warm restart
+  /// (kTracking) when allowed and the propagated last good state is
+  /// plausible, else a cold restart (kLost).
+  EstimatorOutput recover(Timestamp stamp, const Features& features, const Failure& failure) {
+    EstimatorOutput out;
+    out.reason = toString(failure.kind);
+    report.failure = failure.kind;
+    rstats.last_failure = failure.kind;
+    rstats.last_failure_message = failure.message;
+    NavState s;
+    std::string why_not_warm;
+    if (failure.kind == BackendFailure::kTooFewFeatures) {
+      why_not_warm = "no visual support to restart with";
+    } else if (warm_restarts_in_row >= opt.max_warm_restarts) {
+      why_not_warm = std::to_string(warm_restarts_in_row) + " warm restarts in a row (max_warm_restarts)";
+    } else if (!last_good || toSeconds(stamp - last_good->stamp) > opt.max_imu_only_s) {
+      why_not_warm = "no recent good state";
+    } else if (!propagate(*last_good, stamp, &s)) {
+      why_not_warm = "cannot propagate the last good state";
+    } else if (Failure pf = stateFailure(s)) {
+      why_not_warm = "the propagated last good state fails too (" + pf.message + ")";
+    }
+    if (why_not_warm.empty()) {
+      clearWindow();
+      beginSegment(s, /*explicit_state=*/true);  // already in this world frame
+      auto f = std::make_unique<Frame>();
+      f->id = next_frame_id++;
+      f->stamp = stamp;
+      f->setState(s);
+      addStatePrior(*f, opt.restart_sigma_scale);
+      window.push_back(std::move(f));
+      addObservations(*window.back(), features);
+      initialized = true;
+      ++warm_restarts_in_row;
+      ++rstats.warm_restarts;
+      trimImu(stamp);
+      out.status = EstimatorStatus::kTracking;
+      out.state = window.back()->state();
+      out.message = "warm restart after " + failure.message + "; segment " + std::to_string(segment);
+      rstats.last_failure_message = out.message;
+      return out;
+    }
+    restart_anchor = last_good;
+    clearWindow();
+    lost = true;
+    warm_restarts_in_row = 0;
+    ++rstats.cold_restarts;
+    out.status = EstimatorStatus::kLost;
+    if (last_good) out.state = *last_good;
+    out.state.stamp = last_good ? last_good->stamp : stamp;
+    out.message = "lost: " + failure.message + "; " + why_not_warm + "; waiting for a new initialization";
+    message = out.message;
+    rstats.last_failure_message = out.message;
+    return out;
+  }
+
+  /// addFrame plus the segment, status and time bookkeeping.
+  EstimatorOutput process(Timestamp stamp, const Features& features) {
+    const bool advances = !has_accounted || stamp > accounted_stamp;
+    EstimatorOutput out = addFrame(stamp, features);
+    if (!advances) {
+      out.segment = std::max(segment, 0);
+      return out;
+    }
+    if (out.status == EstimatorStatus::kInitializing && lost) {
+      out.status = EstimatorStatus::kLost;
+      out.reason = "lost";
+    }
+    const bool imu_only = out.reason == "imu_only";
+    if (has_accounted) {
+      const double dt = toSeconds(stamp - accounted_stamp);
+      switch (accounted_status) {
+        case EstimatorStatus::kInitializing: rstats.time_initializing_s += dt; break;
+        case EstimatorStatus::kTracking: rstats.time_tracking_s += dt; break;
+        case EstimatorStatus::kLost: rstats.time_lost_s += dt; break;
+      }
+      if (accounted_status == EstimatorStatus::kTracking && accounted_imu_only) rstats.time_imu_only_s += dt;
+    }
+    has_accounted = true;
+    accounted_stamp = stamp;
+    accounted_status = out.status;
+    accounted_imu_only = imu_only;
+    if (out.status == EstimatorStatus::kTracking) {
+      last_good = out.state;
+      rstats.imu_only_frames += imu_only;
+      if (++frames_since_restart >= opt.window_size) warm_restarts_in_row = 0;
+    }
+    out.segment = std::max(segment, 0);
+    return out;
   }
 
   // ------------------------------------------------------ marginalization --
@@ -657,6 +942,7 @@ struct SlidingWindowEstimator::Impl {
         out.message = message;
         return out;
       }
+      s = beginSegment(s, /*explicit_state=*/pending_initial.has_value());
       clearWindow();
       auto f = std::make_unique<Frame>();
       f->id = next_frame_id++;
@@ -696,7 +982,8 @@ struct SlidingWindowEstimator::Impl {
       p.stamp = stamp;
       f->setState(p);
     }
-    const Vector3d previous_position = prev.state().T_world_body.translation();
+    const NavState previous = prev.state();
+    const NavState predicted = f->state();
     f->preintegration = std::move(pre);
     f->imu_factor = std::make_unique<ImuFactor>(f->preintegration.get());
     window.push_back(std::move(f));
@@ -707,19 +994,37 @@ struct SlidingWindowEstimator::Impl {
     triangulate();
     solve();
     removeOutliers();
+    if (!report.usable && windowFinite()) {
+      // Typically a point behind a camera at the start (nothing was
+      // changed): removeOutliers dropped it, so solve once more.
+      const int removed = report.outliers_removed;
+      solve();
+      removeOutliers();
+      report.outliers_removed += removed;
+    }
     repropagateIfNeeded();
 
-    const std::string reason = divergence(previous_position);
-    if (!reason.empty()) {
-      out.status = EstimatorStatus::kLost;
-      out.state = window.back()->state();
-      out.message = "diverged: " + reason + "; waiting for a new initialization";
-      clearWindow();
-      message = out.message;
-      return out;
+    report.tracked_features = tracked;
+    if (tracked >= opt.min_visual_features) last_visual_stamp = stamp;
+    const double imu_only_s = toSeconds(stamp - last_visual_stamp);
+    Failure failure = divergence(previous, predicted);
+    if (!failure && imu_only_s > opt.max_imu_only_s) {
+      failure.kind = BackendFailure::kTooFewFeatures;
+      std::ostringstream os;
+      os << "no visual support (fewer than min_visual_features " << opt.min_visual_features
+         << " tracked features) for " << imu_only_s << " s > max_imu_only_s " << opt.max_imu_only_s;
+      failure.message = os.str();
     }
+    if (failure) return recover(stamp, features, failure);
     out.status = EstimatorStatus::kTracking;
     out.state = window.back()->state();
+    if (tracked < opt.min_visual_features) {
+      std::ostringstream os;
+      os << "degraded: IMU-only (" << tracked << " tracked features < min_visual_features "
+         << opt.min_visual_features << ") for " << imu_only_s << " s of max_imu_only_s " << opt.max_imu_only_s;
+      out.message = os.str();
+      out.reason = "imu_only";
+    }
 
     if (static_cast<int>(window.size()) > opt.window_size) {
       if (keyframe) {
@@ -751,7 +1056,7 @@ Status SlidingWindowEstimator::addImu(const ImuSample& sample) {
 }
 
 EstimatorOutput SlidingWindowEstimator::addFrame(Timestamp stamp, const Features& features) {
-  return impl_->addFrame(stamp, features);
+  return impl_->process(stamp, features);
 }
 
 void SlidingWindowEstimator::reset() {
@@ -763,6 +1068,14 @@ void SlidingWindowEstimator::reset() {
   d.report = BackendSolverReport();
   backend::poseToArray(d.T_body_cam_configured, d.extrinsic);
   d.message = "waiting for an initial state or a still start";
+  d.rstats = BackendRecoveryStats();
+  d.segment = -1;
+  d.last_good.reset();
+  d.restart_anchor.reset();
+  d.lost = false;
+  d.warm_restarts_in_row = 0;
+  d.frames_since_restart = 0;
+  d.has_accounted = false;
 }
 
 Status SlidingWindowEstimator::setInitialState(const NavState& state) {
@@ -796,6 +1109,8 @@ std::vector<BackendLandmark> SlidingWindowEstimator::landmarks() const {
 }
 
 const BackendSolverReport& SlidingWindowEstimator::lastSolverReport() const { return impl_->report; }
+
+const BackendRecoveryStats& SlidingWindowEstimator::recoveryStats() const { return impl_->rstats; }
 
 Pose3 SlidingWindowEstimator::bodyTCam() const { return backend::poseFromArray(impl_->extrinsic); }
 

@@ -263,6 +263,27 @@ int runDataset(const RunArgs& a) {
     }
   }
 
+  // Health: time initializing / tracking / lost (PipelineStats; OpenLORIS's
+  // convention) and the sliding-window estimator's restarts.
+  const PipelineStats& ps = pipeline.stats();
+  const double span_s = ps.time_initializing_s + ps.time_tracking_s + ps.time_lost_s;
+  const double tracked_fraction = span_s > 0.0 ? ps.time_tracking_s / span_s : (tracked > 0 ? 1.0 : 0.0);
+  std::ostringstream health_json;
+  health_json << std::fixed << std::setprecision(4) << ", \"time_initializing_s\": " << ps.time_initializing_s << ", \"time_tracking_s\": "
+              << ps.time_tracking_s << ", \"time_lost_s\": " << ps.time_lost_s << ", \"segments\": " << ps.segments
+              << ", \"tracked_fraction\": " << tracked_fraction;
+  std::string restarts_line;
+  if (const auto* swe = dynamic_cast<const SlidingWindowEstimator*>(pipeline.stages().estimator.get())) {
+    const BackendRecoveryStats& r = swe->recoveryStats();
+    health_json << ", \"warm_restarts\": " << r.warm_restarts << ", \"cold_restarts\": " << r.cold_restarts
+                << ", \"time_imu_only_s\": " << r.time_imu_only_s;
+    std::ostringstream os;
+    os << std::fixed << std::setprecision(2) << ", " << r.warm_restarts << " warm / " << r.cold_restarts
+       << " cold restarts, " << r.time_imu_only_s << " s IMU-only";
+    if (r.last_failure != BackendFailure::kNone) os << "; last failure: " << r.last_failure_message;
+    restarts_line = os.str();
+  }
+
   const double inv = 1.0 / static_cast<double>(frames);
   std::ofstream summary(out / "summary.json");
   summary << std::fixed << std::setprecision(4) << "{\"mode\": \"" << a.mode << "\", \"frames\": " << frames
@@ -275,11 +296,15 @@ int runDataset(const RunArgs& a) {
           << ", \"redistribute\": " << sums.timings.redistribute_ms * inv
           << ", \"estimate\": " << sums.timings.estimate_ms * inv << ", \"total\": " << sums.timings.total_ms * inv
           << "}, \"mean_features\": " << sums.features_total * inv
-          << ", \"mean_mask_coverage\": " << sums.mask_coverage_refined * inv << ate_json.str() << "}\n";
+          << ", \"mean_mask_coverage\": " << sums.mask_coverage_refined * inv << health_json.str() << ate_json.str()
+          << "}\n";
   std::cout << std::fixed << std::setprecision(2) << "stagvio run: " << frames << " frames (" << tracked
             << " tracked) in " << wall << " s, " << frames / wall << " fps, " << seq_s / wall
             << "x real time; mean " << sums.timings.total_ms * inv << " ms/frame, " << sums.features_total * inv
             << " features, mask " << 100.0 * sums.mask_coverage_refined * inv << "%\n";
+  std::cout << std::fixed << std::setprecision(2) << "stagvio run: initializing " << ps.time_initializing_s
+            << " s, tracking " << ps.time_tracking_s << " s, lost " << ps.time_lost_s << " s (tracked "
+            << 100.0 * tracked_fraction << "% of the time), " << ps.segments << " segment(s)" << restarts_line << '\n';
   if (images_missing + imu_rejected > 0) {
     std::cout << "stagvio run: skipped " << images_missing << " unreadable frames and " << imu_rejected
               << " rejected IMU samples\n";

@@ -36,9 +36,23 @@
 /// initial_*_sigma standard deviations, which fixes the gauge (position and
 /// yaw) and weighs the initial state.
 ///
-/// Health: kTracking after each solve; kLost when the estimate diverges
-/// (speed, bias or per-frame jump limits), after which the window is cleared
-/// and the estimator waits for a new initialization.
+/// Health and recovery (docs/architecture.md, "Failure detection and
+/// recovery"): after each solve the newest state is checked (`BackendFailure`:
+/// solver failure, non-finite state, speed, bias norms, position and
+/// rotation change from the previous frame and from the IMU prediction).
+/// - Visual outage: a frame whose features continue fewer than
+///   min_visual_features of the window's tracks (none at all during a camera
+///   blackout) is solved on the IMU factor chain alone (reason "imu_only"); a
+///   gap without frames is bridged by one long pre-integration. After
+///   max_imu_only_s without visual support the estimator is lost.
+/// - On a failure: a warm restart when possible (the last good state
+///   propagated with the IMU to the frame, a fresh window with the prior
+///   sigmas scaled by restart_sigma_scale; status kTracking, the output stays
+///   continuous), else a cold restart: kLost, the window is cleared and the
+///   estimator waits for a new initialization (`initialStateAt`), whose world
+///   frame is then aligned in position and yaw to the lost segment's
+///   (align_new_segments; gravity fixes roll and pitch).
+/// Each restart starts a new trajectory segment (`EstimatorOutput::segment`).
 
 #include <deque>
 #include <map>
@@ -118,15 +132,61 @@ struct STAGVIO_EXPORT SlidingWindowEstimatorOptions {
 
   /// Divergence limits (VINS-Mono's failure detection): speed m/s, accel
   /// bias m/s^2, gyro bias rad/s, position change between frames m (> 0).
+  /// The frame-to-frame limits are gap-aware: the newest pose may move from
+  /// the previous frame's by max(max_frame_jump_m, max_speed_mps * dt) and
+  /// turn by max(max_frame_rotation_rad, max_angular_rate_rps * dt).
   double max_speed_mps = 50.0;
   double max_accel_bias = 2.5;
   double max_gyro_bias = 1.0;
   double max_frame_jump_m = 5.0;
+  double max_frame_rotation_rad = 0.8727;  ///< rad, > 0 (VINS-Mono: 50 deg)
+  double max_angular_rate_rps = 8.727;     ///< rad/s, > 0 (50 deg per frame at 10 Hz)
+  /// Largest correction the solve may apply to the newest frame's IMU
+  /// prediction (the previous frame's estimate propagated through the
+  /// pre-integration): position m, rotation rad (> 0). A larger one means
+  /// the visual terms disagree with the IMU (e.g. a moving object filling
+  /// the view, a burst of wrong tracks).
+  double max_imu_position_deviation_m = 0.5;
+  double max_imu_rotation_deviation_rad = 0.05;
+  /// Visual outage: a frame whose features continue fewer than this many of
+  /// the window's tracks is an IMU-only frame. >= 0.
+  int min_visual_features = 10;
+  /// Longest time without a frame with visual support (IMU-only frames or no
+  /// frames at all) before the estimate is declared lost. s, > 0.
+  double max_imu_only_s = 3.0;
+  /// Warm restarts allowed in a row (without window_size frames tracked in
+  /// between) before a cold restart; 0: every failure is a cold restart.
+  int max_warm_restarts = 2;
+  /// A warm restart's prior uses the initial_*_sigma values (except the
+  /// position's, which holds the gauge) times this. >= 1.
+  double restart_sigma_scale = 10.0;
+  /// Align a cold-restarted segment's world frame (position, yaw) to the
+  /// lost segment's at the restart, so the output trajectory continues.
+  bool align_new_segments = true;
 
   BackendSolverOptions solver;
 
   Status validate() const;
 };
+
+/// Why the newest state was rejected (or, kTooFewFeatures, why the
+/// estimate has been without visual support for too long).
+enum class BackendFailure {
+  kNone,
+  kTooFewFeatures,         ///< no visual support for max_imu_only_s
+  kSolverFailure,          ///< Ceres: solution not usable or cost not finite
+  kNonFinite,              ///< state not finite
+  kSpeed,                  ///< > max_speed_mps
+  kAccelBias,              ///< > max_accel_bias
+  kGyroBias,               ///< > max_gyro_bias
+  kPositionJump,           ///< from the previous frame
+  kRotationJump,           ///< from the previous frame
+  kImuPositionDeviation,   ///< from the IMU prediction
+  kImuRotationDeviation,   ///< from the IMU prediction
+};
+/// Snake-case token ("none", "too_few_features", "solver_failure", ...):
+/// the `EstimatorOutput::reason` of a restart or loss.
+STAGVIO_EXPORT const char* toString(BackendFailure failure);
 
 /// What the last addFrame's solve did.
 struct BackendSolverReport {
@@ -145,6 +205,27 @@ struct BackendSolverReport {
   bool second_newest_keyframe = false;
   /// "none", "oldest" or "second_newest".
   std::string marginalized = "none";
+  /// Failure detection inputs of the newest frame.
+  int tracked_features = 0;                 ///< features continuing a window track
+  double imu_position_deviation_m = 0.0;    ///< solved newest position - IMU prediction
+  double imu_rotation_deviation_rad = 0.0;  ///< angle(R_predicted^T R_solved)
+  BackendFailure failure = BackendFailure::kNone;
+};
+
+/// Failure and recovery bookkeeping since construction (or reset()). Times
+/// follow OpenLORIS-Scene's convention: the interval from a frame to the
+/// next processed one counts with the first frame's status.
+struct BackendRecoveryStats {
+  int segments = 0;          ///< segments started (the first initialization included)
+  int warm_restarts = 0;
+  int cold_restarts = 0;     ///< losses (kLost)
+  int imu_only_frames = 0;   ///< tracked without visual support
+  double time_initializing_s = 0.0;  ///< before the first initialization, s
+  double time_tracking_s = 0.0;      ///< IMU-only frames included, s
+  double time_imu_only_s = 0.0;      ///< part of time_tracking_s, s
+  double time_lost_s = 0.0;          ///< from a loss to the next initialization, s
+  BackendFailure last_failure = BackendFailure::kNone;
+  std::string last_failure_message;
 };
 
 /// A landmark of the window.
@@ -179,6 +260,7 @@ class STAGVIO_EXPORT SlidingWindowEstimator final : public IEstimator {
   /// The triangulated landmarks, in the world frame.
   std::vector<BackendLandmark> landmarks() const;
   const BackendSolverReport& lastSolverReport() const;
+  const BackendRecoveryStats& recoveryStats() const;
   /// The current extrinsic (the configured one unless estimated).
   Pose3 bodyTCam() const;
   const SlidingWindowEstimatorOptions& options() const;
