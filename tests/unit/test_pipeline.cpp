@@ -147,6 +147,55 @@ TEST_F(Fixture, AStageThatThrowsIsNamedAndDoesNotCrash) {
   EXPECT_TRUE(outputs.empty());
 }
 
+// Plays back a status / segment script, one entry per frame.
+class ScriptedEstimator final : public IEstimator {
+ public:
+  explicit ScriptedEstimator(std::vector<std::pair<EstimatorStatus, int>> script) : script_(std::move(script)) {}
+  Status addImu(const ImuSample&) override { return Status::Ok(); }
+  EstimatorOutput addFrame(Timestamp stamp, const Features&) override {
+    EstimatorOutput out;
+    out.state.stamp = stamp;
+    std::tie(out.status, out.segment) = script_[std::min(k_++, script_.size() - 1)];
+    if (out.status == EstimatorStatus::kLost) out.reason = "speed";
+    return out;
+  }
+  void reset() override {}
+  std::string name() const override { return "scripted"; }
+
+ private:
+  std::vector<std::pair<EstimatorStatus, int>> script_;
+  std::size_t k_ = 0;
+};
+
+TEST_F(Fixture, CountsTimeInitializingTrackingAndLostAndSegments) {
+  using S = EstimatorStatus;
+  Config c = smallConfig();
+  PipelineStages st = makeStages(c);
+  // 2 initializing, 3 tracking (segment 0), 2 lost, 2 tracking (segment 1), 1 tracking (segment 2).
+  st.estimator = std::make_unique<ScriptedEstimator>(std::vector<std::pair<S, int>>{
+      {S::kInitializing, 0}, {S::kInitializing, 0}, {S::kTracking, 0}, {S::kTracking, 0}, {S::kTracking, 0},
+      {S::kLost, 0}, {S::kLost, 0}, {S::kTracking, 1}, {S::kTracking, 1}, {S::kTracking, 2}});
+  pipeline = std::make_unique<Pipeline>(c.pipeline, std::move(st));
+  pipeline->setOutputCallback([this](const PipelineOutput& o) { outputs.push_back(o); });
+  const cv::Mat bg = test::texturedImage({kW, kH});
+  for (int i = 0; i < 10; ++i) ASSERT_TRUE(pipeline->onImage(frame(i, bg)).ok());
+  const PipelineStats& ps = pipeline->stats();
+  const double dt = toSeconds(kFrameNs);
+  EXPECT_EQ(ps.frames_initializing, 2u);
+  EXPECT_EQ(ps.frames_tracking, 6u);
+  EXPECT_EQ(ps.frames_lost, 2u);
+  // The interval after a frame counts with that frame's status.
+  EXPECT_NEAR(ps.time_initializing_s, 2 * dt, 1e-9);
+  EXPECT_NEAR(ps.time_lost_s, 2 * dt, 1e-9);
+  EXPECT_NEAR(ps.time_tracking_s, 5 * dt, 1e-9);  // the last frame's interval is unknown
+  EXPECT_EQ(ps.segments, 3);
+  ASSERT_EQ(outputs.size(), 10u);
+  EXPECT_EQ(outputs[5].diagnostics.estimator_reason, "speed");
+  EXPECT_EQ(outputs[8].diagnostics.estimator_segment, 1);
+  EXPECT_NE(toCsvRow(outputs[5].diagnostics).find(",lost,0,speed,"), std::string::npos) << toCsvRow(outputs[5].diagnostics);
+  EXPECT_NE(diagnosticsCsvHeader().find("estimator_status,estimator_segment,estimator_reason"), std::string::npos);
+}
+
 TEST(Pipeline, PaperDefaultsEncodeEveryKFramesAndDilateTheMask) {
   Config c;  // paper defaults: K = 2, 25x25 dilate then 3x3 erode
   c.camera.image_width = c.pipeline.image_width = kW;
