@@ -281,6 +281,11 @@ struct SlidingWindowEstimator::Impl {
   void trimImu(Timestamp keep_from) {
     // Keep one sample at or before keep_from for interpolation, and enough
     // for the still-start alignment while not initialized.
+    // After a cold restart, also the IMU since the lost segment's last good
+    // state, to propagate it for the next segment's alignment.
+    if (restart_anchor && toSeconds(keep_from - restart_anchor->stamp) <= opt.max_imu_only_s) {
+      keep_from = std::min(keep_from, restart_anchor->stamp);
+    }
     const std::size_t min_keep = initialized ? 2 : static_cast<std::size_t>(opt.alignment_samples) + 1;
     while (imu_buffer.size() > min_keep && imu_buffer[1].stamp <= keep_from) imu_buffer.pop_front();
   }
