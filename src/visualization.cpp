@@ -77,7 +77,9 @@ cv::Mat drawPipelineOverlay(const cv::Mat& image, const PipelineOutput& out, con
   const std::string line = "#" + std::to_string(d.seq) + "  prompts " + std::to_string(d.prompts) + "  mask " +
                            std::to_string(static_cast<int>(100.0 * d.mask_coverage_refined + 0.5)) + "%  features " +
                            std::to_string(d.features_total) + " (-" + std::to_string(d.features_dropped_by_mask) +
-                           " +" + std::to_string(d.features_added) + ")  " + d.estimator_status;
+                           " +" + std::to_string(d.features_added) + ")  " + d.estimator_status +
+                           (d.estimator_segment > 0 ? " seg " + std::to_string(d.estimator_segment) : std::string()) +
+                           (d.estimator_reason.empty() ? std::string() : " (" + d.estimator_reason + ")");
   cv::putText(bgr, line, {8, bgr.rows - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
   cv::putText(bgr, line, {8, bgr.rows - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
   if (trajectory.size() >= 2) trajectoryInset(bgr, trajectory);
