@@ -66,6 +66,13 @@ void registerSimCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--seed", a->seed, "Seed: the output is a pure function of the options and the seed")
       ->capture_default_str();
   cmd->add_option("--out", a->out, "Output directory (created; files in it are overwritten)")->required();
+  cmd->add_option("--still", o.trajectory.still_s,
+                  "Seconds at rest at the start pose before driving (a still start for initialization); "
+                  "needs --launch > 0")
+      ->capture_default_str();
+  cmd->add_option("--launch", o.trajectory.launch_s,
+                  "Seconds of smooth acceleration from rest to the drive's speed (0 = already moving at t = 0)")
+      ->capture_default_str();
   cmd->add_option("--rate", o.camera_rate_hz, "Camera rate, Hz")->check(CLI::Range(1.0, 200.0))->capture_default_str();
   cmd->add_option("--imu-rate", o.imu.rate_hz, "IMU rate, Hz")->check(CLI::Range(10.0, 10000.0))->capture_default_str();
   cmd->add_option("--width", a->width, "Image width, px (intrinsics scale with it)")->check(CLI::Range(32, 4096))

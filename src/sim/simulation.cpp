@@ -114,7 +114,11 @@ void writeConfig(const SimulationOptions& o, const fs::path& path) {
   const Eigen::Vector3d& t = o.T_body_cam.translation();
   f << "%YAML:1.0\n# Written by stagvio sim: the true calibration of this sequence.\n"
     << "# environment " << toString(o.scene.environment) << ", dynamic level " << toString(o.scene.level)
-    << ", seed " << o.scene.seed << "\nmodel_type: PINHOLE\ncamera_name: cam0\nimage_width: " << c.image_width
+    << ", seed " << o.scene.seed;
+  if (o.trajectory.still_s > 0.0 || o.trajectory.launch_s > 0.0) {
+    f << ", still start " << fmt(o.trajectory.still_s, 3) << " s, launch " << fmt(o.trajectory.launch_s, 3) << " s";
+  }
+  f << "\nmodel_type: PINHOLE\ncamera_name: cam0\nimage_width: " << c.image_width
     << "\nimage_height: " << c.image_height << "\ndistortion_parameters:\n   k1: " << fmt(c.distortion[0])
     << "\n   k2: " << fmt(c.distortion[1]) << "\n   p1: " << fmt(c.distortion[2]) << "\n   p2: "
     << fmt(c.distortion[3]) << "\nprojection_parameters:\n   fx: " << fmt(c.fx, 6) << "\n   fy: " << fmt(c.fy, 6)

@@ -23,6 +23,9 @@ Status TrajectoryOptions::validate() const {
   STAGVIO_REQUIRE_FIELD(std::isfinite(roll_amplitude_rad) && std::abs(roll_amplitude_rad) < 0.5, kOwner,
                         "roll_amplitude_rad", "in (-0.5, 0.5) rad", roll_amplitude_rad);
   STAGVIO_REQUIRE_FIELD(std::isfinite(start_phase_rad), kOwner, "start_phase_rad", "finite", start_phase_rad);
+  STAGVIO_REQUIRE_FIELD(detail::finiteNonNegative(still_s), kOwner, "still_s", ">= 0 s", still_s);
+  STAGVIO_REQUIRE_FIELD(detail::finiteNonNegative(launch_s), kOwner, "launch_s", ">= 0 s", launch_s);
+  STAGVIO_REQUIRE_FIELD(still_s == 0.0 || launch_s > 0.0, kOwner, "launch_s", "> 0 s when still_s > 0", launch_s);
   return Status::Ok();
 }
 
@@ -31,12 +34,44 @@ Trajectory::Trajectory(const TrajectoryOptions& options) : options_(options) {
   w_ = 2.0 * M_PI / options_.lap_time_s;
 }
 
-double Trajectory::phase(double t) const {
+double Trajectory::drivePhase(double t) const {
   return options_.start_phase_rad + w_ * t + options_.speed_modulation * std::sin(2.0 * w_ * t);
 }
 
-double Trajectory::phaseRate(double t) const {
+double Trajectory::drivePhaseRate(double t) const {
   return w_ * (1.0 + 2.0 * options_.speed_modulation * std::cos(2.0 * w_ * t));
+}
+
+void Trajectory::warp(double t, double* u, double* u1, double* u2) const {
+  const double S = options_.still_s, L = options_.launch_s;
+  if (t <= S) {
+    *u = *u1 = *u2 = 0.0;
+  } else if (t < S + L) {
+    // tau' = 10 s^3 - 15 s^4 + 6 s^5 (smootherstep): tau'' and tau''' vanish
+    // at both ends, so acceleration and jerk are continuous.
+    const double s = (t - S) / L, s2 = s * s, s3 = s2 * s;
+    *u = L * s2 * s2 * (2.5 - 3.0 * s + s2);
+    *u1 = s3 * (10.0 - 15.0 * s + 6.0 * s2);
+    *u2 = 30.0 * s2 * (1.0 - s) * (1.0 - s) / L;
+  } else {
+    *u = t - S - 0.5 * L;
+    *u1 = 1.0;
+    *u2 = 0.0;
+  }
+}
+
+double Trajectory::phase(double t) const {
+  if (!warped()) return drivePhase(t);
+  double u, u1, u2;
+  warp(t, &u, &u1, &u2);
+  return drivePhase(u);
+}
+
+double Trajectory::phaseRate(double t) const {
+  if (!warped()) return drivePhaseRate(t);
+  double u, u1, u2;
+  warp(t, &u, &u1, &u2);
+  return drivePhaseRate(u) * u1;
 }
 
 void Trajectory::frameAtPhase(double theta, Eigen::Vector2d* point, Eigen::Vector2d* normal,
@@ -50,11 +85,23 @@ void Trajectory::frameAtPhase(double theta, Eigen::Vector2d* point, Eigen::Vecto
 }
 
 KinematicState Trajectory::at(double t) const {
+  if (!warped()) return atDrive(t);  // no warp arithmetic: byte-identical to the plain drive
+  double u, u1, u2;
+  warp(t, &u, &u1, &u2);
+  // x(t) = X(tau(t)): chain rule; R(t) = R_X(tau(t)) so omega scales by tau'.
+  KinematicState k = atDrive(u);
+  k.a_world = k.a_world * (u1 * u1) + k.v_world * u2;
+  k.v_world *= u1;
+  k.omega_body *= u1;
+  return k;
+}
+
+KinematicState Trajectory::atDrive(double t) const {
   const TrajectoryOptions& o = options_;
   const double a = o.semi_axis_x_m, b = o.semi_axis_y_m, w = w_;
   // Path parameter and its derivatives.
-  const double th = phase(t);
-  const double th1 = phaseRate(t);
+  const double th = drivePhase(t);
+  const double th1 = drivePhaseRate(t);
   const double th2 = -4.0 * o.speed_modulation * w * w * std::sin(2.0 * w * t);
   const double c = std::cos(th), s = std::sin(th);
 

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <fstream>
@@ -72,17 +73,17 @@ TEST(Trajectory, DerivativesAreConsistent) {
   EXPECT_NE(bad.validate().message().find("TrajectoryOptions.speed_modulation"), std::string::npos);
 }
 
-TEST(ImuSimulator, NoiseFreeImuIntegratesBackToTheTrajectory) {
-  const Trajectory traj;
+// Integrates the noise-free IMU of `traj` from t = 0 for `steps` samples at
+// 200 Hz. RK4 over the IMU, with IMU values at the half step interpolated
+// linearly (exactly what an estimator has): tests the IMU, not the integrator.
+KinematicState integrateIdealImu(const Trajectory& traj, int steps) {
   const double rate = 200.0, dt = 1.0 / rate, g = 9.81;
-  // RK4 over the IMU, with IMU values at the half step interpolated linearly
-  // (exactly what an estimator has): tests the IMU, not the integrator.
   const auto imuAt = [&](double t) { return ImuSimulator::ideal(traj.at(t), 0, g); };
   KinematicState s0 = traj.at(0.0);
   Eigen::Quaterniond q = s0.q_world_body;
   Eigen::Vector3d p = s0.p_world, v = s0.v_world;
   const Eigen::Vector3d gw(0, 0, -g);
-  for (int k = 0; k < 2000; ++k) {
+  for (int k = 0; k < steps; ++k) {
     const double t = k * dt;
     const ImuSample m0 = imuAt(t), m1 = imuAt(t + dt);
     const ImuSample mh{0, 0.5 * (m0.accel + m1.accel), 0.5 * (m0.gyro + m1.gyro)};
@@ -95,12 +96,90 @@ TEST(ImuSimulator, NoiseFreeImuIntegratesBackToTheTrajectory) {
     v += dt / 6.0 * (a0 + 4.0 * ah + a1);
     q = q1;
   }
+  KinematicState out;
+  out.p_world = p;
+  out.v_world = v;
+  out.q_world_body = q;
+  return out;
+}
+
+TEST(ImuSimulator, NoiseFreeImuIntegratesBackToTheTrajectory) {
+  const Trajectory traj;
+  const KinematicState e = integrateIdealImu(traj, 2000);
   const KinematicState s1 = traj.at(10.0);
-  std::cout << "[ measured ] noise-free IMU integrated 10 s: position error " << (p - s1.p_world).norm() * 1000
-            << " mm, velocity error " << (v - s1.v_world).norm() * 1000 << " mm/s\n";
-  EXPECT_LT((p - s1.p_world).norm(), 0.005) << "position error after 10 s";
-  EXPECT_LT((v - s1.v_world).norm(), 0.002);
-  EXPECT_LT(so3::log(q.conjugate() * s1.q_world_body).norm(), 1e-4);
+  std::cout << "[ measured ] noise-free IMU integrated 10 s: position error " << (e.p_world - s1.p_world).norm() * 1000
+            << " mm, velocity error " << (e.v_world - s1.v_world).norm() * 1000 << " mm/s\n";
+  EXPECT_LT((e.p_world - s1.p_world).norm(), 0.005) << "position error after 10 s";
+  EXPECT_LT((e.v_world - s1.v_world).norm(), 0.002);
+  EXPECT_LT(so3::log(e.q_world_body.conjugate() * s1.q_world_body).norm(), 1e-4);
+}
+
+TrajectoryOptions stillStart(double still_s, double launch_s) {
+  TrajectoryOptions o;
+  o.still_s = still_s;
+  o.launch_s = launch_s;
+  return o;
+}
+
+TEST(Trajectory, StillStartRestsThenLaunchesSmoothlyIntoTheDrive) {
+  const Trajectory plain, traj(stillStart(2.0, 3.0));
+  const KinematicState start = plain.at(0.0);
+  // At rest at the start pose: zero velocity, acceleration and rate; the
+  // accelerometer reads gravity only.
+  for (double t : {0.0, 1.0, 2.0}) {
+    const KinematicState k = traj.at(t);
+    EXPECT_LT((k.p_world - start.p_world).norm(), 1e-12) << t;
+    EXPECT_LT(so3::log(k.q_world_body.conjugate() * start.q_world_body).norm(), 1e-12) << t;
+    EXPECT_EQ(k.v_world.norm(), 0.0) << t;
+    EXPECT_EQ(k.a_world.norm(), 0.0) << t;
+    EXPECT_EQ(k.omega_body.norm(), 0.0) << t;
+    EXPECT_NEAR(ImuSimulator::ideal(k, 0, 9.81).accel.norm(), 9.81, 1e-12);
+  }
+  // After the launch it is the plain drive lagging by still + launch / 2.
+  for (double t : {5.0, 7.3, 20.0}) {
+    const KinematicState k = traj.at(t), d = plain.at(t - 3.5);
+    EXPECT_LT((k.p_world - d.p_world).norm(), 1e-9) << t;
+    EXPECT_LT((k.v_world - d.v_world).norm(), 1e-9) << t;
+    EXPECT_LT((k.a_world - d.a_world).norm(), 1e-9) << t;
+    EXPECT_LT((k.omega_body - d.omega_body).norm(), 1e-9) << t;
+  }
+  // Exact derivatives through the warp, including both ends of the launch.
+  const double h = 1e-5;
+  for (double t : {2.0 + 2 * h, 2.4, 3.5, 4.6, 5.0 - 2 * h, 5.0 + 2 * h}) {
+    const KinematicState k = traj.at(t), kp = traj.at(t + h), km = traj.at(t - h);
+    EXPECT_LT(((kp.p_world - km.p_world) / (2 * h) - k.v_world).norm(), 1e-6) << t;
+    EXPECT_LT(((kp.v_world - km.v_world) / (2 * h) - k.a_world).norm(), 1e-5) << t;
+    const Eigen::Vector3d w = so3::log(km.q_world_body.conjugate() * kp.q_world_body) / (2 * h);
+    EXPECT_LT((w - k.omega_body).norm(), 1e-6) << t;
+    EXPECT_NEAR(traj.phaseRate(t), (traj.phase(t + h) - traj.phase(t - h)) / (2 * h), 1e-7) << t;
+  }
+  // Continuous acceleration (C2 position) across the launch ends, and a
+  // launch that excites the accelerometer far more than the cruise does.
+  for (double t : {2.0, 5.0}) EXPECT_LT((traj.at(t + 1e-6).a_world - traj.at(t - 1e-6).a_world).norm(), 1e-4) << t;
+  double peak = 0.0;
+  for (double t = 2.0; t <= 5.0; t += 0.01) peak = std::max(peak, traj.at(t).a_world.head<2>().norm());
+  std::cout << "[ measured ] launch over 3 s: peak horizontal acceleration " << peak << " m/s^2\n";
+  EXPECT_GT(peak, 1.0);
+  // Validation.
+  EXPECT_TRUE(stillStart(0.0, 2.0).validate().ok());
+  EXPECT_NE(stillStart(1.0, 0.0).validate().message().find("TrajectoryOptions.launch_s"), std::string::npos);
+  EXPECT_NE(stillStart(-1.0, 1.0).validate().message().find("TrajectoryOptions.still_s"), std::string::npos);
+  EXPECT_NE(stillStart(1.0, std::nan("")).validate().message().find("TrajectoryOptions.launch_s"),
+            std::string::npos);
+  EXPECT_THROW((void)Trajectory(stillStart(1.0, 0.0)), InvalidArgumentError);
+}
+
+TEST(ImuSimulator, NoiseFreeImuIntegratesThroughAStillStart) {
+  const Trajectory traj(stillStart(1.5, 3.0));
+  const KinematicState e = integrateIdealImu(traj, 2000);
+  const KinematicState s1 = traj.at(10.0);
+  std::cout << "[ measured ] noise-free IMU through a still start, 10 s: position error "
+            << (e.p_world - s1.p_world).norm() * 1000 << " mm, velocity error "
+            << (e.v_world - s1.v_world).norm() * 1000 << " mm/s\n";
+  EXPECT_GT((s1.p_world - traj.at(0.0).p_world).norm(), 10.0) << "it must actually have driven";
+  EXPECT_LT((e.p_world - s1.p_world).norm(), 0.005) << "position error after 10 s";
+  EXPECT_LT((e.v_world - s1.v_world).norm(), 0.002);
+  EXPECT_LT(so3::log(e.q_world_body.conjugate() * s1.q_world_body).norm(), 1e-4);
 }
 
 TEST(ImuSimulator, NoiseMatchesTheConfiguredDensities) {
@@ -369,25 +448,28 @@ TEST(Scene, ParsesNamesAndKeepsTheCameraLaneClearOfTraffic) {
   EXPECT_FALSE(parseEnvironment("dusk", &e));
   EXPECT_TRUE(parseDynamicLevel("high", &l));
   EXPECT_FALSE(parseDynamicLevel("extreme", &l));
-  // No moving object ever gets within 2.5 m of the camera platform.
-  const Trajectory traj;
-  SceneOptions so;
-  so.level = DynamicLevel::kHigh;
-  const Scene scene = buildScene(so, traj);
-  double closest = 1e9;
-  for (double t = 0; t < 60.0; t += 0.1) {
-    const Eigen::Vector3d cam = traj.at(t).p_world;
-    for (const DynamicObject& o : scene.objects) {
-      const SceneBox b = o.boxAt(t, traj);
-      // Distance from the camera to the box (in its frame).
-      const Eigen::Vector3d rel = cam - b.center;
-      const double c = std::cos(b.yaw), s = std::sin(b.yaw);
-      const Eigen::Vector3d local(c * rel.x() + s * rel.y(), -s * rel.x() + c * rel.y(), rel.z());
-      const Eigen::Vector3d outside = (local.cwiseAbs() - b.half_extents).cwiseMax(0.0);
-      closest = std::min(closest, outside.norm());
+  // No moving object ever gets within 1 m of the camera platform, also when
+  // it starts from rest (followers must follow the warped motion).
+  for (const TrajectoryOptions& to : {TrajectoryOptions(), stillStart(3.0, 3.0)}) {
+    const Trajectory traj(to);
+    SceneOptions so;
+    so.level = DynamicLevel::kHigh;
+    const Scene scene = buildScene(so, traj);
+    double closest = 1e9;
+    for (double t = 0; t < 60.0; t += 0.1) {
+      const Eigen::Vector3d cam = traj.at(t).p_world;
+      for (const DynamicObject& o : scene.objects) {
+        const SceneBox b = o.boxAt(t, traj);
+        // Distance from the camera to the box (in its frame).
+        const Eigen::Vector3d rel = cam - b.center;
+        const double c = std::cos(b.yaw), s = std::sin(b.yaw);
+        const Eigen::Vector3d local(c * rel.x() + s * rel.y(), -s * rel.x() + c * rel.y(), rel.z());
+        const Eigen::Vector3d outside = (local.cwiseAbs() - b.half_extents).cwiseMax(0.0);
+        closest = std::min(closest, outside.norm());
+      }
     }
+    EXPECT_GT(closest, 1.0) << "still_s " << to.still_s;
   }
-  EXPECT_GT(closest, 1.0);
 }
 
 }  // namespace

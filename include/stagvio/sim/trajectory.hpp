@@ -10,6 +10,13 @@
 /// along the velocity plus a yaw wiggle, and small pitch/roll/height
 /// oscillations that excite every IMU axis for initialization.
 ///
+/// Optionally the drive starts from rest (`still_s`, `launch_s`): the whole
+/// motion above is played through a time warp u = tau(t), with tau = 0 while
+/// still, tau' rising smoothly 0 -> 1 during the launch (a quintic, so the
+/// acceleration and jerk are continuous) and tau' = 1 afterwards. Velocity,
+/// acceleration and angular rate are the chain rule of the warp, so the IMU
+/// stays exact.
+///
 /// Frames: world z up (gravity (0, 0, -g)); the vehicle frame is x forward,
 /// y left, z up; the body (IMU) frame is VIODE's: x forward, y right, z down
 /// (the vehicle frame rotated by pi about x).
@@ -34,6 +41,12 @@ struct STAGVIO_EXPORT TrajectoryOptions {
   double pitch_amplitude_rad = 0.04;
   double roll_amplitude_rad = 0.04;
   double start_phase_rad = 0.0;    ///< theta at t = 0
+  /// Time at rest at the start pose before moving, s, >= 0 (0 = drive from t = 0).
+  double still_s = 0.0;
+  /// Time of the smooth acceleration from rest to the drive's motion, s, >= 0;
+  /// must be > 0 when still_s > 0 (no jump from rest to speed). The launch
+  /// covers half the distance the undelayed drive covers in launch_s.
+  double launch_s = 0.0;
 
   Status validate() const;
 };
@@ -56,12 +69,21 @@ class STAGVIO_EXPORT Trajectory {
   /// Ellipse point, outward unit normal and unit tangent at parameter theta
   /// (at ground level); used to lay the scene out along the road.
   void frameAtPhase(double theta, Eigen::Vector2d* point, Eigen::Vector2d* normal, Eigen::Vector2d* tangent) const;
-  /// Path parameter theta at time t and its rate.
+  /// Path parameter theta at time t and its rate (through the still-start
+  /// warp, so objects that follow the camera use the camera's real motion).
   double phase(double t) const;
   double phaseRate(double t) const;
   const TrajectoryOptions& options() const { return options_; }
 
  private:
+  /// The undelayed drive at its own time u.
+  KinematicState atDrive(double u) const;
+  double drivePhase(double u) const;
+  double drivePhaseRate(double u) const;
+  /// Time warp: u = tau(t) and its first two derivatives.
+  void warp(double t, double* u, double* u1, double* u2) const;
+  bool warped() const { return options_.still_s > 0.0 || options_.launch_s > 0.0; }
+
   TrajectoryOptions options_;
   double w_;  ///< 2 pi / lap time
 };
