@@ -97,6 +97,9 @@ if(STAGVIO_BUILD_CLI)
     PASS_REGULAR_EXPRESSION "wrote .*cli_sim: env=night level=high seed=4 frames=11 imu=101")
   add_test(NAME cli.sim_rejects_unknown_level COMMAND stagvio_cli sim --level extreme --out ${CMAKE_CURRENT_BINARY_DIR}/x)
   set_tests_properties(cli.sim_rejects_unknown_level PROPERTIES PASS_REGULAR_EXPRESSION "--level must be none, low, mid or high")
+  add_test(NAME cli.sim_still_start_needs_a_launch COMMAND stagvio_cli sim --still 2 --out ${CMAKE_CURRENT_BINARY_DIR}/x)
+  set_tests_properties(cli.sim_still_start_needs_a_launch PROPERTIES
+    PASS_REGULAR_EXPRESSION "TrajectoryOptions.launch_s: must be > 0 s when still_s > 0")
   # stagvio run end to end on a tiny simulated sequence (the fixture writes it).
   add_test(NAME cli.run_sim_fixture COMMAND stagvio_cli sim --env day --level high --duration 1.5 --width 376
     --height 240 --seed 5 --quiet --out ${CMAKE_CURRENT_BINARY_DIR}/run_seq)
