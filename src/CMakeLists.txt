@@ -9,6 +9,9 @@ add_library(stagvio
   backend/marginalization.cpp
   backend/reprojection_factor.cpp
   backend/sliding_window_estimator.cpp
+  backend/visual_inertial_alignment.cpp
+  backend/visual_inertial_initializer.cpp
+  backend/visual_sfm.cpp
   binary_morphology.cpp
   box.cpp
   box_kalman_filter.cpp

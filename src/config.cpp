@@ -183,9 +183,51 @@ void readSlidingWindowOptions(MapReader o, SlidingWindowEstimatorOptions* w) {
   o.readDouble("repropagate_accel_bias", &w->repropagate_accel_bias);
   o.readDouble("repropagate_gyro_bias", &w->repropagate_gyro_bias);
   o.readDouble("marginalization_eigen_threshold", &w->marginalization_eigen_threshold);
-  o.readBool("stationary_init", &w->stationary_init);
-  o.readInt("alignment_samples", &w->alignment_samples);
-  o.readDouble("max_alignment_accel_std", &w->max_alignment_accel_std);
+  // Pre-InitializationOptions keys, kept working: stationary_init false =
+  // mode external; the still-start thresholds moved to initialization.
+  bool stationary_init = true;
+  o.readBool("stationary_init", &stationary_init);
+  if (!stationary_init) w->initialization.mode = InitializationOptions::Mode::kExternal;
+  o.readInt("alignment_samples", &w->initialization.alignment_samples);
+  o.readDouble("max_alignment_accel_std", &w->initialization.max_alignment_accel_std);
+  {
+    InitializationOptions* io = &w->initialization;
+    MapReader in = o.child("initialization");
+    s.clear();
+    in.readString("mode", &s);
+    if (s == "auto") io->mode = InitializationOptions::Mode::kAuto;
+    else if (s == "stationary") io->mode = InitializationOptions::Mode::kStationary;
+    else if (s == "visual_inertial") io->mode = InitializationOptions::Mode::kVisualInertial;
+    else if (s == "external") io->mode = InitializationOptions::Mode::kExternal;
+    else if (!s.empty()) in.fail("mode", "expected auto, stationary, visual_inertial or external (got '" + s + "')");
+    in.readInt("alignment_samples", &io->alignment_samples);
+    in.readDouble("max_alignment_accel_std", &io->max_alignment_accel_std);
+    in.readDouble("max_alignment_gyro_std", &io->max_alignment_gyro_std);
+    in.readDouble("max_stationary_parallax_px", &io->max_stationary_parallax_px);
+    in.readInt("min_frames", &io->min_frames);
+    in.readDouble("min_span_s", &io->min_span_s);
+    in.readDouble("vi_prior_tilt_sigma_rad", &io->vi_prior_tilt_sigma_rad);
+    in.readDouble("vi_prior_velocity_sigma_mps", &io->vi_prior_velocity_sigma_mps);
+    in.readInt("vi_refine_iterations", &io->vi_refine_iterations);
+    in.readInt("vi_refine_solves", &io->vi_refine_solves);
+    in.readBool("hold_while_still", &io->hold_while_still);
+    backend::VisualSfmOptions* sfm = &io->visual_inertial.sfm;
+    in.readDouble("min_parallax_px", &sfm->min_parallax_px);
+    in.readInt("min_correspondences", &sfm->min_correspondences);
+    in.readDouble("ransac_threshold_px", &sfm->ransac_threshold_px);
+    in.readInt("min_inliers", &sfm->min_inliers);
+    in.readDouble("min_translation_parallax_px", &sfm->min_translation_parallax_px);
+    in.readInt("min_pnp_points", &sfm->min_pnp_points);
+    in.readDouble("max_sfm_reprojection_px", &sfm->max_reprojection_px);
+    in.readInt("ba_iterations", &sfm->ba_iterations);
+    in.readDouble("max_ba_rms_px", &sfm->max_ba_rms_px);
+    backend::VisualInertialAlignmentOptions* al = &io->visual_inertial.alignment;
+    in.readDouble("max_gravity_error", &al->max_gravity_error);
+    in.readDouble("min_scale", &al->min_scale);
+    in.readDouble("min_accel_excitation", &al->min_accel_excitation);
+    in.readInt("gravity_refinement_iterations", &al->gravity_refinement_iterations);
+    in.finish();
+  }
   o.readDouble("initial_position_sigma_m", &w->initial_position_sigma_m);
   o.readDouble("initial_rotation_sigma_rad", &w->initial_rotation_sigma_rad);
   o.readDouble("initial_velocity_sigma_mps", &w->initial_velocity_sigma_mps);

@@ -3,6 +3,7 @@ include(GoogleTest)
 add_executable(stagvio_tests
   unit/test_backend_estimator.cpp
   unit/test_backend_factors.cpp
+  unit/test_backend_initialization.cpp
   unit/test_backend_preintegration.cpp
   unit/test_box_mask_imu.cpp
   unit/test_camera.cpp

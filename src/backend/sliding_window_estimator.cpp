@@ -58,9 +58,6 @@ Status SlidingWindowEstimatorOptions::validate() const {
                         "> 0 rad/s", repropagate_gyro_bias);
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(marginalization_eigen_threshold), kOwner,
                         "marginalization_eigen_threshold", "> 0", marginalization_eigen_threshold);
-  STAGVIO_REQUIRE_FIELD(alignment_samples >= 1, kOwner, "alignment_samples", ">= 1", alignment_samples);
-  STAGVIO_REQUIRE_FIELD(detail::finitePositive(max_alignment_accel_std), kOwner, "max_alignment_accel_std",
-                        "> 0 m/s^2", max_alignment_accel_std);
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(initial_position_sigma_m), kOwner, "initial_position_sigma_m",
                         "> 0 m", initial_position_sigma_m);
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(initial_rotation_sigma_rad), kOwner, "initial_rotation_sigma_rad",
@@ -80,6 +77,30 @@ Status SlidingWindowEstimatorOptions::validate() const {
   if (Status s = solver.validate(); !s.ok()) {
     return Status::InvalidArgument("SlidingWindowEstimatorOptions.solver." + s.message());
   }
+  if (Status s = initialization.validate(); !s.ok()) {
+    return Status::InvalidArgument("SlidingWindowEstimatorOptions.initialization." + s.message());
+  }
+  return Status::Ok();
+}
+
+Status InitializationOptions::validate() const {
+  constexpr const char* kOwner = "InitializationOptions";
+  STAGVIO_REQUIRE_FIELD(alignment_samples >= 1, kOwner, "alignment_samples", ">= 1", alignment_samples);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(max_alignment_accel_std), kOwner, "max_alignment_accel_std",
+                        "> 0 m/s^2", max_alignment_accel_std);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(max_alignment_gyro_std), kOwner, "max_alignment_gyro_std",
+                        "> 0 rad/s", max_alignment_gyro_std);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(max_stationary_parallax_px), kOwner, "max_stationary_parallax_px",
+                        "> 0 px", max_stationary_parallax_px);
+  STAGVIO_REQUIRE_FIELD(min_frames >= 3, kOwner, "min_frames", ">= 3", min_frames);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(min_span_s) && min_span_s >= 0.0, kOwner, "min_span_s", ">= 0 s", min_span_s);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(vi_prior_tilt_sigma_rad), kOwner, "vi_prior_tilt_sigma_rad", "> 0 rad",
+                        vi_prior_tilt_sigma_rad);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(vi_prior_velocity_sigma_mps), kOwner, "vi_prior_velocity_sigma_mps",
+                        "> 0 m/s", vi_prior_velocity_sigma_mps);
+  STAGVIO_REQUIRE_FIELD(vi_refine_iterations >= 1, kOwner, "vi_refine_iterations", ">= 1", vi_refine_iterations);
+  STAGVIO_REQUIRE_FIELD(vi_refine_solves >= 1, kOwner, "vi_refine_solves", ">= 1", vi_refine_solves);
+  if (Status s = visual_inertial.validate(); !s.ok()) return Status::InvalidArgument("visual_inertial." + s.message());
   return Status::Ok();
 }
 
@@ -143,6 +164,11 @@ struct SlidingWindowEstimator::Impl {
   std::unique_ptr<PriorFactor> prior;
   std::int64_t next_frame_id = 0;
   BackendSolverReport report;
+  InitializationReport init_report;
+  // Still hold after a still start (InitializationOptions::hold_while_still).
+  bool holding_still = false;
+  Vector3d still_accel = Vector3d::Zero(), still_gyro = Vector3d::Zero();
+  std::map<FeatureId, Vector2d> still_reference;
   std::string message = "waiting for an initial state or a still start";
   backend::PoseManifold pose_manifold;
 
@@ -159,6 +185,9 @@ struct SlidingWindowEstimator::Impl {
     landmarks.clear();
     prior.reset();
     initialized = false;
+    // Initialization starts over (re-entrant after a loss or a new state).
+    init_report = InitializationReport();
+    holding_still = false;
   }
 
   int indexOf(std::int64_t frame_id) const {
@@ -221,20 +250,27 @@ struct SlidingWindowEstimator::Impl {
   void trimImu(Timestamp keep_from) {
     // Keep one sample at or before keep_from for interpolation, and enough
     // for the still-start alignment while not initialized.
-    const std::size_t min_keep = initialized ? 2 : static_cast<std::size_t>(opt.alignment_samples) + 1;
+    const std::size_t min_keep = initialized ? 2 : static_cast<std::size_t>(opt.initialization.alignment_samples) + 1;
     while (imu_buffer.size() > min_keep && imu_buffer[1].stamp <= keep_from) imu_buffer.pop_front();
   }
 
   // ------------------------------------------------------ initialization --
+  /// Still start over the last alignment_samples IMU samples and the
+  /// buffered frames; false with `message` set.
   bool tryStationary(Timestamp stamp, NavState* state) {
+    const InitializationOptions& io = opt.initialization;
     std::vector<const ImuSample*> s;
     for (const ImuSample& x : imu_buffer)
       if (x.stamp <= stamp) s.push_back(&x);
-    const std::size_t n = static_cast<std::size_t>(opt.alignment_samples);
+    const std::size_t n = static_cast<std::size_t>(io.alignment_samples);
     if (s.size() < n) {
       std::ostringstream os;
-      os << "still-start levelling: " << s.size() << " of " << n << " IMU samples";
+      os << "still start: " << s.size() << " of " << n << " IMU samples";
       message = os.str();
+      return false;
+    }
+    if (window.size() < 2) {
+      message = "still start: waiting for a second frame to check the parallax";
       return false;
     }
     s.erase(s.begin(), s.end() - static_cast<std::ptrdiff_t>(n));
@@ -248,13 +284,28 @@ struct SlidingWindowEstimator::Impl {
     mean_acc /= static_cast<double>(n);
     mean_gyro /= static_cast<double>(n);
     mean_norm /= static_cast<double>(n);
-    double var = 0.0;
-    for (const ImuSample* x : s) var += std::pow(x->accel.norm() - mean_norm, 2);
+    double var = 0.0, var_gyro = 0.0;
+    for (const ImuSample* x : s) {
+      var += std::pow(x->accel.norm() - mean_norm, 2);
+      var_gyro += (x->gyro - mean_gyro).squaredNorm();
+    }
     const double std_norm = std::sqrt(var / static_cast<double>(n));
-    if (std_norm > opt.max_alignment_accel_std || mean_acc.norm() < 1e-3) {
-      std::ostringstream os;
-      os << "still-start levelling refused: platform moving (accel norm std " << std_norm << " > "
-         << opt.max_alignment_accel_std << " m/s^2)";
+    const double std_gyro = std::sqrt(var_gyro / static_cast<double>(n));
+    std::ostringstream os;
+    if (std_norm > io.max_alignment_accel_std || mean_acc.norm() < 1e-3) {
+      os << "still start refused: platform moving (accel norm std " << std_norm << " > " << io.max_alignment_accel_std
+         << " m/s^2)";
+    } else if (std_gyro > io.max_alignment_gyro_std) {
+      os << "still start refused: platform rotating (gyro std " << std_gyro << " > " << io.max_alignment_gyro_std
+         << " rad/s)";
+    } else {
+      const double par = bufferParallaxPx(*window.front(), *window.back());
+      if (par > io.max_stationary_parallax_px) {
+        os << "still start refused: visual parallax " << par << " px > max_stationary_parallax_px "
+           << io.max_stationary_parallax_px;
+      }
+    }
+    if (!os.str().empty()) {
       message = os.str();
       return false;
     }
@@ -262,7 +313,176 @@ struct SlidingWindowEstimator::Impl {
     state->stamp = stamp;
     state->T_world_body = Pose3(Quaterniond::FromTwoVectors(mean_acc, Vector3d::UnitZ()), Vector3d::Zero());
     state->bias_gyro = mean_gyro;
+    still_accel = mean_acc;
+    still_gyro = mean_gyro;
     return true;
+  }
+
+  /// Still hold: true when the IMU since `t0` and the features still show
+  /// no motion relative to the still start.
+  bool stillSince(Timestamp t0, Timestamp t1, const Features& features) const {
+    const InitializationOptions& io = opt.initialization;
+    Vector3d acc = Vector3d::Zero(), gyro = Vector3d::Zero();
+    int n = 0;
+    for (const ImuSample& x : imu_buffer) {
+      if (x.stamp <= t0 || x.stamp > t1) continue;
+      acc += x.accel;
+      gyro += x.gyro;
+      ++n;
+    }
+    if (n == 0) return false;
+    if ((acc / n - still_accel).norm() > io.max_alignment_accel_std) return false;
+    if ((gyro / n - still_gyro).norm() > io.max_alignment_gyro_std) return false;
+    double sum = 0.0;
+    int m = 0;
+    for (const Feature& ft : features) {
+      auto it = still_reference.find(ft.id);
+      if (it == still_reference.end() || !ft.normalized.allFinite()) continue;
+      sum += (ft.normalized - it->second).norm();
+      ++m;
+    }
+    return m == 0 || sum / m * opt.focal_length_px <= io.max_stationary_parallax_px;
+  }
+
+  /// Restarts the window at the new frame with the held still state.
+  void holdStill(Timestamp stamp, const Features& features) {
+    NavState s = window.back()->state();
+    s.stamp = stamp;
+    s.v_world.setZero();
+    window.clear();
+    landmarks.clear();
+    auto f = std::make_unique<Frame>();
+    f->id = next_frame_id++;
+    f->stamp = stamp;
+    f->setState(s);
+    addInitialPrior(*f);
+    window.push_back(std::move(f));
+    addObservations(*window.back(), features);
+    trimImu(stamp);
+  }
+
+  /// Mean (uncompensated) parallax between two frames' common features, px
+  /// at focal_length_px; 0 without common features.
+  double bufferParallaxPx(const Frame& a, const Frame& b) const {
+    double sum = 0.0;
+    int n = 0;
+    for (const auto& [id, l] : landmarks) {
+      const Observation* oa = nullptr;
+      const Observation* ob = nullptr;
+      for (const Observation& o : l.obs) {
+        if (o.frame_id == a.id) oa = &o;
+        if (o.frame_id == b.id) ob = &o;
+      }
+      if (oa == nullptr || ob == nullptr) continue;
+      sum += (oa->m - ob->m).norm();
+      ++n;
+    }
+    return n > 0 ? sum / n * opt.focal_length_px : 0.0;
+  }
+
+  /// Visual-inertial initialization over the buffered window; on success the
+  /// window's states and landmark depths are set. False with `message` set.
+  bool tryVisualInertial() {
+    const int needed = std::min(opt.initialization.min_frames, opt.window_size + 1);
+    if (static_cast<int>(window.size()) < needed) {
+      std::ostringstream os;
+      os << "visual-inertial: " << window.size() << " of " << needed << " frames buffered";
+      message = os.str();
+      return false;
+    }
+    const double span = toSeconds(window.back()->stamp - window.front()->stamp);
+    if (span < opt.initialization.min_span_s) {
+      std::ostringstream os;
+      os << "visual-inertial: buffered frames span " << span << " s < min_span_s " << opt.initialization.min_span_s;
+      message = os.str();
+      return false;
+    }
+    std::vector<backend::InitializerFrame> frames(window.size());
+    for (std::size_t k = 0; k < window.size(); ++k) {
+      frames[k].stamp = window[k]->stamp;
+      frames[k].preintegration = window[k]->preintegration.get();
+    }
+    for (const auto& [id, l] : landmarks) {
+      for (const Observation& o : l.obs) frames[static_cast<std::size_t>(indexOf(o.frame_id))].observations[id] = o.m;
+    }
+    backend::InitializerResult r;
+    backend::VisualInertialInitializerOptions vio = opt.initialization.visual_inertial;
+    vio.sfm.focal_length_px = opt.focal_length_px;  // one virtual focal for every px threshold
+    const Status st = backend::initializeVisualInertial(frames, backend::poseFromArray(extrinsic), imu.g_norm, vio, &r);
+    if (!st.ok()) {
+      message = "visual-inertial refused: " + st.message();
+      return false;
+    }
+    for (std::size_t k = 0; k < window.size(); ++k) window[k]->setState(r.states[k]);
+    for (std::size_t k = 1; k < window.size(); ++k) window[k]->imu_factor->refreshInformation();
+    for (auto& [id, l] : landmarks) {
+      l.has_depth = false;
+      auto it = r.points_world.find(id);
+      if (it == r.points_world.end() || l.obs.size() < 2) continue;
+      const Frame& a = *window[static_cast<std::size_t>(indexOf(l.obs[0].frame_id))];
+      const Vector3d pa = worldTCam(a).inverse() * it->second;
+      if (!depthValid(l, pa)) continue;
+      l.inv_depth = 1.0 / pa.z();
+      l.has_depth = true;
+    }
+    init_report.scale = r.scale;
+    init_report.gravity_c0 = r.gravity_c0;
+    init_report.free_gravity_norm = r.free_gravity_norm;
+    init_report.sfm_parallax_px = r.sfm_parallax_px;
+    init_report.bias_gyro = r.bias_gyro;
+    return true;
+  }
+
+  /// Adds a frame to the pre-initialization buffer (state: identity until
+  /// initialized; pre-integration at zero accel bias and the last gyro bias).
+  void bufferFrame(Timestamp stamp, const Features& features) {
+    auto f = std::make_unique<Frame>();
+    f->id = next_frame_id++;
+    f->stamp = stamp;
+    NavState s;
+    s.stamp = stamp;
+    f->setState(s);
+    if (!window.empty()) {
+      const Frame& prev = *window.back();
+      const Vector3d bg = prev.preintegration ? prev.preintegration->linearizedBiasGyro() : Vector3d::Zero();
+      f->preintegration = preintegrate(prev.stamp, stamp, Vector3d::Zero(), bg);
+      if (!f->preintegration) return;  // no IMU yet: the frame is skipped
+      f->imu_factor = std::make_unique<ImuFactor>(f->preintegration.get());
+    }
+    window.push_back(std::move(f));
+    addObservations(*window.back(), features);
+  }
+
+  /// Keeps the buffer at window_size + 1 frames: drops the second-newest
+  /// (IMU merged) when it is not a keyframe, else the oldest.
+  void slideBuffer() {
+    if (static_cast<int>(window.size()) <= opt.window_size) return;
+    if (toSeconds(window.back()->stamp - window.front()->stamp) < opt.initialization.min_span_s &&
+        window.size() >= 3) {
+      // Thin out: drop the inner frame whose neighbours are closest in time.
+      std::size_t best = 1;
+      for (std::size_t k = 2; k + 1 < window.size(); ++k) {
+        if (window[k + 1]->stamp - window[k - 1]->stamp < window[best + 1]->stamp - window[best - 1]->stamp) best = k;
+      }
+      Frame& drop = *window[best];
+      Frame& next = *window[best + 1];
+      (void)drop.preintegration->append(*next.preintegration);
+      next.preintegration = std::move(drop.preintegration);
+      next.imu_factor = std::make_unique<ImuFactor>(next.preintegration.get());
+      removeObservationsOf(drop.id);
+      window.erase(window.begin() + static_cast<std::ptrdiff_t>(best));
+      return;
+    }
+    const bool keyframe = bufferParallaxPx(*window[window.size() - 3], *window[window.size() - 2]) >=
+                          opt.keyframe_parallax_px;
+    if (keyframe) {
+      removeObservationsOf(window.front()->id);
+      window.pop_front();
+      window.front()->preintegration.reset();
+      window.front()->imu_factor.reset();
+    } else {
+      dropSecondNewest();
+    }
   }
 
   /// The initial state at `stamp`, or false with `message` set.
@@ -293,21 +513,31 @@ struct SlidingWindowEstimator::Impl {
       *state = s;
       return true;
     }
-    if (opt.stationary_init) return tryStationary(stamp, state);
-    message = "waiting for setInitialState (stationary_init is off)";
+    message = "waiting for setInitialState (initialization mode external)";
     return false;
   }
 
-  void addInitialPrior(Frame& f) {
+  /// `gauge_only` (after a visual-inertial initialization): roll/pitch and
+  /// velocity only weakly weighed, position and yaw fixed as usual.
+  void addInitialPrior(Frame& f, bool gauge_only = false) {
     Eigen::VectorXd w(15);
     w << Vector3d::Constant(1.0 / opt.initial_position_sigma_m), Vector3d::Constant(1.0 / opt.initial_rotation_sigma_rad),
         Vector3d::Constant(1.0 / opt.initial_velocity_sigma_mps), Vector3d::Constant(1.0 / opt.initial_accel_bias_sigma),
         Vector3d::Constant(1.0 / opt.initial_gyro_bias_sigma);
+    Eigen::MatrixXd sqrt_info = w.asDiagonal();
+    if (gauge_only) {
+      // The rotation is perturbed in the body frame: split it into yaw
+      // (about world z seen from the body) and tilt.
+      const Vector3d u = backend::poseFromArray(f.pose).rotation().conjugate() * Vector3d::UnitZ();
+      const Matrix3d P = u * u.transpose();
+      sqrt_info.block<3, 3>(3, 3) = P / opt.initial_rotation_sigma_rad +
+                                    (Matrix3d::Identity() - P) / opt.initialization.vi_prior_tilt_sigma_rad;
+      sqrt_info.block<3, 3>(6, 6) = Matrix3d::Identity() / opt.initialization.vi_prior_velocity_sigma_mps;
+    }
     std::vector<ParameterBlockInfo> blocks = {{f.pose, 7, true}, {f.speed_bias, 9, false}};
     std::vector<double> x_lin(f.pose, f.pose + 7);
     x_lin.insert(x_lin.end(), f.speed_bias, f.speed_bias + 9);
-    prior = std::make_unique<PriorFactor>(std::move(blocks), std::move(x_lin), Eigen::MatrixXd(w.asDiagonal()),
-                                          Eigen::VectorXd::Zero(15));
+    prior = std::make_unique<PriorFactor>(std::move(blocks), std::move(x_lin), sqrt_info, Eigen::VectorXd::Zero(15));
   }
 
   // ------------------------------------------------------------ features --
@@ -639,6 +869,121 @@ struct SlidingWindowEstimator::Impl {
     report.marginalized = "second_newest";
   }
 
+  /// Starts the window at the newest frame from a single state.
+  void startFrom(const NavState& s, Timestamp stamp, const Features& features, const char* method) {
+    const int attempts = init_report.attempts;
+    clearWindow();
+    init_report.attempts = attempts;
+    auto f = std::make_unique<Frame>();
+    f->id = next_frame_id++;
+    f->stamp = stamp;
+    f->setState(s);
+    addInitialPrior(*f);
+    window.push_back(std::move(f));
+    addObservations(*window.back(), features);
+    pending_initial.reset();
+    initialized = true;
+    message.clear();
+    trimImu(stamp);
+    init_report.initialized = true;
+    init_report.method = method;
+    init_report.last_refusal.clear();
+    init_report.stamp = stamp;
+    init_report.frames = 1;
+    init_report.bias_gyro = s.bias_gyro;
+  }
+
+  EstimatorOutput initializingFrame(Timestamp stamp, const Features& features) {
+    using Mode = InitializationOptions::Mode;
+    const Mode mode = opt.initialization.mode;
+    EstimatorOutput out;
+    out.state.stamp = stamp;
+    out.status = EstimatorStatus::kInitializing;
+    if (pending_initial || mode == Mode::kExternal) {
+      NavState s;
+      if (!initialStateAt(stamp, &s)) {
+        out.message = message;
+        init_report.last_refusal = message;
+        return out;
+      }
+      startFrom(s, stamp, features, "external");
+      out.status = EstimatorStatus::kTracking;
+      out.state = window.back()->state();
+      return out;
+    }
+    if (!window.empty() && stamp <= window.back()->stamp) {
+      out.message = "frame stamp is not after the previous frame's; ignored";
+      return out;
+    }
+    bufferFrame(stamp, features);
+    if (window.empty() || window.back()->stamp != stamp) {
+      out.message = message = "waiting for IMU samples";
+      init_report.last_refusal = message;
+      return out;
+    }
+    ++init_report.attempts;
+    std::string reasons;
+    if (mode == Mode::kAuto || mode == Mode::kStationary) {
+      NavState s;
+      if (tryStationary(stamp, &s)) {
+        startFrom(s, stamp, features, "stationary");
+        holding_still = opt.initialization.hold_while_still;
+        still_reference.clear();
+        for (const Feature& ft : features)
+          if (ft.normalized.allFinite()) still_reference[ft.id] = ft.normalized;
+        out.status = EstimatorStatus::kTracking;
+        out.state = window.back()->state();
+        return out;
+      }
+      reasons = message;
+    }
+    if (mode == Mode::kAuto || mode == Mode::kVisualInertial) {
+      if (tryVisualInertial()) {
+        addInitialPrior(*window.front(), true);
+        initialized = true;
+        // Refine the coarse alignment (scale, tilt, velocities, accel bias)
+        // with a longer visual-inertial solve over the whole window.
+        const BackendSolverOptions solver = opt.solver;
+        opt.solver.max_iterations = opt.initialization.vi_refine_iterations;
+        opt.solver.max_solver_time_s = std::max(opt.solver.max_solver_time_s, 1.0);
+        for (int k = 0; k < opt.initialization.vi_refine_solves; ++k) {
+          triangulate();
+          solve();
+          removeOutliers();
+          repropagateIfNeeded();
+        }
+        opt.solver = solver;
+        const std::string reason = divergence(window.front()->state().T_world_body.translation());
+        if (reason.empty() || reason.rfind("position jumped", 0) == 0) {
+          message.clear();
+          init_report.initialized = true;
+          init_report.method = "visual_inertial";
+          init_report.last_refusal.clear();
+          init_report.stamp = stamp;
+          init_report.frames = static_cast<int>(window.size());
+          out.status = EstimatorStatus::kTracking;
+          out.state = window.back()->state();
+          if (static_cast<int>(window.size()) > opt.window_size) {
+            if (secondNewestIsKeyframe(opt.min_tracked_features)) {
+              marginalizeOldest();
+            } else {
+              dropSecondNewest();
+            }
+          }
+          trimImu(window.back()->stamp);
+          return out;
+        }
+        clearWindow();
+        message = "visual-inertial refused: the first solve diverged (" + reason + ")";
+      }
+      reasons += (reasons.empty() ? "" : "; ") + message;
+    }
+    slideBuffer();
+    out.message = message = reasons;
+    init_report.last_refusal = reasons;
+    return out;
+  }
+
   // --------------------------------------------------------------- frame --
   EstimatorOutput addFrame(Timestamp stamp, const Features& features) {
     EstimatorOutput out;
@@ -650,28 +995,16 @@ struct SlidingWindowEstimator::Impl {
       out.message = "frame stamp is not after the previous frame's; ignored";
       return out;
     }
-    if (!initialized) {
-      NavState s;
-      if (!initialStateAt(stamp, &s)) {
-        out.status = EstimatorStatus::kInitializing;
-        out.message = message;
+    if (!initialized) return initializingFrame(stamp, features);
+    if (holding_still) {
+      if (stillSince(window.back()->stamp, stamp, features)) {
+        holdStill(stamp, features);
+        out.status = EstimatorStatus::kTracking;
+        out.state = window.back()->state();
+        out.message = "still: state held (zero velocity)";
         return out;
       }
-      clearWindow();
-      auto f = std::make_unique<Frame>();
-      f->id = next_frame_id++;
-      f->stamp = stamp;
-      f->setState(s);
-      addInitialPrior(*f);
-      window.push_back(std::move(f));
-      addObservations(*window.back(), features);
-      pending_initial.reset();
-      initialized = true;
-      message.clear();
-      trimImu(stamp);
-      out.status = EstimatorStatus::kTracking;
-      out.state = window.back()->state();
-      return out;
+      holding_still = false;  // motion: the window starts from the last still frame
     }
 
     Frame& prev = *window.back();
@@ -746,7 +1079,7 @@ Status SlidingWindowEstimator::addImu(const ImuSample& sample) {
   d.imu_buffer.push_back(sample);
   d.last_imu = sample;
   d.has_last_imu = true;
-  if (!d.initialized) d.trimImu(sample.stamp);
+  if (!d.initialized) d.trimImu(d.window.empty() ? sample.stamp : d.window.back()->stamp);
   return Status::Ok();
 }
 
@@ -761,6 +1094,7 @@ void SlidingWindowEstimator::reset() {
   d.has_last_imu = false;
   d.pending_initial.reset();
   d.report = BackendSolverReport();
+  d.init_report = InitializationReport();
   backend::poseToArray(d.T_body_cam_configured, d.extrinsic);
   d.message = "waiting for an initial state or a still start";
 }
@@ -796,6 +1130,8 @@ std::vector<BackendLandmark> SlidingWindowEstimator::landmarks() const {
 }
 
 const BackendSolverReport& SlidingWindowEstimator::lastSolverReport() const { return impl_->report; }
+
+const InitializationReport& SlidingWindowEstimator::lastInitializationReport() const { return impl_->init_report; }
 
 Pose3 SlidingWindowEstimator::bodyTCam() const { return backend::poseFromArray(impl_->extrinsic); }
 

@@ -32,7 +32,38 @@ struct SceneOptions {
   double focal_px = 376.0;
   int width = 752, height = 480;
   bool stationary = false;      ///< platform at rest at the trajectory's start pose
+  /// At rest for the first still_s seconds, then a smooth start (speed
+  /// ramped up over ramp_s seconds, C1 in the speed) into the drive.
+  double still_s = 0.0;
+  double ramp_s = 2.0;
+  sim::TrajectoryOptions trajectory;  ///< the drive (default: the simulator's)
 };
+
+/// A livelier drive than the default (lap 20 s, strong speed modulation):
+/// enough acceleration within ~1 s for the visual-inertial scale.
+inline sim::TrajectoryOptions dynamicDrive() {
+  sim::TrajectoryOptions t;
+  t.lap_time_s = 20.0;
+  t.speed_modulation = 0.4;
+  return t;
+}
+
+/// Trajectory time tau(t) of the still-then-drive warp and its first two
+/// derivatives: tau = 0 while still, tau' = 3u^2 - 2u^3 on the ramp, then 1.
+inline void warpTime(double t, double still_s, double ramp_s, double* tau, double* d1, double* d2) {
+  if (t <= still_s) {
+    *tau = *d1 = *d2 = 0.0;
+  } else if (t < still_s + ramp_s) {
+    const double u = (t - still_s) / ramp_s;
+    *tau = ramp_s * (u * u * u - 0.5 * u * u * u * u);
+    *d1 = 3.0 * u * u - 2.0 * u * u * u;
+    *d2 = 6.0 * u * (1.0 - u) / ramp_s;
+  } else {
+    *tau = 0.5 * ramp_s + (t - still_s - ramp_s);
+    *d1 = 1.0;
+    *d2 = 0.0;
+  }
+}
 
 struct Frame {
   Timestamp stamp = 0;
@@ -50,9 +81,19 @@ struct Sequence {
 
 inline Sequence makeSequence(const SceneOptions& o) {
   Sequence seq;
-  sim::Trajectory traj;
+  sim::Trajectory traj(o.trajectory);
   seq.T_body_cam = sim::defaultBodyTCam();
   auto state_at = [&](double t) {
+    if (o.still_s > 0.0 && !o.stationary) {
+      double tau, d1, d2;
+      warpTime(t, o.still_s, o.ramp_s, &tau, &d1, &d2);
+      sim::KinematicState k = traj.at(tau);
+      const Eigen::Vector3d v = k.v_world;
+      k.v_world = v * d1;
+      k.a_world = k.a_world * d1 * d1 + v * d2;
+      k.omega_body *= d1;
+      return k;
+    }
     sim::KinematicState k = traj.at(o.stationary ? 0.0 : t);
     if (o.stationary) {
       k.v_world.setZero();

@@ -155,6 +155,7 @@ TEST(SlidingWindowEstimator, StillStartLevelsAndDropsNonKeyframes) {
   const backend_test::Sequence seq = backend_test::makeSequence(so);
   SlidingWindowEstimatorOptions opt;
   opt.window_size = 5;
+  opt.initialization.hold_while_still = false;  // exercise the window at rest
   SlidingWindowEstimator est(opt, noiseFor(seq, false), seq.T_body_cam);
   std::size_t k = 0;
   int tracking = 0, dropped = 0;
@@ -193,7 +194,7 @@ TEST(SlidingWindowEstimator, SetInitialStateRejectsNonFinite) {
   EXPECT_EQ(est.setInitialState(s).code(), StatusCode::kInvalidArgument);
   // Without IMU or an initial state it keeps initializing, with a reason.
   SlidingWindowEstimatorOptions opt;
-  opt.stationary_init = false;
+  opt.initialization.mode = InitializationOptions::Mode::kExternal;
   SlidingWindowEstimator est2(opt, ImuNoiseOptions{}, Pose3());
   const EstimatorOutput out = est2.addFrame(1000, {});
   EXPECT_EQ(out.status, EstimatorStatus::kInitializing);

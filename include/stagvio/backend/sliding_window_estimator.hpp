@@ -27,14 +27,20 @@
 ///    second-newest frame's visual terms and merge its IMU pre-integration
 ///    into the newest frame's (its IMU information is kept).
 ///
-/// Initialization (full visual-inertial SfM initialization is a separate
-/// stage): from `setInitialState` (applied to the first frame at or after
-/// its stamp, propagated with the IMU if needed; stamp 0 = the next frame),
-/// or, when `stationary_init` is on, from a still start like
-/// StrapdownEstimator's (gravity-levelled attitude, zero yaw, position and
-/// velocity, gyro bias = mean gyro). The first frame gets a prior with the
+/// Initialization (docs/initialization.md): while not initialized the
+/// frames, with their pre-integrations and observations, accumulate in the
+/// window (when it is full the second-newest or the oldest frame is dropped
+/// by the keyframe rule, without marginalization). Each frame tries, in
+/// order: an external state from `setInitialState` (applied to the first
+/// frame at or after its stamp, propagated with the IMU if needed; stamp 0 =
+/// the next frame), a still start (IMU still and no visual parallax:
+/// gravity-levelled attitude, zero yaw, position and velocity, gyro bias =
+/// mean gyro), then the loosely coupled visual-inertial initialization
+/// (visual_inertial_initializer.hpp) over the window's frames, as
+/// `initialization.mode` allows. The first frame gets a prior with the
 /// initial_*_sigma standard deviations, which fixes the gauge (position and
-/// yaw) and weighs the initial state.
+/// yaw) and weighs the initial state. Refusal reasons go to
+/// EstimatorOutput::message and lastInitializationReport().
 ///
 /// Health: kTracking after each solve; kLost when the estimate diverges
 /// (speed, bias or per-frame jump limits), after which the window is cleared
@@ -49,6 +55,7 @@
 
 #include "stagvio/backend/factor.hpp"
 #include "stagvio/backend/reprojection_factor.hpp"
+#include "stagvio/backend/visual_inertial_initializer.hpp"
 #include "stagvio/estimator.hpp"
 #include "stagvio/pose.hpp"
 
@@ -65,6 +72,76 @@ struct STAGVIO_EXPORT BackendSolverOptions {
   int num_threads = 1;                                      ///< >= 1
 
   Status validate() const;
+};
+
+/// Initialization of the sliding-window estimator.
+struct STAGVIO_EXPORT InitializationOptions {
+  /// kAuto: external state, else still start, else visual-inertial.
+  /// kStationary / kVisualInertial: external state, else only that method.
+  /// kExternal: only setInitialState. YAML mode: auto | stationary |
+  /// visual_inertial | external.
+  enum class Mode { kAuto, kStationary, kVisualInertial, kExternal };
+  Mode mode = Mode::kAuto;
+  /// Still start: the last alignment_samples IMU samples (>= 1) must have an
+  /// accel-norm std <= max_alignment_accel_std (m/s^2, > 0) and a gyro std
+  /// (per axis, norm) <= max_alignment_gyro_std (rad/s, > 0), and the mean
+  /// parallax between the oldest buffered frame and the newest must be <=
+  /// max_stationary_parallax_px (px at focal_length_px, > 0).
+  int alignment_samples = 200;
+  double max_alignment_accel_std = 0.3;
+  double max_alignment_gyro_std = 0.05;
+  double max_stationary_parallax_px = 3.0;
+  /// After a still start, hold the state (zero velocity, the levelled
+  /// attitude) while the platform stays still: each frame's IMU interval
+  /// mean within max_alignment_accel_std / max_alignment_gyro_std of the
+  /// still means and the parallax to the still frame <=
+  /// max_stationary_parallax_px. The window starts when motion is detected.
+  bool hold_while_still = true;
+  /// Visual-inertial: tried once the window holds this many frames
+  /// (>= 3; capped at window_size + 1; VINS-Mono: a full window).
+  int min_frames = 11;
+  /// Time the buffered frames must span before visual-inertial alignment
+  /// is tried, s, >= 0: while shorter, a full buffer is thinned (the frame
+  /// in the densest stretch is dropped, its IMU merged) instead of losing
+  /// the oldest. The scale and tilt need acceleration over a long enough
+  /// interval (1 s of smooth driving leaves them poorly observable).
+  double min_span_s = 2.0;
+  /// After a visual-inertial initialization the first frame's prior fixes
+  /// the gauge (position and yaw: initial_position_sigma_m,
+  /// initial_rotation_sigma_rad) but only weakly weighs what the alignment
+  /// estimated coarsely: roll/pitch (rad, > 0) and velocity (m/s, > 0).
+  double vi_prior_tilt_sigma_rad = 0.1;
+  double vi_prior_velocity_sigma_mps = 1.0;
+  /// Solver iterations of the first, refining solve (>= 1) and how many
+  /// such solves (with outlier removal between them, >= 1).
+  int vi_refine_iterations = 20;
+  int vi_refine_solves = 2;
+  /// SfM and alignment thresholds (visual_sfm.hpp, visual_inertial_alignment.hpp).
+  backend::VisualInertialInitializerOptions visual_inertial;
+
+  Status validate() const;
+};
+
+/// What the initialization did (SlidingWindowEstimator::lastInitializationReport).
+struct InitializationReport {
+  bool initialized = false;
+  /// "", "external", "stationary" or "visual_inertial".
+  std::string method;
+  /// Frames on which an initialization was attempted since the last
+  /// (re)start of the initialization (reset, setInitialState, a loss).
+  int attempts = 0;
+  /// The last refusal, "" after a success.
+  std::string last_refusal;
+  Timestamp stamp = 0;  ///< frame at which it succeeded
+  int frames = 0;       ///< window frames initialized
+  /// Visual-inertial only: metric scale of the SfM, gravity in the SfM
+  /// reference camera frame and the magnitude of its unconstrained estimate.
+  double scale = 0.0;
+  Eigen::Vector3d gravity_c0 = Eigen::Vector3d::Zero();
+  double free_gravity_norm = 0.0;
+  double sfm_parallax_px = 0.0;
+  /// Gyro bias found (stationary and visual-inertial), rad/s.
+  Eigen::Vector3d bias_gyro = Eigen::Vector3d::Zero();
 };
 
 struct STAGVIO_EXPORT SlidingWindowEstimatorOptions {
@@ -105,10 +182,8 @@ struct STAGVIO_EXPORT SlidingWindowEstimatorOptions {
   /// Marginalization: eigenvalues below this are dropped. > 0.
   double marginalization_eigen_threshold = 1e-8;
 
-  /// Built-in still-start initialization (see the file comment).
-  bool stationary_init = true;
-  int alignment_samples = 200;             ///< IMU samples averaged, >= 1
-  double max_alignment_accel_std = 0.3;    ///< accel-norm std limit while still, m/s^2, > 0
+  /// How the estimator starts (see the file comment and docs/initialization.md).
+  InitializationOptions initialization;
   /// Prior on the first frame's state, standard deviations (> 0).
   double initial_position_sigma_m = 0.01;
   double initial_rotation_sigma_rad = 0.01;
@@ -179,6 +254,8 @@ class STAGVIO_EXPORT SlidingWindowEstimator final : public IEstimator {
   /// The triangulated landmarks, in the world frame.
   std::vector<BackendLandmark> landmarks() const;
   const BackendSolverReport& lastSolverReport() const;
+  /// The current / last initialization (attempts, refusal, method, scale...).
+  const InitializationReport& lastInitializationReport() const;
   /// The current extrinsic (the configured one unless estimated).
   Pose3 bodyTCam() const;
   const SlidingWindowEstimatorOptions& options() const;
