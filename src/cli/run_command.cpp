@@ -167,6 +167,8 @@ int runDataset(const RunArgs& a) {
 
   eval::Trajectory estimate;
   std::vector<Eigen::Vector3d> positions;
+  bool has_first = false;
+  NavState first_tracked;  // the state at initialization
   FrameDiagnostics sums;
   long frames = 0, tracked = 0;
   cv::Mat current_image;
@@ -187,6 +189,10 @@ int runDataset(const RunArgs& a) {
     sums.mask_coverage_refined += o.diagnostics.mask_coverage_refined;
     if (o.estimate.status == EstimatorStatus::kTracking) {
       ++tracked;
+      if (!has_first) {
+        first_tracked = o.estimate.state;
+        has_first = true;
+      }
       const Pose3& T = o.estimate.state.T_world_body;
       const Eigen::Quaterniond& q = T.rotation();
       traj_file << tumStamp(o.stamp) << std::setprecision(9) << ' ' << T.translation().x() << ' '
@@ -263,6 +269,39 @@ int runDataset(const RunArgs& a) {
     }
   }
 
+  // How the sliding-window estimator initialized (docs/initialization.md).
+  std::ostringstream init_json;
+  std::string init_line;
+  if (const auto* swe = dynamic_cast<const SlidingWindowEstimator*>(pipeline.stages().estimator.get())) {
+    const InitializationReport& r = swe->lastInitializationReport();
+    std::ostringstream os;
+    os << std::fixed << std::setprecision(3);
+    if (has_first) {
+      const double t_init = toSeconds(first_tracked.stamp - ds.imageEntry(0).stamp);
+      os << "initialized (" << (r.method.empty() ? "?" : r.method) << ") " << t_init << " s after the first frame";
+      init_json << std::fixed << std::setprecision(4) << ", \"init_method\": \"" << r.method
+                << "\", \"init_time_s\": " << t_init;
+      if (r.method == "visual_inertial") os << ", SfM scale " << r.scale << ", |g| free " << r.free_gravity_norm;
+      if (!gt_path.empty()) {
+        try {
+          // Tilt error: gravity seen from the body, estimate vs ground truth.
+          const NavState gt = groundTruthStateAt(gt_path, first_tracked.stamp + config.td);
+          const Eigen::Vector3d up_est = first_tracked.T_world_body.rotation().conjugate() * Eigen::Vector3d::UnitZ();
+          const Eigen::Vector3d up_gt = gt.T_world_body.rotation().conjugate() * Eigen::Vector3d::UnitZ();
+          const double err_deg = std::acos(std::min(1.0, up_est.dot(up_gt))) * 180.0 / 3.14159265358979323846;
+          os << ", gravity direction error " << err_deg << " deg, speed " << first_tracked.v_world.norm()
+             << " m/s (truth " << gt.v_world.norm() << ")";
+          init_json << ", \"init_gravity_error_deg\": " << err_deg;
+        } catch (const Error&) {
+        }
+      }
+    } else {
+      os << "not initialized: " << r.last_refusal;
+      init_json << ", \"init_method\": \"none\"";
+    }
+    init_line = os.str();
+  }
+
   const double inv = 1.0 / static_cast<double>(frames);
   std::ofstream summary(out / "summary.json");
   summary << std::fixed << std::setprecision(4) << "{\"mode\": \"" << a.mode << "\", \"frames\": " << frames
@@ -275,7 +314,8 @@ int runDataset(const RunArgs& a) {
           << ", \"redistribute\": " << sums.timings.redistribute_ms * inv
           << ", \"estimate\": " << sums.timings.estimate_ms * inv << ", \"total\": " << sums.timings.total_ms * inv
           << "}, \"mean_features\": " << sums.features_total * inv
-          << ", \"mean_mask_coverage\": " << sums.mask_coverage_refined * inv << ate_json.str() << "}\n";
+          << ", \"mean_mask_coverage\": " << sums.mask_coverage_refined * inv << ate_json.str() << init_json.str()
+          << "}\n";
   std::cout << std::fixed << std::setprecision(2) << "stagvio run: " << frames << " frames (" << tracked
             << " tracked) in " << wall << " s, " << frames / wall << " fps, " << seq_s / wall
             << "x real time; mean " << sums.timings.total_ms * inv << " ms/frame, " << sums.features_total * inv
@@ -284,6 +324,7 @@ int runDataset(const RunArgs& a) {
     std::cout << "stagvio run: skipped " << images_missing << " unreadable frames and " << imu_rejected
               << " rejected IMU samples\n";
   }
+  if (!init_line.empty()) std::cout << "stagvio run: " << init_line << '\n';
   if (!ate_line.empty()) std::cout << "stagvio run: " << ate_line << '\n';
   std::cout << "stagvio run: wrote " << (out / "trajectory.tum").string() << ", diagnostics.csv, summary.json\n";
   return 0;
@@ -307,7 +348,7 @@ void registerRunCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--max-frames", a->max_frames, "Process at most this many frames")->check(CLI::NonNegativeNumber);
   cmd->add_flag("--init-from-gt", a->init_from_gt,
                 "Start the sliding-window estimator from the dataset's ground-truth state at the first frame "
-                "(for benchmarking, until visual-inertial initialization lands)");
+                "(for benchmarking; without it the estimator initializes itself, docs/initialization.md)");
   cmd->add_flag("--quiet", a->quiet, "No progress bar");
   cmd->callback([a, exit_code] { *exit_code = runDataset(*a); });
 }

@@ -233,7 +233,7 @@ TEST(VisualInertialAlignment, BadSolutionsAreRefusedWithTheReason) {
 TEST(VisualInertialInitializer, GravityAlignedStatesFromNoisyTracksAndImu) {
   for (bool dynamic : {true, false}) {
     backend_test::SceneOptions so;
-    so.duration_s = dynamic ? 1.0 : 2.0;
+    so.duration_s = 2.0;
     so.pixel_noise_px = 0.5;
     so.imu_noise = true;
     if (dynamic) so.trajectory = backend_test::dynamicDrive();
@@ -241,7 +241,7 @@ TEST(VisualInertialInitializer, GravityAlignedStatesFromNoisyTracksAndImu) {
     const ImuNoiseOptions noise = noiseFor(seq, true);
     std::vector<std::unique_ptr<ImuPreintegration>> pre;
     std::vector<backend::InitializerFrame> frames;
-    for (std::size_t k = 0; k < seq.frames.size(); k += dynamic ? 1 : 2) {
+    for (std::size_t k = 0; k < seq.frames.size(); k += 2) {
       backend::InitializerFrame f;
       f.stamp = seq.frames[k].stamp;
       for (const Feature& ft : seq.frames[k].features) f.observations[ft.id] = ft.normalized;
@@ -251,6 +251,11 @@ TEST(VisualInertialInitializer, GravityAlignedStatesFromNoisyTracksAndImu) {
     }
     backend::InitializerResult r;
     const Status st = backend::initializeVisualInertial(frames, seq.T_body_cam, noise.g_norm, {}, &r);
+    if (!dynamic) {
+      // The default drive is too smooth for the scale within 2 s: refused.
+      EXPECT_NE(st.message().find("excitation"), std::string::npos) << st.message();
+      continue;
+    }
     ASSERT_TRUE(st.ok()) << st.message();
     const auto truth = [&](Timestamp t) {
       for (const auto& g : seq.frames)
@@ -265,6 +270,7 @@ TEST(VisualInertialInitializer, GravityAlignedStatesFromNoisyTracksAndImu) {
     std::printf("initializer (%s drive): scale error %.2f%%, gravity error %.3f deg, |v| error %.3f m/s\n",
                 dynamic ? "dynamic" : "default", 100.0 * std::abs(d_est / d_true - 1.0), g_err,
                 std::abs(r.states.back().v_world.norm() - t1.v_world.norm()));
+    // Over 2 s (over 1 s the same drive gave ~7 % and ~6 deg: min_span_s).
     EXPECT_LT(std::abs(d_est / d_true - 1.0), 0.02);
     EXPECT_LT(g_err, 1.0);
     EXPECT_NEAR(r.states.front().T_world_body.translation().norm(), 0.0, 1e-9);
@@ -308,12 +314,6 @@ InitRun runFromScratch(const backend_test::Sequence& seq, SlidingWindowEstimator
       r.init_frame = static_cast<int>(i);
       r.init_time_s = toSeconds(f.stamp - seq.frames[0].stamp);
       r.report = est.lastInitializationReport();
-      {
-        const BackendSolverReport& sr = est.lastSolverReport();
-        std::printf("init solve: it %d cost %.3g -> %.3g %s landmarks %d resid %d outliers %d\n", sr.iterations,
-                    sr.initial_cost, sr.final_cost, sr.termination.c_str(), sr.landmarks, sr.visual_residuals,
-                    sr.outliers_removed);
-      }
       const std::vector<NavState> w = est.windowStates();
       // Window states vs the truth at their stamps.
       auto truthAt = [&](Timestamp t) {
@@ -362,9 +362,6 @@ TEST(VisualInertialInitialization, StartsInMotionWithNoisyTracksAndImu) {
   so.trajectory = backend_test::dynamicDrive();
   const backend_test::Sequence seq = backend_test::makeSequence(so);
   SlidingWindowEstimatorOptions opt;  // mode auto: the still start must refuse (parallax) first
-  if (std::getenv("BA_SIG")) opt.initial_accel_bias_sigma = std::atof(std::getenv("BA_SIG"));
-  if (std::getenv("MINF")) opt.initialization.min_frames = std::atoi(std::getenv("MINF"));
-  if (std::getenv("WS")) opt.window_size = std::atoi(std::getenv("WS"));
   const InitRun r = runFromScratch(seq, opt, true);
   print("in motion", seq, r);
   ASSERT_GE(r.init_frame, 0) << r.last_message;
@@ -448,8 +445,9 @@ TEST(VisualInertialInitialization, RefusesWithTheReason) {
 
 TEST(VisualInertialInitialization, ReentrantAfterReset) {
   backend_test::SceneOptions so;
-  so.duration_s = 3.0;
+  so.duration_s = 3.5;
   so.max_features = 80;
+  so.trajectory = backend_test::dynamicDrive();
   const backend_test::Sequence seq = backend_test::makeSequence(so);
   SlidingWindowEstimatorOptions opt;
   opt.initialization.mode = InitializationOptions::Mode::kVisualInertial;

@@ -39,8 +39,10 @@ struct STAGVIO_EXPORT VisualInertialAlignmentOptions {
   /// Smallest accepted metric scale (SfM unit baseline -> m), > 0.
   double min_scale = 1e-3;
   /// Accelerometer excitation: std of the frames' mean accelerations
-  /// (beta / dt), m/s^2, >= 0; 0 disables (VINS-Mono warns below 0.25).
-  double min_accel_excitation = 0.0;
+  /// (beta / dt), m/s^2, >= 0; 0 disables. VINS-Mono warns below 0.25; here
+  /// it refuses: below it scale and tilt are poorly observable (a smooth
+  /// drive at ~0.1 m/s^2 gave a scale off by an order of magnitude).
+  double min_accel_excitation = 0.25;
   /// Gravity refinement iterations, >= 1 (VINS-Mono: 4).
   int gravity_refinement_iterations = 4;
 
