@@ -82,6 +82,18 @@ struct ReprojectionCost {
   double f_;
 };
 
+/// Soft scale gauge: the newest camera's distance from the reference is 1
+/// (|t| of x_c = R x + t is the camera's distance from the origin). Without
+/// it the normal equations are rank deficient.
+struct UnitBaselineCost {
+  template <typename T>
+  bool operator()(const T* t, T* r) const {
+    using std::sqrt;
+    r[0] = T(100.0) * (sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]) - T(1.0));
+    return true;
+  }
+};
+
 class Sfm {
  public:
   Sfm(const std::vector<SfmFrame>& frames, const VisualSfmOptions& o) : frames_(frames), o_(o), cams_(frames.size()) {}
@@ -306,10 +318,14 @@ class Sfm {
     const auto fix = [&](double* p) {
       if (problem.HasParameterBlock(p)) problem.SetParameterBlockConstant(p);
     };
-    // Gauge: the reference pose is fixed; the scale floats (the damped
-    // solver copes) and is reset below, so no direction is constrained.
+    // Gauge: the reference pose is fixed and the scale held softly by the
+    // newest camera's distance (no direction constrained); reset exactly below.
     fix(q[static_cast<std::size_t>(ref)].data());
     fix(t[static_cast<std::size_t>(ref)].data());
+    if (problem.HasParameterBlock(t[static_cast<std::size_t>(newest)].data())) {
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<UnitBaselineCost, 1, 3>(new UnitBaselineCost), nullptr,
+                               t[static_cast<std::size_t>(newest)].data());
+    }
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_SCHUR;
     so.max_num_iterations = o_.ba_iterations;
