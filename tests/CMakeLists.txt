@@ -4,6 +4,7 @@ add_executable(stagvio_tests
   unit/test_backend_calibration.cpp
   unit/test_backend_estimator.cpp
   unit/test_backend_factors.cpp
+  unit/test_backend_initialization.cpp
   unit/test_backend_preintegration.cpp
   unit/test_backend_recovery.cpp
   unit/test_box_mask_imu.cpp

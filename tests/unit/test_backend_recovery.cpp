@@ -132,7 +132,7 @@ void printLog(const char* name, const RunLog& log) {
 
 SlidingWindowEstimatorOptions movingOptions() {
   SlidingWindowEstimatorOptions opt = testOptions();
-  opt.stationary_init = false;  // the platform moves: only setInitialState initializes
+  opt.initialization.mode = InitializationOptions::Mode::kExternal;  // the platform moves: only setInitialState initializes
   return opt;
 }
 
