@@ -109,6 +109,14 @@ if(STAGVIO_BUILD_CLI)
     -DSTAGVIO=$<TARGET_FILE:stagvio_cli> -DSEQ=${CMAKE_CURRENT_BINARY_DIR}/run_seq
     -DOUT=${CMAKE_CURRENT_BINARY_DIR}/run_out -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_run.cmake)
   set_tests_properties(cli.run_writes_every_output PROPERTIES FIXTURES_REQUIRED run_seq)
+  # A drive that starts from rest: stagvio run initializes without ground truth.
+  add_test(NAME cli.run_still_start_fixture COMMAND stagvio_cli sim --env day --level mid --duration 7 --still 2
+    --launch 2 --width 376 --height 240 --seed 3 --quiet --out ${CMAKE_CURRENT_BINARY_DIR}/run_still_seq)
+  set_tests_properties(cli.run_still_start_fixture PROPERTIES FIXTURES_SETUP run_still_seq)
+  add_test(NAME cli.run_still_start_initializes_without_gt COMMAND ${CMAKE_COMMAND}
+    -DSTAGVIO=$<TARGET_FILE:stagvio_cli> -DSEQ=${CMAKE_CURRENT_BINARY_DIR}/run_still_seq
+    -DOUT=${CMAKE_CURRENT_BINARY_DIR}/run_still_out -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_run_still_start.cmake)
+  set_tests_properties(cli.run_still_start_initializes_without_gt PROPERTIES FIXTURES_REQUIRED run_still_seq)
   if(STAGVIO_HAVE_ROSBAG)
     # The fixture sequence converted to a bag (tests/tools/euroc_to_bag.cpp):
     # the bag run must reproduce the folder run, oracle masks included.
