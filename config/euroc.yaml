@@ -48,4 +48,4 @@ stagvio:
   mask_refiner: { type: morphological }
   feature_tracker: { type: klt }
   redistributor: { type: anms }
-  estimator: { type: strapdown }
+  estimator: { type: sliding_window }

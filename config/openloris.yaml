@@ -41,6 +41,7 @@ stagvio:
   segmenter: { type: box }
   mask_refiner: { type: morphological }
   redistributor: { type: anms }
+  estimator: { type: sliding_window }
   rosbag:
     image_topic: /d400/color/image_raw
     accel_topic: /d400/accel/sample

@@ -33,6 +33,7 @@ stagvio:
   segmenter: { type: box }
   mask_refiner: { type: morphological }
   redistributor: { type: anms }
+  estimator: { type: sliding_window }
   # The bag's topics (docs/datasets.md). For the oracle segmenter
   # (segmenter: { type: oracle }) list the colours of VIODE's dynamic objects
   # in /cam0/segmentation as dynamic_colors: [[R, G, B], ...] from the

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Sets up a fresh Debian 12 machine, builds stagvio and runs the main job:
-# simulates a short, highly dynamic city drive and runs the whole pipeline on
+# simulates a short, highly dynamic city drive from rest and runs the whole pipeline on
 # it (replayed simulated detections -> adaptive prompt tracker -> box masks ->
 # morphological refinement -> KLT + ANMS -> sliding-window VIO), printing the
 # speed, the mask and feature figures and the ATE against the ground truth.
@@ -12,7 +12,8 @@ bash scripts/install-deps.sh
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j2
 rm -rf build/demo
-./build/stagvio sim --env day --level high --duration 8 --seed 1 --quiet --out build/demo/sequence
-# The estimator starts from the ground-truth state: visual-inertial
-# initialization from scratch is still to come.
-./build/stagvio run build/demo/sequence --out build/demo/run --init-from-gt --visualize build/demo/run/overlays "$@"
+# The drive starts from rest (2 s still, 2 s launch), like a car at a light:
+# the estimator initializes itself (still start), no ground truth needed.
+./build/stagvio sim --env day --level high --duration 10 --seed 1 --still 2 --launch 2 --quiet \
+  --out build/demo/sequence
+./build/stagvio run build/demo/sequence --out build/demo/run --visualize build/demo/run/overlays "$@"

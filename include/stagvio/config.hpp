@@ -54,7 +54,7 @@ struct STAGVIO_EXPORT Config {
   std::string mask_refiner_type = "morphological";  ///< the paper's Eq. 5-6
   std::string feature_tracker_type = "klt";
   std::string redistributor_type = "anms";  ///< ANMS + D_min (paper); "vins" is the baseline
-  std::string estimator_type = "strapdown";
+  std::string estimator_type = "sliding_window";  ///< the paper's back-end; "strapdown" is IMU-only
 
   // Options of each stage type.
   /// Model paths (model, cfg, weights, encoder, decoder) are resolved against the config's folder.

@@ -19,6 +19,9 @@ Config smallConfig() {
   c.camera.cy = kH / 2.0;
   c.pipeline.image_width = kW;
   c.pipeline.image_height = kH;
+  // The images pan over a resting IMU: composition tests need an estimate,
+  // not visual-inertial consistency, so the IMU-only estimator.
+  c.estimator_type = "strapdown";
   c.strapdown_estimator.alignment_samples = 20;
   // Exact box masks on every frame keep the expectations below exact; the
   // paper's defaults (morphological refiner, K = 2) are tested separately.
