@@ -463,6 +463,9 @@ struct SlidingWindowEstimator::Impl {
     addInitialPrior(*f);
     window.push_back(std::move(f));
     addObservations(*window.back(), features);
+    // Stillness was confirmed by the features too: the hold has visual
+    // support, so a long wait does not count as an IMU-only outage.
+    last_visual_stamp = stamp;
     trimImu(stamp);
   }
 

@@ -413,6 +413,27 @@ TEST(VisualInertialInitialization, StillStartThenDriveKeepsTracking) {
   EXPECT_LT(r.ate_rmse, 0.03 * seq.path_length_m);
 }
 
+TEST(VisualInertialInitialization, LongStillHoldIsNotAVisualOutage) {
+  // Waiting longer than max_imu_only_s (a car at a red light) before the
+  // drive: the still hold spans the whole wait and tracking continues into
+  // the drive without a restart.
+  backend_test::SceneOptions so;
+  so.duration_s = 8.0;
+  so.still_s = 4.5;
+  so.max_features = 100;
+  so.pixel_noise_px = 0.5;
+  so.imu_noise = true;
+  const backend_test::Sequence seq = backend_test::makeSequence(so);
+  SlidingWindowEstimatorOptions opt;
+  ASSERT_GT(so.still_s, opt.max_imu_only_s + 1.0);
+  const InitRun r = runFromScratch(seq, opt, true);
+  ASSERT_GE(r.init_frame, 0) << r.last_message;
+  EXPECT_EQ(r.report.method, "stationary");
+  EXPECT_EQ(r.tracked, static_cast<int>(seq.frames.size()) - r.init_frame) << r.last_message;
+  EXPECT_GT(seq.path_length_m, 5.0);
+  EXPECT_LT(r.ate_rmse, 0.05 * seq.path_length_m);
+}
+
 TEST(VisualInertialInitialization, RefusesWithTheReason) {
   // Stationary camera and IMU, only visual-inertial allowed: no parallax.
   backend_test::SceneOptions so;
