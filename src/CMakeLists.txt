@@ -73,6 +73,15 @@ add_library(stagvio
   estimation/imu_preintegration.cpp
   estimation/marginalization.cpp
   estimation/reprojection_factor.cpp
+  estimation/sliding_window/calibration.cpp
+  estimation/sliding_window/health_monitor.cpp
+  estimation/sliding_window/imu_propagator.cpp
+  estimation/sliding_window/initializer.cpp
+  estimation/sliding_window/keyframe_policy.cpp
+  estimation/sliding_window/problem.cpp
+  estimation/sliding_window/recovery.cpp
+  estimation/sliding_window/triangulation.cpp
+  estimation/sliding_window/window.cpp
   estimation/sliding_window_estimator.cpp
   estimation/strapdown_estimator.cpp
   estimation/visual_inertial_alignment.cpp

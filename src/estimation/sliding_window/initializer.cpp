@@ -1,0 +1,303 @@
+#include "estimation/sliding_window/initializer.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "estimation/sliding_window/health_monitor.hpp"
+#include "estimation/sliding_window/keyframe_policy.hpp"
+#include "estimation/visual_inertial_initializer.hpp"
+
+namespace stagvio::estimation::sw {
+
+using Eigen::Quaterniond;
+using Eigen::Vector2d;
+using Eigen::Vector3d;
+
+double quantile(std::vector<double>* v, double q) {
+  const std::size_t k =
+      std::min(v->size() - 1, static_cast<std::size_t>(std::ceil(q * static_cast<double>(v->size()))) - 1);
+  std::nth_element(v->begin(), v->begin() + static_cast<std::ptrdiff_t>(k), v->end());
+  return (*v)[k];
+}
+
+StaticEvidence staticEvidence(const Window& w, const Frame& a, const Frame& b,
+                              const SlidingWindowEstimatorOptions& opt) {
+  StaticEvidence e;
+  std::vector<double> d;
+  for (const auto& [id, l] : w.landmarks) {
+    const Observation* oa = nullptr;
+    const Observation* ob = nullptr;
+    for (const Observation& o : l.obs) {
+      if (o.frame_id == a.id) oa = &o;
+      if (o.frame_id == b.id) ob = &o;
+    }
+    if (ob == nullptr) continue;
+    ++e.newest;
+    if (oa == nullptr) continue;
+    d.push_back((oa->m - ob->m).norm() * opt.focal_length_px);
+  }
+  e.common = static_cast<int>(d.size());
+  if (!d.empty()) e.parallax_px = quantile(&d, opt.initialization.stationary_parallax_quantile);
+  return e;
+}
+
+double bufferParallaxPx(const Window& w, const Frame& a, const Frame& b, double focal_length_px) {
+  double sum = 0.0;
+  int n = 0;
+  for (const auto& [id, l] : w.landmarks) {
+    const Observation* oa = nullptr;
+    const Observation* ob = nullptr;
+    for (const Observation& o : l.obs) {
+      if (o.frame_id == a.id) oa = &o;
+      if (o.frame_id == b.id) ob = &o;
+    }
+    if (oa == nullptr || ob == nullptr) continue;
+    sum += (oa->m - ob->m).norm();
+    ++n;
+  }
+  return n > 0 ? sum / n * focal_length_px : 0.0;
+}
+
+bool StillStart::tryStationary(const std::deque<ImuSample>& imu_buffer, const Window& w,
+                               const SlidingWindowEstimatorOptions& opt, Timestamp stamp, NavState* state,
+                               std::string* message) {
+  const InitializationOptions& io = opt.initialization;
+  const auto& window = w.frames;
+  std::vector<const ImuSample*> s;
+  for (const ImuSample& x : imu_buffer)
+    if (x.stamp <= stamp) s.push_back(&x);
+  const std::size_t n = static_cast<std::size_t>(io.alignment_samples);
+  if (s.size() < n) {
+    std::ostringstream os;
+    os << "still start: " << s.size() << " of " << n << " IMU samples";
+    *message = os.str();
+    return false;
+  }
+  if (window.size() < 2) {
+    *message = "still start: waiting for a second frame to check the parallax";
+    return false;
+  }
+  s.erase(s.begin(), s.end() - static_cast<std::ptrdiff_t>(n));
+  Vector3d mean_acc = Vector3d::Zero(), mean_gyro = Vector3d::Zero();
+  double mean_norm = 0.0;
+  for (const ImuSample* x : s) {
+    mean_acc += x->accel;
+    mean_gyro += x->gyro;
+    mean_norm += x->accel.norm();
+  }
+  mean_acc /= static_cast<double>(n);
+  mean_gyro /= static_cast<double>(n);
+  mean_norm /= static_cast<double>(n);
+  double var = 0.0, var_gyro = 0.0;
+  for (const ImuSample* x : s) {
+    var += std::pow(x->accel.norm() - mean_norm, 2);
+    var_gyro += (x->gyro - mean_gyro).squaredNorm();
+  }
+  const double std_norm = std::sqrt(var / static_cast<double>(n));
+  const double std_gyro = std::sqrt(var_gyro / static_cast<double>(n));
+  std::ostringstream os;
+  if (std_norm > io.max_alignment_accel_std || mean_acc.norm() < 1e-3) {
+    os << "still start refused: platform moving (accel norm std " << std_norm << " > " << io.max_alignment_accel_std
+       << " m/s^2)";
+  } else if (std_gyro > io.max_alignment_gyro_std) {
+    os << "still start refused: platform rotating (gyro std " << std_gyro << " > " << io.max_alignment_gyro_std
+       << " rad/s)";
+  } else if (window.front()->stamp > s.front()->stamp) {
+    // The visual evidence must cover the IMU's still interval.
+    os << "still start: the buffered frames do not yet cover the IMU still interval";
+  } else {
+    const StaticEvidence e = staticEvidence(w, *window.front(), *window.back(), opt);
+    if (e.common < io.min_static_features || e.common < io.min_static_fraction * static_cast<double>(e.newest)) {
+      os << "still start refused: no visual evidence of rest (" << e.common << " of " << e.newest
+         << " features tracked over the still interval; min_static_features " << io.min_static_features
+         << ", min_static_fraction " << io.min_static_fraction << ")";
+    } else if (e.parallax_px > io.max_stationary_parallax_px) {
+      os << "still start refused: visual parallax " << e.parallax_px << " px (quantile "
+         << io.stationary_parallax_quantile << ") > max_stationary_parallax_px " << io.max_stationary_parallax_px;
+    }
+  }
+  if (!os.str().empty()) {
+    *message = os.str();
+    return false;
+  }
+  *state = NavState();
+  state->stamp = stamp;
+  state->T_world_body = Pose3(Quaterniond::FromTwoVectors(mean_acc, Vector3d::UnitZ()), Vector3d::Zero());
+  state->bias_gyro = mean_gyro;
+  still_accel = mean_acc;
+  still_gyro = mean_gyro;
+  return true;
+}
+
+bool StillStart::stillSince(const std::deque<ImuSample>& imu_buffer, const SlidingWindowEstimatorOptions& opt,
+                            Timestamp t0, Timestamp t1, const Features& features) const {
+  const InitializationOptions& io = opt.initialization;
+  Vector3d acc = Vector3d::Zero(), gyro = Vector3d::Zero();
+  int n = 0;
+  for (const ImuSample& x : imu_buffer) {
+    if (x.stamp <= t0 || x.stamp > t1) continue;
+    acc += x.accel;
+    gyro += x.gyro;
+    ++n;
+  }
+  if (n == 0) return false;
+  if ((acc / n - still_accel).norm() > io.max_alignment_accel_std) return false;
+  if ((gyro / n - still_gyro).norm() > io.max_alignment_gyro_std) return false;
+  std::vector<double> d;
+  for (const Feature& ft : features) {
+    auto it = still_reference.find(ft.id);
+    if (it == still_reference.end() || !ft.normalized.allFinite()) continue;
+    d.push_back((ft.normalized - it->second).norm() * opt.focal_length_px);
+  }
+  // No (or too few) features seen since the still frame is no evidence of rest.
+  if (static_cast<int>(d.size()) < io.min_static_features) return false;
+  return quantile(&d, io.stationary_parallax_quantile) <= io.max_stationary_parallax_px;
+}
+
+bool initialStateAt(const std::optional<NavState>& pending, const ImuPropagator& imu, Timestamp stamp,
+                    NavState* state, std::string* message) {
+  if (pending) {
+    NavState s = *pending;
+    if (s.stamp == 0 || s.stamp == stamp) {
+      s.stamp = stamp;
+      *state = s;
+      return true;
+    }
+    if (s.stamp > stamp) {
+      *message = "waiting for the frame at the initial state's stamp";
+      return false;
+    }
+    auto pre = imu.preintegrate(s.stamp, stamp, s.bias_accel, s.bias_gyro);
+    if (!pre) {
+      *message = "waiting for IMU samples to propagate the initial state";
+      return false;
+    }
+    *state = predictState(*pre, s, stamp);
+    return true;
+  }
+  *message = "waiting for setInitialState (initialization mode external)";
+  return false;
+}
+
+bool tryVisualInertial(Window& w, const SlidingWindowEstimatorOptions& opt, double g_norm,
+                       InitializationReport* init_report, std::string* message) {
+  auto& window = w.frames;
+  auto& landmarks = w.landmarks;
+  const int needed = std::min(opt.initialization.min_frames, opt.window_size + 1);
+  if (static_cast<int>(window.size()) < needed) {
+    std::ostringstream os;
+    os << "visual-inertial: " << window.size() << " of " << needed << " frames buffered";
+    *message = os.str();
+    return false;
+  }
+  const double span = toSeconds(window.back()->stamp - window.front()->stamp);
+  if (span < opt.initialization.min_span_s) {
+    std::ostringstream os;
+    os << "visual-inertial: buffered frames span " << span << " s < min_span_s " << opt.initialization.min_span_s;
+    *message = os.str();
+    return false;
+  }
+  std::vector<InitializerFrame> frames(window.size());
+  for (std::size_t k = 0; k < window.size(); ++k) {
+    frames[k].stamp = window[k]->stamp;
+    frames[k].preintegration = window[k]->preintegration.get();
+  }
+  for (const auto& [id, l] : landmarks) {
+    for (const Observation& o : l.obs) frames[static_cast<std::size_t>(w.indexOf(o.frame_id))].observations[id] = o.m;
+  }
+  InitializerResult r;
+  VisualInertialInitializerOptions vio = opt.initialization.visual_inertial;
+  vio.sfm.focal_length_px = opt.focal_length_px;  // one virtual focal for every px threshold
+  const Status st = initializeVisualInertial(frames, poseFromArray(w.extrinsic), g_norm, vio, &r);
+  if (!st.ok()) {
+    *message = "visual-inertial refused: " + st.message();
+    return false;
+  }
+  for (std::size_t k = 0; k < window.size(); ++k) window[k]->setState(r.states[k]);
+  for (std::size_t k = 1; k < window.size(); ++k) window[k]->imu_factor->refreshInformation();
+  for (auto& [id, l] : landmarks) {
+    l.has_depth = false;
+    auto it = r.points_world.find(id);
+    if (it == r.points_world.end() || l.obs.size() < 2) continue;
+    const Frame& a = w.frameOf(l.obs[0].frame_id);
+    const Vector3d pa = w.worldTCam(a).inverse() * it->second;
+    if (!w.depthValid(l, pa)) continue;
+    l.inv_depth = 1.0 / pa.z();
+    l.has_depth = true;
+  }
+  init_report->scale = r.scale;
+  init_report->gravity_c0 = r.gravity_c0;
+  init_report->free_gravity_norm = r.free_gravity_norm;
+  init_report->sfm_parallax_px = r.sfm_parallax_px;
+  init_report->bias_gyro = r.bias_gyro;
+  return true;
+}
+
+void bufferFrame(Window& w, const ImuPropagator& imu, Timestamp stamp, const Features& features, double* gap_run_s,
+                 BackendRecoveryStats* rstats) {
+  auto& window = w.frames;
+  NavState s;
+  s.stamp = stamp;
+  auto f = w.makeFrame(stamp, s);
+  if (!window.empty()) {
+    const Frame& prev = *window.back();
+    const Vector3d bg = prev.preintegration ? prev.preintegration->linearizedBiasGyro() : Vector3d::Zero();
+    f->preintegration = imu.preintegrate(prev.stamp, stamp, Vector3d::Zero(), bg);
+    if (!f->preintegration) return;  // no IMU yet: the frame is skipped
+    if (noteImuGap(*f->preintegration, gap_run_s, rstats)) {
+      // An IMU gap: the buffered motion is not measured; start over here.
+      w.clear();
+      f->preintegration.reset();
+    } else {
+      f->imu_factor = std::make_unique<ImuFactor>(f->preintegration.get());
+    }
+  }
+  window.push_back(std::move(f));
+  w.addObservations(*window.back(), features);
+}
+
+void thinBuffer(Window& w) {
+  auto& window = w.frames;
+  std::size_t best = 1;
+  for (std::size_t k = 2; k + 1 < window.size(); ++k) {
+    if (window[k + 1]->stamp - window[k - 1]->stamp < window[best + 1]->stamp - window[best - 1]->stamp) best = k;
+  }
+  Frame& drop = *window[best];
+  Frame& next = *window[best + 1];
+  (void)drop.preintegration->append(*next.preintegration);
+  next.preintegration = std::move(drop.preintegration);
+  next.imu_factor = std::make_unique<ImuFactor>(next.preintegration.get());
+  w.removeObservationsOf(drop.id);
+  window.erase(window.begin() + static_cast<std::ptrdiff_t>(best));
+}
+
+void slideBuffer(Window& w, const Calibration& calib, const SlidingWindowEstimatorOptions& opt,
+                 std::unique_ptr<PriorFactor>* prior, BackendSolverReport* report) {
+  auto& window = w.frames;
+  if (static_cast<int>(window.size()) <= opt.window_size) return;
+  if (toSeconds(window.back()->stamp - window.front()->stamp) < opt.initialization.min_span_s && window.size() >= 3) {
+    thinBuffer(w);
+    return;
+  }
+  const bool keyframe = bufferParallaxPx(w, *window[window.size() - 3], *window[window.size() - 2],
+                                         opt.focal_length_px) >= opt.keyframe_parallax_px;
+  // Dropping the oldest must not take the span back below min_span_s: the
+  // visual-inertial attempt needs it, and a buffer that falls back below
+  // it on every keyframe never reaches it at an attempt (issue 15, item 2).
+  const bool keeps_span = toSeconds(window.back()->stamp - window[1]->stamp) >= opt.initialization.min_span_s;
+  if (keyframe && !keeps_span) {
+    thinBuffer(w);
+    return;
+  }
+  if (keyframe) {
+    w.removeObservationsOf(window.front()->id);
+    window.pop_front();
+    window.front()->preintegration.reset();
+    window.front()->imu_factor.reset();
+  } else {
+    dropSecondNewest(w, calib, opt, prior, report);
+  }
+}
+
+}  // namespace stagvio::estimation::sw

@@ -1,0 +1,62 @@
+#pragma once
+/// \file estimation/sliding_window/problem.hpp
+/// The window's Ceres problem (internal to SlidingWindowEstimator): prior +
+/// IMU factors + robust reprojection factors over the frames, landmarks and
+/// calibration blocks, and the solve with the configured solver.
+
+#include <memory>
+#include <vector>
+
+#include "estimation/ceres_adapters.hpp"
+#include "estimation/marginalization.hpp"
+#include "estimation/reprojection_factor.hpp"
+#include "estimation/sliding_window/calibration.hpp"
+#include "estimation/sliding_window/window.hpp"
+#include "stagvio/estimation/sliding_window_estimator.hpp"
+
+namespace stagvio::estimation::sw {
+
+/// Square-root information of a reprojection residual (normalized plane).
+inline double sqrtInfo(const SlidingWindowEstimatorOptions& opt) { return opt.focal_length_px / opt.visual_sigma_px; }
+
+inline RobustLoss robustLoss(const SlidingWindowEstimatorOptions& opt) {
+  RobustLoss l;
+  l.type = opt.loss;
+  l.scale = opt.loss_scale;
+  return l;
+}
+
+/// The reprojection factor of observation `o` of `l` (anchor: l.obs[0]).
+std::unique_ptr<ReprojectionFactor> visualFactor(const SlidingWindowEstimatorOptions& opt, const Landmark& l,
+                                                 const Observation& o);
+
+/// Blocks of a visual factor (the td block only in the time-offset variant).
+std::vector<double*> visualBlocks(Window& w, Frame& a, Frame& b, Landmark& l, bool estimate_td);
+
+/// Builds and solves the window's problem; fills `report` (solve figures,
+/// calibration) and counts a time-limited solve in `rstats`. `prior`: the
+/// marginalization / initial prior, null to fix the oldest pose (gauge).
+void solve(Window& w, const Calibration& calib, PriorFactor* prior, const SlidingWindowEstimatorOptions& opt,
+           PoseManifold* pose_manifold, BackendSolverReport* report, BackendRecoveryStats* rstats);
+
+}  // namespace stagvio::estimation::sw
+
+namespace stagvio::estimation::sw {
+
+/// Re-propagates the pre-integrations whose linearization biases are further
+/// than the repropagate_* thresholds from the estimate; returns how many.
+int repropagateIfNeeded(Window& w, const SlidingWindowEstimatorOptions& opt);
+
+}  // namespace stagvio::estimation::sw
+
+namespace stagvio::estimation::sw {
+
+/// A prior on frame f's pose and speed/biases at their current values with
+/// the initial_*_sigma standard deviations, all but the position's scaled by
+/// `sigma_scale` (a warm restart's restart_sigma_scale, else 1). `gauge_only`
+/// (after a visual-inertial initialization): roll/pitch and velocity only
+/// weakly weighed, position and yaw fixed as usual.
+std::unique_ptr<PriorFactor> framePrior(Frame& f, const SlidingWindowEstimatorOptions& opt, double sigma_scale,
+                                        bool gauge_only);
+
+}  // namespace stagvio::estimation::sw

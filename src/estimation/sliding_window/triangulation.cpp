@@ -1,0 +1,70 @@
+#include "estimation/sliding_window/triangulation.hpp"
+
+#include <Eigen/SVD>
+#include <cmath>
+#include <limits>
+
+namespace stagvio::estimation::sw {
+
+using Eigen::Vector2d;
+using Eigen::Vector3d;
+
+void triangulate(Window& w) {
+  for (auto& [id, l] : w.landmarks) {
+    if (l.has_depth || l.obs.size() < 2) continue;
+    const int ia = w.indexOf(l.obs[0].frame_id);
+    const Pose3 T_w_ca = w.worldTCam(*w.frames[static_cast<std::size_t>(ia)]);
+    Eigen::MatrixXd A(2 * static_cast<int>(l.obs.size()), 4);
+    int row = 0;
+    for (const Observation& o : l.obs) {
+      const Pose3 T_ck_ca = w.worldTCam(*w.frames[static_cast<std::size_t>(w.indexOf(o.frame_id))]).inverse() * T_w_ca;
+      Eigen::Matrix<double, 3, 4> P;
+      P.leftCols<3>() = T_ck_ca.rotationMatrix();
+      P.col(3) = T_ck_ca.translation();
+      const Vector2d m = w.point(o);
+      A.row(row++) = m.x() * P.row(2) - P.row(0);
+      A.row(row++) = m.y() * P.row(2) - P.row(1);
+    }
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
+    const Eigen::Vector4d h = svd.matrixV().col(3);
+    if (std::abs(h[3]) < 1e-12) continue;
+    const Vector3d p = h.head<3>() / h[3];
+    if (!p.allFinite() || !w.depthValid(l, p)) continue;
+    l.inv_depth = 1.0 / p.z();
+    l.has_depth = true;
+  }
+}
+
+double meanReprojectionPx(const Window& w, const Landmark& l, double focal_length_px) {
+  const Pose3 T_w_ca = w.worldTCam(*w.frames[static_cast<std::size_t>(w.indexOf(l.obs[0].frame_id))]);
+  const Vector3d pw = T_w_ca * (w.anchorRay(l) / l.inv_depth);
+  double sum = 0.0;
+  for (std::size_t k = 1; k < l.obs.size(); ++k) {
+    const Vector3d pc = w.worldTCam(*w.frames[static_cast<std::size_t>(w.indexOf(l.obs[k].frame_id))]).inverse() * pw;
+    if (pc.z() <= 0.0) return std::numeric_limits<double>::infinity();
+    sum += (pc.head<2>() / pc.z() - w.point(l.obs[k])).norm();
+  }
+  return sum / static_cast<double>(l.obs.size() - 1) * focal_length_px;
+}
+
+int removeOutliers(Window& w, double focal_length_px, double outlier_reprojection_px) {
+  int removed = 0;
+  for (auto it = w.landmarks.begin(); it != w.landmarks.end();) {
+    Landmark& l = it->second;
+    if (!w.usable(l)) {
+      ++it;
+      continue;
+    }
+    const bool bad_depth =
+        !(l.inv_depth > 0.0) || !std::isfinite(l.inv_depth) || !w.depthValid(l, w.anchorRay(l) / l.inv_depth);
+    if (bad_depth || meanReprojectionPx(w, l, focal_length_px) > outlier_reprojection_px) {
+      it = w.landmarks.erase(it);
+      ++removed;
+    } else {
+      ++it;
+    }
+  }
+  return removed;
+}
+
+}  // namespace stagvio::estimation::sw
