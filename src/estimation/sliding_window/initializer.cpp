@@ -26,12 +26,7 @@ StaticEvidence staticEvidence(const Window& w, const Frame& a, const Frame& b,
   StaticEvidence e;
   std::vector<double> d;
   for (const auto& [id, l] : w.landmarks) {
-    const Observation* oa = nullptr;
-    const Observation* ob = nullptr;
-    for (const Observation& o : l.obs) {
-      if (o.frame_id == a.id) oa = &o;
-      if (o.frame_id == b.id) ob = &o;
-    }
+    const auto [oa, ob] = observationsIn(l, a.id, b.id);
     if (ob == nullptr) continue;
     ++e.newest;
     if (oa == nullptr) continue;
@@ -46,12 +41,7 @@ double bufferParallaxPx(const Window& w, const Frame& a, const Frame& b, double 
   double sum = 0.0;
   int n = 0;
   for (const auto& [id, l] : w.landmarks) {
-    const Observation* oa = nullptr;
-    const Observation* ob = nullptr;
-    for (const Observation& o : l.obs) {
-      if (o.frame_id == a.id) oa = &o;
-      if (o.frame_id == b.id) ob = &o;
-    }
+    const auto [oa, ob] = observationsIn(l, a.id, b.id);
     if (oa == nullptr || ob == nullptr) continue;
     sum += (oa->m - ob->m).norm();
     ++n;

@@ -19,12 +19,7 @@ bool secondNewestIsKeyframe(const Window& w, const SlidingWindowEstimatorOptions
   double sum = 0.0;
   int n = 0;
   for (const auto& [id, l] : w.landmarks) {
-    const Observation* oa = nullptr;
-    const Observation* ob = nullptr;
-    for (const Observation& o : l.obs) {
-      if (o.frame_id == a.id) oa = &o;
-      if (o.frame_id == b.id) ob = &o;
-    }
+    const auto [oa, ob] = observationsIn(l, a.id, b.id);
     if (oa == nullptr || ob == nullptr) continue;
     const Vector2d ma = w.point(*oa);
     const Vector3d r = R_cb_ca * Vector3d(ma.x(), ma.y(), 1.0);

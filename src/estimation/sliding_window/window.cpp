@@ -7,6 +7,15 @@ namespace stagvio::estimation::sw {
 using Eigen::Vector2d;
 using Eigen::Vector3d;
 
+ObservationPair observationsIn(const Landmark& l, std::int64_t frame_a, std::int64_t frame_b) {
+  ObservationPair r;
+  for (const Observation& o : l.obs) {
+    if (o.frame_id == frame_a) r.a = &o;
+    if (o.frame_id == frame_b) r.b = &o;
+  }
+  return r;
+}
+
 Vector2d velocityOf(const Feature& ft) { return ft.velocity.allFinite() ? ft.velocity : Vector2d::Zero(); }
 
 std::unique_ptr<Frame> Window::makeFrame(Timestamp stamp, const NavState& state) {

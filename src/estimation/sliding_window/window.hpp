@@ -65,6 +65,13 @@ struct Landmark {
   bool has_depth = false;
 };
 
+/// A landmark's observations in frames `a` and `b` (null where it has none).
+struct ObservationPair {
+  const Observation* a = nullptr;
+  const Observation* b = nullptr;
+};
+ObservationPair observationsIn(const Landmark& l, std::int64_t frame_a, std::int64_t frame_b);
+
 /// A feature's image velocity, zero when not finite.
 Eigen::Vector2d velocityOf(const Feature& ft);
 
