@@ -11,6 +11,8 @@
 #include "estimation/sliding_window/window.hpp"
 #include "stagvio/estimation/sliding_window_estimator.hpp"
 
+#include "stagvio/export.hpp"
+
 namespace stagvio::estimation::sw {
 
 /// A detected failure: what and the numbers behind it.
@@ -20,17 +22,17 @@ struct Failure {
   explicit operator bool() const { return kind != BackendFailure::kNone; }
 };
 
-void setReason(EstimatorOutput* out, EstimatorReason r);
+STAGVIO_EXPORT void setReason(EstimatorOutput* out, EstimatorReason r);
 
-double rotationAngle(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b);
+STAGVIO_EXPORT double rotationAngle(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b);
 
-bool stateFinite(const NavState& s);
+STAGVIO_EXPORT bool stateFinite(const NavState& s);
 
 /// Every frame's state is finite.
-bool windowFinite(const Window& w);
+STAGVIO_EXPORT bool windowFinite(const Window& w);
 
 /// A failure of the limits on a state alone (speed, biases, finiteness).
-Failure stateFailure(const NavState& s, const SlidingWindowEstimatorOptions& opt);
+STAGVIO_EXPORT Failure stateFailure(const NavState& s, const SlidingWindowEstimatorOptions& opt);
 
 /// The newest state's distance from its IMU prediction.
 struct ImuDeviation {
@@ -43,19 +45,20 @@ struct ImuDeviation {
 /// `predicted`: the newest frame's IMU prediction from it; `imu_gap`: the
 /// prediction crossed an IMU gap (no deviation check). `*dev` is set when
 /// the solve and the state limits pass (the jump tests are then reached).
-Failure divergence(const SlidingWindowEstimatorOptions& opt, const BackendSolverReport& solve, const NavState& s,
-                   const NavState& previous, const NavState& predicted, bool imu_gap, ImuDeviation* dev);
+STAGVIO_EXPORT Failure divergence(const SlidingWindowEstimatorOptions& opt, const BackendSolverReport& solve,
+                                  const NavState& s, const NavState& previous, const NavState& predicted, bool imu_gap,
+                                  ImuDeviation* dev);
 
 /// kTooFewFeatures when the estimator has run without visual support for
 /// more than max_imu_only_s.
-Failure visualOutage(const SlidingWindowEstimatorOptions& opt, double imu_only_s);
+STAGVIO_EXPORT Failure visualOutage(const SlidingWindowEstimatorOptions& opt, double imu_only_s);
 
 /// Bookkeeping of a frame interval's IMU gap (pre: its pre-integration);
 /// true when there is one. `*gap_run_s`: the gap time of the current run of
 /// gap frames.
-bool noteImuGap(const ImuPreintegration& pre, double* gap_run_s, BackendRecoveryStats* rstats);
+STAGVIO_EXPORT bool noteImuGap(const ImuPreintegration& pre, double* gap_run_s, BackendRecoveryStats* rstats);
 
 /// The frame's IMU gap time (s without samples in its interval).
-double frameGapS(const Frame& f);
+STAGVIO_EXPORT double frameGapS(const Frame& f);
 
 }  // namespace stagvio::estimation::sw

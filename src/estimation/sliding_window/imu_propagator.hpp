@@ -14,6 +14,8 @@
 #include "stagvio/core/nav_state.hpp"
 #include "stagvio/core/time.hpp"
 
+#include "stagvio/export.hpp"
+
 namespace stagvio::estimation::sw {
 
 /// The raw result of ImuPreintegration::predict from a state.
@@ -23,12 +25,12 @@ struct ImuPrediction {
 };
 
 /// `pre` applied to `s` with s's own biases (q not normalized).
-ImuPrediction predictFrom(const ImuPreintegration& pre, const NavState& s);
+STAGVIO_EXPORT ImuPrediction predictFrom(const ImuPreintegration& pre, const NavState& s);
 
 /// `s` moved to `stamp` by `pre` (pose Pose3(q, p), velocity v; biases kept).
-NavState predictState(const ImuPreintegration& pre, const NavState& s, Timestamp stamp);
+STAGVIO_EXPORT NavState predictState(const ImuPreintegration& pre, const NavState& s, Timestamp stamp);
 
-class ImuPropagator {
+class STAGVIO_EXPORT ImuPropagator {
  public:
   /// `max_imu_gap_s`: a sample spacing above it is a gap; `gap_*_sigma`:
   /// the gap noise model's densities (SlidingWindowEstimatorOptions).

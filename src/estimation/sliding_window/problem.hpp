@@ -14,6 +14,8 @@
 #include "estimation/sliding_window/window.hpp"
 #include "stagvio/estimation/sliding_window_estimator.hpp"
 
+#include "stagvio/export.hpp"
+
 namespace stagvio::estimation::sw {
 
 /// Square-root information of a reprojection residual (normalized plane).
@@ -27,36 +29,31 @@ inline RobustLoss robustLoss(const SlidingWindowEstimatorOptions& opt) {
 }
 
 /// The reprojection factor of observation `o` of `l` (anchor: l.obs[0]).
-std::unique_ptr<ReprojectionFactor> visualFactor(const SlidingWindowEstimatorOptions& opt, const Landmark& l,
-                                                 const Observation& o);
+STAGVIO_EXPORT std::unique_ptr<ReprojectionFactor> visualFactor(const SlidingWindowEstimatorOptions& opt,
+                                                                const Landmark& l, const Observation& o);
 
 /// Blocks of a visual factor (the td block only in the time-offset variant).
-std::vector<double*> visualBlocks(Window& w, Frame& a, Frame& b, Landmark& l, bool estimate_td);
+STAGVIO_EXPORT std::vector<double*> visualBlocks(Window& w, Frame& a, Frame& b, Landmark& l, bool estimate_td);
 
 /// Builds and solves the window's problem; fills `report` (solve figures,
 /// calibration) and counts a time-limited solve in `rstats`. `prior`: the
 /// marginalization / initial prior, null to fix the oldest pose (gauge).
-void solve(Window& w, const Calibration& calib, PriorFactor* prior, const SlidingWindowEstimatorOptions& opt,
-           PoseManifold* pose_manifold, BackendSolverReport* report, BackendRecoveryStats* rstats);
+STAGVIO_EXPORT void solve(Window& w, const Calibration& calib, PriorFactor* prior,
+                          const SlidingWindowEstimatorOptions& opt, PoseManifold* pose_manifold,
+                          BackendSolverReport* report, BackendRecoveryStats* rstats);
 
-}  // namespace stagvio::estimation::sw
-
-namespace stagvio::estimation::sw {
 
 /// Re-propagates the pre-integrations whose linearization biases are further
 /// than the repropagate_* thresholds from the estimate; returns how many.
-int repropagateIfNeeded(Window& w, const SlidingWindowEstimatorOptions& opt);
+STAGVIO_EXPORT int repropagateIfNeeded(Window& w, const SlidingWindowEstimatorOptions& opt);
 
-}  // namespace stagvio::estimation::sw
-
-namespace stagvio::estimation::sw {
 
 /// A prior on frame f's pose and speed/biases at their current values with
 /// the initial_*_sigma standard deviations, all but the position's scaled by
 /// `sigma_scale` (a warm restart's restart_sigma_scale, else 1). `gauge_only`
 /// (after a visual-inertial initialization): roll/pitch and velocity only
 /// weakly weighed, position and yaw fixed as usual.
-std::unique_ptr<PriorFactor> framePrior(Frame& f, const SlidingWindowEstimatorOptions& opt, double sigma_scale,
-                                        bool gauge_only);
+STAGVIO_EXPORT std::unique_ptr<PriorFactor> framePrior(Frame& f, const SlidingWindowEstimatorOptions& opt,
+                                                       double sigma_scale, bool gauge_only);
 
 }  // namespace stagvio::estimation::sw

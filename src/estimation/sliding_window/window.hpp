@@ -21,6 +21,8 @@
 #include "stagvio/core/pose.hpp"
 #include "stagvio/core/time.hpp"
 
+#include "stagvio/export.hpp"
+
 namespace stagvio::estimation::sw {
 
 struct Frame {
@@ -70,13 +72,13 @@ struct ObservationPair {
   const Observation* a = nullptr;
   const Observation* b = nullptr;
 };
-ObservationPair observationsIn(const Landmark& l, std::int64_t frame_a, std::int64_t frame_b);
+STAGVIO_EXPORT ObservationPair observationsIn(const Landmark& l, std::int64_t frame_a, std::int64_t frame_b);
 
 /// A feature's image velocity, zero when not finite.
-Eigen::Vector2d velocityOf(const Feature& ft);
+STAGVIO_EXPORT Eigen::Vector2d velocityOf(const Feature& ft);
 
 /// Frames, landmarks and the calibration blocks they share.
-struct Window {
+struct STAGVIO_EXPORT Window {
   std::deque<std::unique_ptr<Frame>> frames;
   std::map<FeatureId, Landmark> landmarks;
   std::int64_t next_frame_id = 0;
