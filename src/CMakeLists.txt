@@ -83,6 +83,7 @@ add_library(stagvio
   estimation/sliding_window/triangulation.cpp
   estimation/sliding_window/window.cpp
   estimation/sliding_window_estimator.cpp
+  estimation/static_alignment.cpp
   estimation/strapdown_estimator.cpp
   estimation/visual_inertial_alignment.cpp
   estimation/visual_inertial_initializer.cpp

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "estimation/static_alignment.hpp"
 #include "internal/validation.hpp"
 
 namespace stagvio::estimation {
@@ -58,20 +59,11 @@ void StrapdownEstimator::tryAlign() {
     message_ = os.str();
     return;
   }
-  Eigen::Vector3d mean_acc = Eigen::Vector3d::Zero(), mean_gyro = Eigen::Vector3d::Zero();
-  double mean_norm = 0.0;
-  for (const ImuSample& s : alignment_buffer_) {
-    mean_acc += s.accel;
-    mean_gyro += s.gyro;
-    mean_norm += s.accel.norm();
-  }
-  mean_acc /= static_cast<double>(n);
-  mean_gyro /= static_cast<double>(n);
-  mean_norm /= static_cast<double>(n);
-  double var = 0.0;
-  for (const ImuSample& s : alignment_buffer_) var += std::pow(s.accel.norm() - mean_norm, 2);
-  const double std_norm = std::sqrt(var / static_cast<double>(n));
-  if (std_norm > options_.max_alignment_accel_std || mean_acc.norm() < 1e-3) {
+  std::vector<const ImuSample*> samples;
+  for (const ImuSample& s : alignment_buffer_) samples.push_back(&s);
+  const StaticImuStats stats = staticImuStats(samples);  // shared with SlidingWindowEstimator's still start
+  const double std_norm = stats.accel_norm_std;
+  if (std_norm > options_.max_alignment_accel_std || stats.mean_accel.norm() < 1e-3) {
     std::ostringstream os;
     os << "levelling refused: platform moving (accel norm std " << std_norm << " > "
        << options_.max_alignment_accel_std << " m/s^2)";
@@ -80,11 +72,7 @@ void StrapdownEstimator::tryAlign() {
   }
   // At rest the accelerometer reads +g along the world's up axis: rotate the
   // measured direction onto +z. Yaw is unobservable and set to zero.
-  const Eigen::Quaterniond q_world_body = Eigen::Quaterniond::FromTwoVectors(mean_acc, Eigen::Vector3d::UnitZ());
-  state_ = NavState();
-  state_.stamp = alignment_buffer_.back().stamp;
-  state_.T_world_body = Pose3(q_world_body, Eigen::Vector3d::Zero());
-  state_.bias_gyro = mean_gyro;
+  state_ = levelledState(alignment_buffer_.back().stamp, stats);
   aligned_ = true;
   method_ = "stationary";
   alignment_buffer_.clear();

@@ -6,6 +6,7 @@
 
 #include "estimation/sliding_window/health_monitor.hpp"
 #include "estimation/sliding_window/keyframe_policy.hpp"
+#include "estimation/static_alignment.hpp"
 #include "estimation/visual_inertial_initializer.hpp"
 
 namespace stagvio::estimation::sw {
@@ -69,23 +70,11 @@ bool StillStart::tryStationary(const std::deque<ImuSample>& imu_buffer, const Wi
     return false;
   }
   s.erase(s.begin(), s.end() - static_cast<std::ptrdiff_t>(n));
-  Vector3d mean_acc = Vector3d::Zero(), mean_gyro = Vector3d::Zero();
-  double mean_norm = 0.0;
-  for (const ImuSample* x : s) {
-    mean_acc += x->accel;
-    mean_gyro += x->gyro;
-    mean_norm += x->accel.norm();
-  }
-  mean_acc /= static_cast<double>(n);
-  mean_gyro /= static_cast<double>(n);
-  mean_norm /= static_cast<double>(n);
-  double var = 0.0, var_gyro = 0.0;
-  for (const ImuSample* x : s) {
-    var += std::pow(x->accel.norm() - mean_norm, 2);
-    var_gyro += (x->gyro - mean_gyro).squaredNorm();
-  }
-  const double std_norm = std::sqrt(var / static_cast<double>(n));
-  const double std_gyro = std::sqrt(var_gyro / static_cast<double>(n));
+  const StaticImuStats stats = staticImuStats(s);  // shared with StrapdownEstimator
+  const Vector3d& mean_acc = stats.mean_accel;
+  const Vector3d& mean_gyro = stats.mean_gyro;
+  const double std_norm = stats.accel_norm_std;
+  const double std_gyro = stats.gyro_std;
   std::ostringstream os;
   if (std_norm > io.max_alignment_accel_std || mean_acc.norm() < 1e-3) {
     os << "still start refused: platform moving (accel norm std " << std_norm << " > " << io.max_alignment_accel_std
@@ -111,10 +100,7 @@ bool StillStart::tryStationary(const std::deque<ImuSample>& imu_buffer, const Wi
     *message = os.str();
     return false;
   }
-  *state = NavState();
-  state->stamp = stamp;
-  state->T_world_body = Pose3(Quaterniond::FromTwoVectors(mean_acc, Vector3d::UnitZ()), Vector3d::Zero());
-  state->bias_gyro = mean_gyro;
+  *state = levelledState(stamp, stats);
   still_accel = mean_acc;
   still_gyro = mean_gyro;
   return true;
