@@ -14,6 +14,7 @@
 #include "estimation/sliding_window/recovery.hpp"
 #include "estimation/sliding_window/triangulation.hpp"
 #include "estimation/sliding_window/window.hpp"
+#include "estimation/static_alignment.hpp"
 
 namespace stagvio::estimation::sw {
 namespace {
@@ -433,6 +434,37 @@ TEST(SwInitializer, StillStartAcceptsRestAndRefusesMotion) {
   moved.addObservations(*moved.frames[1], shifted);
   EXPECT_FALSE(still.tryStationary(rest.imu_buffer, moved, opt, fromSeconds(1.0), &s, &message));
   EXPECT_NE(message.find("parallax"), std::string::npos) << message;
+}
+
+// -------------------------------------------------------- static alignment --
+
+TEST(SwStaticAlignment, StatisticsAndTheLevelledStateOfATiltedRest) {
+  // At rest, tilted 0.2 rad about x: the accelerometer reads g along the
+  // body's view of world up; alternating noise on the norm and the gyro.
+  const double g = 9.81;
+  const Quaterniond q_wb(Eigen::AngleAxisd(0.2, Vector3d::UnitX()));
+  const Vector3d up_body = q_wb.conjugate() * Vector3d::UnitZ();
+  std::vector<ImuSample> samples(10);
+  for (std::size_t k = 0; k < samples.size(); ++k) {
+    const double sign = k % 2 ? 1.0 : -1.0;
+    samples[k].accel = (g + 0.1 * sign) * up_body;
+    samples[k].gyro = Vector3d(0.01, -0.02, 0.03) + Vector3d(0, 0, 0.004 * sign);
+  }
+  std::vector<const ImuSample*> ptr;
+  for (const ImuSample& s : samples) ptr.push_back(&s);
+  const StaticImuStats st = staticImuStats(ptr);
+  EXPECT_LT((st.mean_accel - g * up_body).norm(), 1e-12);
+  EXPECT_LT((st.mean_gyro - Vector3d(0.01, -0.02, 0.03)).norm(), 1e-12);
+  EXPECT_NEAR(st.accel_norm_std, 0.1, 1e-12);
+  EXPECT_NEAR(st.gyro_std, 0.004, 1e-12);
+  const NavState s = levelledState(42, st);
+  EXPECT_EQ(s.stamp, 42);
+  EXPECT_EQ(s.T_world_body.translation(), Vector3d::Zero());
+  EXPECT_TRUE(s.bias_gyro.isApprox(Vector3d(0.01, -0.02, 0.03)));
+  // The levelled attitude maps the measured specific force onto world up:
+  // roll/pitch are recovered (yaw is free).
+  EXPECT_LT((s.T_world_body.rotation() * up_body - Vector3d::UnitZ()).norm(), 1e-12);
+  EXPECT_NEAR(s.T_world_body.rotation().angularDistance(q_wb), 0.0, 1e-9);
 }
 
 // ---------------------------------------------------------------- recovery --
