@@ -158,6 +158,14 @@ ImuPropagator propagatorWith(const Vector3d& accel_world, const Vector3d& gyro, 
   return p;
 }
 
+/// Removes the samples strictly between t0_s and t1_s.
+void dropSamples(ImuPropagator* imu, double t0_s, double t1_s) {
+  std::deque<ImuSample> kept;
+  for (const ImuSample& s : imu->imu_buffer)
+    if (s.stamp <= fromSeconds(t0_s) || s.stamp >= fromSeconds(t1_s)) kept.push_back(s);
+  imu->imu_buffer = kept;
+}
+
 TEST(SwImuPropagator, ConstantAccelerationMatchesTheAnalyticMotion) {
   const Vector3d a(0.8, -0.3, 0.2);
   const ImuPropagator imu = propagatorWith(a, Vector3d::Zero(), 200.0, 3.0);
@@ -198,11 +206,7 @@ TEST(SwImuPropagator, SamplesBetweenInterpolatesTheEndsAndHoldsTheLastSample) {
 
 TEST(SwImuPropagator, AGapInTheSamplesIsUncoveredAndCounted) {
   ImuPropagator imu = propagatorWith(Vector3d::Zero(), Vector3d::Zero(), 100.0, 2.0);
-  // Remove the samples in (0.5 s, 1.5 s): a 1 s gap.
-  std::deque<ImuSample> kept;
-  for (const ImuSample& s : imu.imu_buffer)
-    if (s.stamp <= fromSeconds(0.5) || s.stamp >= fromSeconds(1.5)) kept.push_back(s);
-  imu.imu_buffer = kept;
+  dropSamples(&imu, 0.5, 1.5);  // a 1 s gap
   EXPECT_TRUE(imu.uncovered(fromSeconds(0.5), fromSeconds(1.5)));
   EXPECT_FALSE(imu.uncovered(fromSeconds(0.2), fromSeconds(0.21)));
   EXPECT_TRUE(imu.uncovered(fromSeconds(2.0), fromSeconds(2.1)));  // beyond the last sample by > max gap
@@ -345,10 +349,7 @@ TEST(SwHealthMonitor, VisualOutageOnlyBeyondTheLimit) {
 
 TEST(SwHealthMonitor, ImuGapBookkeepingAccumulatesARunAndResetsAfterIt) {
   ImuPropagator imu = propagatorWith(Vector3d::Zero(), Vector3d::Zero(), 100.0, 3.0);
-  std::deque<ImuSample> kept;
-  for (const ImuSample& s : imu.imu_buffer)
-    if (s.stamp <= fromSeconds(1.0) || s.stamp >= fromSeconds(1.2)) kept.push_back(s);
-  imu.imu_buffer = kept;
+  dropSamples(&imu, 1.0, 1.2);
   const Quaterniond q = Quaterniond::Identity();
   auto gap1 = imu.preintegrate(fromSeconds(1.0), fromSeconds(1.1), Vector3d::Zero(), Vector3d::Zero(), &q);
   auto gap2 = imu.preintegrate(fromSeconds(1.1), fromSeconds(1.2), Vector3d::Zero(), Vector3d::Zero(), &q);
