@@ -129,6 +129,8 @@ Status InitializationOptions::validate() const {
                         kOwner, "stationary_parallax_quantile", "in (0, 1]", stationary_parallax_quantile);
   STAGVIO_REQUIRE_FIELD(min_frames >= 3, kOwner, "min_frames", ">= 3", min_frames);
   STAGVIO_REQUIRE_FIELD(std::isfinite(min_span_s) && min_span_s >= 0.0, kOwner, "min_span_s", ">= 0 s", min_span_s);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(max_span_s) && max_span_s >= min_span_s, kOwner, "max_span_s", ">= min_span_s s",
+                        max_span_s);
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(vi_prior_tilt_sigma_rad), kOwner, "vi_prior_tilt_sigma_rad", "> 0 rad",
                         vi_prior_tilt_sigma_rad);
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(vi_prior_velocity_sigma_mps), kOwner, "vi_prior_velocity_sigma_mps",

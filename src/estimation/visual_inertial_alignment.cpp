@@ -1,6 +1,8 @@
 #include "estimation/visual_inertial_alignment.hpp"
 
 #include <Eigen/Dense>
+#include <array>
+#include <limits>
 #include <cmath>
 #include <sstream>
 
@@ -22,6 +24,10 @@ Status VisualInertialAlignmentOptions::validate() const {
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(min_scale), kOwner, "min_scale", "> 0", min_scale);
   STAGVIO_REQUIRE_FIELD(std::isfinite(min_accel_excitation) && min_accel_excitation >= 0.0, kOwner,
                         "min_accel_excitation", ">= 0 m/s^2", min_accel_excitation);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(accel_bias_sigma), kOwner, "accel_bias_sigma", "> 0 m/s^2",
+                        accel_bias_sigma);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(max_relative_scale_std), kOwner, "max_relative_scale_std", "> 0",
+                        max_relative_scale_std);
   STAGVIO_REQUIRE_FIELD(gravity_refinement_iterations >= 1, kOwner, "gravity_refinement_iterations", ">= 1",
                         gravity_refinement_iterations);
   return Status::Ok();
@@ -115,11 +121,34 @@ Status alignVisualInertial(const std::vector<AlignmentFrame>& frames, const Pose
   }
 
   // Rows: 6 per frame pair. Columns: v_0..v_{n-1} (3n), then gravity (3 or
-  // its 2 tangent coordinates), then the scale (1).
-  const auto build = [&](int g_cols, const Eigen::MatrixXd& G_map, const Vector3d& g_fixed, MatrixXd* A, VectorXd* b) {
-    const int cols = 3 * n + g_cols + 1;
-    A->setZero(6 * (n - 1), cols);
-    b->setZero(6 * (n - 1));
+  // its 2 tangent coordinates), then the scale (1), then (refinement only)
+  // the accelerometer bias along gravity, dba = u c with u the body-frame
+  // direction of gravity (1).
+  //   s dp - v_k dt - 1/2 g dt^2 - Rk Ja u c = Rk alpha + (Rk1 - Rk) p_bc
+  //   v_k+1 - v_k - g dt - Rk Jb u c        = Rk beta
+  // The bias matters for the scale: with |g| fixed, an uncompensated bias
+  // along gravity (0.04 m/s^2 in the simulator) has nowhere to go but the
+  // scale, which it moved by 77 % on a 2 s constant-speed turn (unit test
+  // ScaleOnAConstantSpeedTurn). The horizontal components are not estimated:
+  // over a few seconds they are indistinguishable from a gravity tilt and
+  // from a body-fixed (centripetal) acceleration, and freeing them (even
+  // with a 0.2 m/s^2 prior) made the scale worse; the estimator refines
+  // them. The solve itself is unweighted, as VINS-Mono's (whitening by the
+  // pre-integration covariance over-weights the position rows, whose error
+  // is the SfM's, and cost the dynamic-drive tests half their accuracy);
+  // `whiten` builds the covariance-weighted model (per-part variance
+  // factors, prior accel_bias_sigma on the bias) for the scale's std.
+  Vector3d u_body = Vector3d::UnitZ();  // set from the gravity estimate below
+  // bias_cols: 0 (free solve), 1 (c along u), 3 (the full bias, for the
+  // scale's std only: the horizontal bias is not estimated but its prior
+  // uncertainty is, as a considered parameter, in the reported std).
+  const auto build = [&](int g_cols, const Eigen::MatrixXd& G_map, const Vector3d& g_fixed, int bias_cols,
+                         bool whiten, const std::array<double, 2>& variance_factor, MatrixXd* A, VectorXd* b) {
+    const bool with_bias = bias_cols > 0;
+    const int cols = 3 * n + g_cols + 1 + bias_cols;
+    const int prior_rows = whiten ? bias_cols : 0;
+    A->setZero(6 * (n - 1) + prior_rows, cols);
+    b->setZero(6 * (n - 1) + prior_rows);
     for (int k = 0; k + 1 < n; ++k) {
       const ImuPreintegration& pre = *frames[static_cast<std::size_t>(k + 1)].preintegration;
       const double dt = pre.dt();
@@ -128,21 +157,49 @@ Status alignVisualInertial(const std::vector<AlignmentFrame>& frames, const Pose
       const Vector3d dp = frames[static_cast<std::size_t>(k + 1)].T_c0_cam.translation() -
                           frames[static_cast<std::size_t>(k)].T_c0_cam.translation();
       const int r = 6 * k;
-      // s dp - v_k dt - 1/2 g dt^2 = Rk alpha + (Rk1 - Rk) p_bc
       A->block<3, 3>(r, 3 * k) = -Matrix3d::Identity() * dt;
       A->block(r, 3 * n, 3, g_cols) = -0.5 * dt * dt * G_map;
       A->block<3, 1>(r, 3 * n + g_cols) = dp;
       b->segment<3>(r) = Rk * pre.deltas().alpha + (Rk1 - Rk) * p_bc + 0.5 * dt * dt * g_fixed;
-      // v_k+1 - v_k - g dt = Rk beta
       A->block<3, 3>(r + 3, 3 * k) = -Matrix3d::Identity();
       A->block<3, 3>(r + 3, 3 * (k + 1)) = Matrix3d::Identity();
       A->block(r + 3, 3 * n, 3, g_cols) = -dt * G_map;
       b->segment<3>(r + 3) = Rk * pre.deltas().beta + dt * g_fixed;
+      if (!with_bias) continue;
+      const int c = 3 * n + g_cols + 1;
+      const Matrix3d Ja = pre.jacobian().block<3, 3>(kIdxP, kIdxBa);
+      const Matrix3d Jb = pre.jacobian().block<3, 3>(kIdxV, kIdxBa);
+      if (bias_cols == 1) {
+        A->block<3, 1>(r, c) = -Rk * Ja * u_body;
+        A->block<3, 1>(r + 3, c) = -Rk * Jb * u_body;
+      } else {
+        A->block<3, 3>(r, c) = -Rk * Ja;
+        A->block<3, 3>(r + 3, c) = -Rk * Jb;
+      }
+      if (!whiten) continue;
+      // Whitening, position and velocity rows apart: their covariance in c0
+      // times a variance factor each (position rows carry the SfM
+      // translations' errors, velocity rows only its rotations').
+      const auto& P = pre.covariance();
+      for (int part = 0; part < 2; ++part) {
+        const int idx = part == 0 ? kIdxP : kIdxV;
+        Matrix3d cov = variance_factor[static_cast<std::size_t>(part)] * Rk * P.block<3, 3>(idx, idx) * Rk.transpose();
+        cov.diagonal().array() += 1e-12;
+        const Matrix3d L = cov.llt().matrixL();
+        const Matrix3d W = L.triangularView<Eigen::Lower>().solve(Matrix3d::Identity());
+        A->middleRows(r + 3 * part, 3) = (W * A->middleRows(r + 3 * part, 3)).eval();
+        b->segment<3>(r + 3 * part) = (W * b->segment<3>(r + 3 * part)).eval();
+      }
+    }
+    if (with_bias && whiten) {
+      const int c = 3 * n + g_cols + 1;
+      const int r = 6 * (n - 1);
+      for (int j = 0; j < bias_cols; ++j) (*A)(r + j, c + j) = 1.0 / options.accel_bias_sigma;
     }
   };
   MatrixXd A;
   VectorXd b;
-  build(3, Matrix3d::Identity(), Vector3d::Zero(), &A, &b);
+  build(3, Matrix3d::Identity(), Vector3d::Zero(), 0, false, {1.0, 1.0}, &A, &b);
   VectorXd x = A.colPivHouseholderQr().solve(b);
   if (!x.allFinite()) return refuse("linear alignment is not finite");
   Vector3d g = x.segment<3>(3 * n);
@@ -159,22 +216,68 @@ Status alignVisualInertial(const std::vector<AlignmentFrame>& frames, const Pose
        << options.max_gravity_error;
     return refuse(os.str());
   }
-  // Gravity refinement on the sphere of radius g_norm.
+  // Gravity refinement on the sphere of radius g_norm, with the accelerometer
+  // bias: g = g_norm n0 + B w, the fixed part on the right-hand side.
+  Vector3d dba = Vector3d::Zero();
+  const auto setBiasDirection = [&](const Vector3d& n0) {
+    u_body.setZero();
+    for (int k = 0; k < n; ++k) u_body += R[static_cast<std::size_t>(k)].transpose() * n0;
+    u_body.normalize();
+  };
   for (int it = 0; it < options.gravity_refinement_iterations; ++it) {
     const Vector3d n0 = g.normalized();
+    setBiasDirection(n0);
     const Eigen::Matrix<double, 3, 2> B = tangentBasis(n0);
-    build(2, B, g_norm * n0, &A, &b);
-    // g = g_norm n0 + B w: the fixed part moves to the right-hand side.
+    build(2, B, g_norm * n0, 1, false, {1.0, 1.0}, &A, &b);
     x = A.colPivHouseholderQr().solve(b);
     if (!x.allFinite()) return refuse("gravity refinement is not finite");
     g = (g_norm * n0 + B * x.segment<2>(3 * n)).normalized() * g_norm;
     s = x[3 * n + 2];
+    dba = x[3 * n + 3] * u_body;
+  }
+  double scale_std = 0.0;
+  {
+    // The scale's marginal std: the covariance-weighted model at the final
+    // gravity, variance factors of position and velocity rows from the
+    // solution's whitened residuals (the pre-integration covariance knows
+    // nothing of the SfM poses' errors), then the normal equations of the
+    // model with the full bias (see build).
+    const Vector3d n0 = g.normalized();
+    setBiasDirection(n0);
+    const Eigen::Matrix<double, 3, 2> B = tangentBasis(n0);
+    build(2, B, g_norm * n0, 1, false, {1.0, 1.0}, &A, &b);
+    x = A.colPivHouseholderQr().solve(b);
+    build(2, B, g_norm * n0, 1, true, {1.0, 1.0}, &A, &b);
+    const VectorXd res = A * x - b;
+    const int imu_rows = 6 * (n - 1);
+    const int dof = std::max(1, (imu_rows - (3 * n + 4)) / 2);  // each part's share, split evenly
+    std::array<double, 2> variance_factor{1.0, 1.0};            // position rows, velocity rows
+    for (int part = 0; part < 2; ++part) {
+      double sq = 0.0;
+      for (int k = 0; k + 1 < n; ++k) sq += res.segment<3>(6 * k + 3 * part).squaredNorm();
+      variance_factor[static_cast<std::size_t>(part)] = std::max(1.0, sq / dof);
+    }
+    build(2, B, g_norm * n0, 3, true, variance_factor, &A, &b);
+    const MatrixXd N = A.transpose() * A;
+    const Eigen::LDLT<MatrixXd> ldlt(N);
+    VectorXd e = VectorXd::Zero(N.rows());
+    e[3 * n + 2] = 1.0;
+    scale_std = std::sqrt(std::max(0.0, e.dot(ldlt.solve(e))));
   }
   if (!(s > options.min_scale)) {
     std::ostringstream os;
     os << "refined scale " << s << " <= min_scale " << options.min_scale;
     return refuse(os.str());
   }
+  result->relative_scale_std = std::isfinite(scale_std) ? scale_std / s : std::numeric_limits<double>::infinity();
+  if (!(std::isfinite(scale_std)) || scale_std > options.max_relative_scale_std * s) {
+    std::ostringstream os;
+    os << "scale " << s << " is not observable yet: std " << scale_std / s << " of it > max_relative_scale_std "
+       << options.max_relative_scale_std;
+    return refuse(os.str());
+  }
+  result->bias_accel = dba;
+  result->relative_scale_std = scale_std / s;
   result->scale = s;
   result->gravity_c0 = g;
   result->free_gravity_norm = free_norm;

@@ -48,6 +48,12 @@ struct AlignmentResult {
   std::vector<Eigen::Vector3d> v_c0;                      ///< per frame, c0 frame, m/s
   std::vector<Pose3> T_c0_body;                           ///< per frame, metric (c0 origin)
   double accel_excitation = 0.0;                          ///< m/s^2
+  /// Accelerometer bias (body frame, m/s^2) estimated with the refinement,
+  /// relative to the pre-integrations' linearization bias.
+  Eigen::Vector3d bias_accel = Eigen::Vector3d::Zero();
+  /// Marginal std of the scale / scale; set also when the alignment refuses
+  /// because it exceeds max_relative_scale_std (else 0 on a refusal).
+  double relative_scale_std = 0.0;
 };
 
 /// Step 1: gyroscope bias (the pre-integrations may be linearized at

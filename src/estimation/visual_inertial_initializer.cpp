@@ -18,6 +18,7 @@ Status initializeVisualInertial(const std::vector<InitializerFrame>& frames, con
                                 const VisualInertialInitializerOptions& options, InitializerResult* result) {
   if (Status s = options.validate(); !s.ok()) return s;
   if (result == nullptr) return Status::InvalidArgument("initializeVisualInertial: result is null");
+  result->relative_scale_std = 0.0;
   std::vector<SfmFrame> sfm_frames;
   for (const InitializerFrame& f : frames) sfm_frames.push_back({f.stamp, f.observations});
   SfmResult sfm;
@@ -28,7 +29,10 @@ Status initializeVisualInertial(const std::vector<InitializerFrame>& frames, con
   Vector3d bg;
   if (Status s = estimateGyroBias(af, T_body_cam, &bg); !s.ok()) return s;
   AlignmentResult al;
-  if (Status s = alignVisualInertial(af, T_body_cam, g_norm, options.alignment, &al); !s.ok()) return s;
+  if (Status s = alignVisualInertial(af, T_body_cam, g_norm, options.alignment, &al); !s.ok()) {
+    result->relative_scale_std = al.relative_scale_std;
+    return s;
+  }
 
   // World: gravity along -z, origin and zero yaw at the oldest body frame.
   Matrix3d R_w_c0 = Quaterniond::FromTwoVectors(al.gravity_c0, -Vector3d::UnitZ()).toRotationMatrix();
@@ -45,6 +49,8 @@ Status initializeVisualInertial(const std::vector<InitializerFrame>& frames, con
                            Vector3d(R_w_c0 * (al.T_c0_body[k].translation() - origin)));
     s.v_world = R_w_c0 * al.v_c0[k];
     s.bias_gyro = al.bias_gyro;
+    s.bias_accel = frames.size() > 1 ? Vector3d(frames[1].preintegration->linearizedBiasAccel() + al.bias_accel)
+                                     : Vector3d(al.bias_accel);
     result->states.push_back(s);
   }
   result->points_world.clear();
@@ -56,6 +62,8 @@ Status initializeVisualInertial(const std::vector<InitializerFrame>& frames, con
   result->sfm_reference_frame = sfm.reference_frame;
   result->sfm_parallax_px = sfm.mean_parallax_px;
   result->accel_excitation = al.accel_excitation;
+  result->bias_accel = result->states.empty() ? Vector3d::Zero() : result->states.front().bias_accel;
+  result->relative_scale_std = al.relative_scale_std;
   return Status::Ok();
 }
 

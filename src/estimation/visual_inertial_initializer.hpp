@@ -6,7 +6,7 @@
 /// the states expressed in a gravity-aligned world frame:
 ///   z up (gravity = (0, 0, -g_norm)), origin at the oldest frame's body,
 ///   yaw of the oldest frame's body = 0,
-/// accelerometer bias 0 (refined by the estimator), and the SfM points
+/// accelerometer bias from the alignment (refined by the estimator), and the SfM points
 /// scaled into that world frame. Stateless, so it is re-entrant: the
 /// estimator calls it again after its window was cleared.
 
@@ -36,6 +36,8 @@ struct InitializerResult {
   int sfm_reference_frame = -1;
   double sfm_parallax_px = 0.0;
   double accel_excitation = 0.0;
+  Eigen::Vector3d bias_accel = Eigen::Vector3d::Zero();  ///< estimated with the alignment, m/s^2
+  double relative_scale_std = 0.0;                       ///< marginal std of the scale / scale (also on an observability refusal)
 };
 
 /// Non-OK (FailedPrecondition "visual sfm: ..." / "alignment: ...") names

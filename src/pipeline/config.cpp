@@ -77,6 +77,7 @@ void readSlidingWindowOptions(OptionsReader& o, estimation::SlidingWindowEstimat
     in.readDouble("stationary_parallax_quantile", &io->stationary_parallax_quantile);
     in.readInt("min_frames", &io->min_frames);
     in.readDouble("min_span_s", &io->min_span_s);
+    in.readDouble("max_span_s", &io->max_span_s);
     in.readDouble("vi_prior_tilt_sigma_rad", &io->vi_prior_tilt_sigma_rad);
     in.readDouble("vi_prior_velocity_sigma_mps", &io->vi_prior_velocity_sigma_mps);
     in.readInt("vi_refine_iterations", &io->vi_refine_iterations);
@@ -96,6 +97,8 @@ void readSlidingWindowOptions(OptionsReader& o, estimation::SlidingWindowEstimat
     in.readDouble("max_gravity_error", &al->max_gravity_error);
     in.readDouble("min_scale", &al->min_scale);
     in.readDouble("min_accel_excitation", &al->min_accel_excitation);
+    in.readDouble("accel_bias_sigma", &al->accel_bias_sigma);
+    in.readDouble("max_relative_scale_std", &al->max_relative_scale_std);
     in.readInt("gravity_refinement_iterations", &al->gravity_refinement_iterations);
     in.finish();
   }

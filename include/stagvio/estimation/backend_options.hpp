@@ -87,10 +87,23 @@ struct STAGVIO_EXPORT VisualInertialAlignmentOptions {
   /// Smallest accepted metric scale (SfM unit baseline -> m), > 0.
   double min_scale = 1e-3;
   /// Accelerometer excitation: std of the frames' mean accelerations
-  /// (beta / dt), m/s^2, >= 0; 0 disables. VINS-Mono warns below 0.25; here
-  /// it refuses: below it scale and tilt are poorly observable (a smooth
-  /// drive at ~0.1 m/s^2 gave a scale off by an order of magnitude).
-  double min_accel_excitation = 0.25;
+  /// (beta / dt, each in its own body frame), m/s^2, >= 0; 0 disables (the
+  /// default). Kept for compatibility: it is not a measure of observability
+  /// (a car on a constant-speed turn has a body-fixed centripetal
+  /// acceleration, std ~0.04 m/s^2, and a well-observed scale once the
+  /// accelerometer bias is estimated); max_relative_scale_std is.
+  double min_accel_excitation = 0.0;
+  /// Prior std of the accelerometer bias estimated with the gravity
+  /// refinement, m/s^2, > 0 (as ImuNoise/initial_accel_bias_sigma).
+  double accel_bias_sigma = 0.2;
+  /// Refuse while the scale's marginal std exceeds this fraction of the
+  /// scale, > 0. The std comes from the whitened alignment (variance factor
+  /// from its residuals) with the full accelerometer bias as a considered
+  /// parameter (prior accel_bias_sigma): at constant velocity, or while the
+  /// acceleration is indistinguishable from a gravity tilt or a horizontal
+  /// bias over the buffer, the scale is not observable and an
+  /// initialization would start with it wrong.
+  double max_relative_scale_std = 0.1;
   /// Gravity refinement iterations, >= 1 (VINS-Mono: 4).
   int gravity_refinement_iterations = 4;
 

@@ -79,6 +79,11 @@ struct InitializationReport {
   Eigen::Vector3d gravity_c0 = Eigen::Vector3d::Zero();
   double free_gravity_norm = 0.0;
   double sfm_parallax_px = 0.0;
+  /// Visual-inertial only: the scale's marginal std / scale at acceptance,
+  /// and the accelerometer bias estimated with the alignment (m/s^2, its
+  /// component along gravity; docs/initialization.md).
+  double relative_scale_std = 0.0;
+  Eigen::Vector3d bias_accel = Eigen::Vector3d::Zero();
   /// Gyro bias found (stationary and visual-inertial), rad/s.
   Eigen::Vector3d bias_gyro = Eigen::Vector3d::Zero();
 };

@@ -149,6 +149,12 @@ struct STAGVIO_EXPORT InitializationOptions {
   /// over a long enough interval (1 s of smooth driving leaves them poorly
   /// observable).
   double min_span_s = 2.0;
+  /// While the alignment refuses because the scale is not observable yet
+  /// (VisualInertialAlignmentOptions::max_relative_scale_std), the buffer
+  /// keeps its oldest frame and grows in span up to this, s, >= min_span_s
+  /// (thinned to window_size + 1 frames): on a constant-speed turn the
+  /// scale needs 4-6 s of driving (unit test ScaleOnAConstantSpeedTurn).
+  double max_span_s = 6.0;
   /// After a visual-inertial initialization the first frame's prior fixes
   /// the gauge (position and yaw: initial_position_sigma_m,
   /// initial_rotation_sigma_rad) but only weakly weighs what the alignment

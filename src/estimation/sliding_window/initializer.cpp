@@ -186,6 +186,9 @@ bool tryVisualInertial(Window& w, const SlidingWindowEstimatorOptions& opt, doub
   VisualInertialInitializerOptions vio = opt.initialization.visual_inertial;
   vio.sfm.focal_length_px = opt.focal_length_px;  // one virtual focal for every px threshold
   const Status st = initializeVisualInertial(frames, poseFromArray(w.extrinsic), g_norm, vio, &r);
+  // Sticky until the window is cleared: a later SfM refusal says nothing
+  // about the scale, and the span must keep growing.
+  if (r.relative_scale_std > vio.alignment.max_relative_scale_std) w.vi_needs_span = true;
   if (!st.ok()) {
     *message = "visual-inertial refused: " + st.message();
     return false;
@@ -207,6 +210,8 @@ bool tryVisualInertial(Window& w, const SlidingWindowEstimatorOptions& opt, doub
   init_report->free_gravity_norm = r.free_gravity_norm;
   init_report->sfm_parallax_px = r.sfm_parallax_px;
   init_report->bias_gyro = r.bias_gyro;
+  init_report->bias_accel = r.bias_accel;
+  init_report->relative_scale_std = r.relative_scale_std;
   return true;
 }
 
@@ -262,7 +267,10 @@ void slideBuffer(Window& w, const Calibration& calib, const SlidingWindowEstimat
   // visual-inertial attempt needs it, and a buffer that falls back below
   // it on every keyframe never reaches it at an attempt (issue 15, item 2).
   const bool keeps_span = toSeconds(window.back()->stamp - window[1]->stamp) >= opt.initialization.min_span_s;
-  if (keyframe && !keeps_span) {
+  // ... nor, while the scale is not observable yet, below max_span_s.
+  const bool grow =
+      w.vi_needs_span && toSeconds(window.back()->stamp - window.front()->stamp) < opt.initialization.max_span_s;
+  if (keyframe && (!keeps_span || grow)) {
     thinBuffer(w);
     return;
   }

@@ -81,6 +81,10 @@ STAGVIO_EXPORT Eigen::Vector2d velocityOf(const Feature& ft);
 struct STAGVIO_EXPORT Window {
   std::deque<std::unique_ptr<Frame>> frames;
   std::map<FeatureId, Landmark> landmarks;
+  /// Before initialization: a visual-inertial attempt on these frames found
+  /// the scale not observable yet, so the buffer grows in span
+  /// (InitializationOptions::max_span_s). Cleared with the window.
+  bool vi_needs_span = false;
   std::int64_t next_frame_id = 0;
   double extrinsic[7];
   double td[1] = {0.0};  ///< camera-IMU time offset estimate, s
@@ -96,6 +100,7 @@ struct STAGVIO_EXPORT Window {
   void clear() {
     frames.clear();
     landmarks.clear();
+    vi_needs_span = false;
   }
 
   /// A new frame with the next id at `stamp` (td_capture: the current td)

@@ -146,13 +146,14 @@ struct AlignmentFixture {
   std::vector<estimation::AlignmentFrame> frames;
   Pose3 T_c0_w;
 
-  AlignmentFixture(double sfm_scale, std::size_t n_frames) {
+  AlignmentFixture(double sfm_scale, std::size_t n_frames,
+                   const sim::TrajectoryOptions& trajectory = estimation_test::dynamicDrive(), bool imu_noise = true) {
     estimation_test::SceneOptions so;
     so.duration_s = 1.0 * static_cast<double>(n_frames) / 10.0;
-    so.imu_noise = true;
+    so.imu_noise = imu_noise;
     so.max_features = 10;
     so.landmarks = 100;
-    so.trajectory = estimation_test::dynamicDrive();
+    so.trajectory = trajectory;
     seq = estimation_test::makeSequence(so);
     noise = noiseFor(seq, true);
     T_c0_w = (seq.frames[0].truth.T_world_body * seq.T_body_cam).inverse();
@@ -188,6 +189,56 @@ TEST(VisualInertialAlignment, RecoversGyroBiasScaleAndGravity) {
   ASSERT_EQ(r.v_c0.size(), fx.frames.size());
   const Vector3d v_true = fx.T_c0_w.rotation() * fx.seq.frames[5].truth.v_world;
   EXPECT_LT((r.v_c0[5] - v_true).norm(), 0.05 * v_true.norm());
+}
+
+TEST(VisualInertialAlignment, ScaleOnAConstantSpeedTurn) {
+  // The simulator's default drive: near-constant speed on an ellipse, so the
+  // body-frame specific force barely changes (the old excitation gate read
+  // ~0.04 m/s^2) while the centripetal acceleration gives the scale. With the
+  // simulator's accelerometer bias (0.04 m/s^2 along gravity) ignored, |g|
+  // fixed pushed it into the scale: 0.655 for 0.37 over 2 s. Estimated with
+  // the refinement, the scale holds; the reported std covers the error.
+  for (const int n_frames : {21, 31, 41}) {
+    AlignmentFixture fx(0.37, static_cast<std::size_t>(n_frames), sim::TrajectoryOptions{});
+    Vector3d bg;
+    ASSERT_TRUE(estimation::estimateGyroBias(fx.frames, fx.seq.T_body_cam, &bg).ok());
+    estimation::VisualInertialAlignmentOptions o;
+    o.max_relative_scale_std = 1.0;  // report, do not refuse
+    estimation::AlignmentResult r;
+    const Status st = estimation::alignVisualInertial(fx.frames, fx.seq.T_body_cam, fx.noise.g_norm, o, &r);
+    ASSERT_TRUE(st.ok()) << st.message();
+    const Vector3d ba_true = fx.seq.frames[0].truth.bias_accel;
+    std::printf("constant-speed turn, %d frames: scale %.4f (true 0.37), std %.4f of it, excitation %.3f m/s^2, "
+                "accel bias %.3f %.3f %.3f (true %.3f %.3f %.3f)\n",
+                n_frames, r.scale, r.relative_scale_std, r.accel_excitation, r.bias_accel.x(), r.bias_accel.y(),
+                r.bias_accel.z(), ba_true.x(), ba_true.y(), ba_true.z());
+    EXPECT_LT(std::abs(r.scale / 0.37 - 1.0), 3.0 * r.relative_scale_std) << "the std is not consistent";
+    if (n_frames >= 41) {
+      EXPECT_NEAR(r.scale, 0.37, 0.05 * 0.37) << n_frames << " frames";
+    }
+    EXPECT_NEAR(r.bias_accel.dot(Vector3d::UnitZ()), ba_true.z(), 0.01) << "the bias along gravity is observable";
+  }
+}
+
+TEST(VisualInertialAlignment, ConstantVelocityIsRefusedAsUnobservable) {
+  // A straight line at constant speed: any scale fits (s pbar = v t); the
+  // alignment must say so instead of returning one.
+  sim::TrajectoryOptions straight;
+  straight.semi_axis_x_m = 4000.0;
+  straight.semi_axis_y_m = 4000.0;
+  straight.lap_time_s = 6000.0;
+  straight.speed_modulation = 0.0;
+  straight.height_amplitude_m = 0.0;
+  straight.yaw_wiggle_rad = 0.0;
+  straight.pitch_amplitude_rad = 0.0;
+  straight.roll_amplitude_rad = 0.0;
+  AlignmentFixture fx(0.37, 21, straight);
+  Vector3d bg;
+  ASSERT_TRUE(estimation::estimateGyroBias(fx.frames, fx.seq.T_body_cam, &bg).ok());
+  estimation::AlignmentResult r;
+  const Status st = estimation::alignVisualInertial(fx.frames, fx.seq.T_body_cam, fx.noise.g_norm, {}, &r);
+  ASSERT_FALSE(st.ok()) << "scale " << r.scale;
+  std::printf("constant velocity: %s\n", st.message().c_str());
 }
 
 TEST(VisualInertialAlignment, BadSolutionsAreRefusedWithTheReason) {
@@ -239,8 +290,9 @@ TEST(VisualInertialInitializer, GravityAlignedStatesFromNoisyTracksAndImu) {
     estimation::InitializerResult r;
     const Status st = estimation::initializeVisualInertial(frames, seq.T_body_cam, noise.g_norm, {}, &r);
     if (!dynamic) {
-      // The default drive is too smooth for the scale within 2 s: refused.
-      EXPECT_NE(st.message().find("excitation"), std::string::npos) << st.message();
+      // The default drive is too smooth for the scale within 2 s (its
+      // acceleration, centripetal, looks like a tilt or a bias): refused.
+      EXPECT_NE(st.message().find("not observable"), std::string::npos) << st.message();
       continue;
     }
     ASSERT_TRUE(st.ok()) << st.message();
