@@ -142,9 +142,11 @@ void registerPromptTrackers(StageRegistry& r) {
         a.readBool("class_aware", &k->class_aware);
         a.readInt("min_hits", &k->min_hits);
         a.readInt("max_age", &k->max_age);
+        a.readInt("max_age_tentative", &k->max_age_tentative);
         a.readDouble("accel_std_position", &k->accel_std_position);
         a.readDouble("accel_std_size", &k->accel_std_size);
         a.readDouble("init_velocity_std", &k->init_velocity_std);
+        a.readBool("hold_size_when_coasting", &k->hold_size_when_coasting);
         a.readBool("adaptive_noise", &k->adaptive_noise);
         a.readInt("window", &k->window);
         a.readDouble("lambda", &k->lambda);

@@ -21,6 +21,8 @@ Status AdaptiveKalmanPromptTrackerOptions::validate() const {
                         "in (0, 1]", low_score_min_iou);
   STAGVIO_REQUIRE_FIELD(min_hits >= 1 && min_hits <= 1000, kOwner, "min_hits", "in [1, 1000]", min_hits);
   STAGVIO_REQUIRE_FIELD(max_age >= 0 && max_age <= 10000, kOwner, "max_age", "in [0, 10000] frames", max_age);
+  STAGVIO_REQUIRE_FIELD(max_age_tentative >= 0 && max_age_tentative <= 10000, kOwner, "max_age_tentative",
+                        "in [0, 10000] frames", max_age_tentative);
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(accel_std_position), kOwner, "accel_std_position",
                         "> 0 box heights/s^2", accel_std_position);
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(accel_std_size), kOwner, "accel_std_size", "> 0 box heights/s^2",
@@ -215,8 +217,10 @@ Prompts AdaptiveKalmanPromptTracker::update(Timestamp stamp, const cv::Size& ima
       if (d.class_id >= 0) info.class_id = d.class_id;
     } else {
       ++info.frames_since_update;
-      if (info.hits < o.min_hits || info.frames_since_update > o.max_age) continue;
-      info.status = TrackStatus::kCoasting;
+      if (o.hold_size_when_coasting && info.frames_since_update == 1) info.filter.holdSize();
+      const bool confirmed = info.hits >= o.min_hits;
+      if (info.frames_since_update > (confirmed ? o.max_age : o.max_age_tentative)) continue;
+      info.status = confirmed ? TrackStatus::kCoasting : TrackStatus::kTentative;
     }
     if (clipToImage(info.filter.box(), W, H).area() <= 0.0) continue;  // left the image
     kept.push_back(std::move(t));

@@ -84,4 +84,14 @@ void BoxKalmanFilter::clampSize(double min_size) {
   }
 }
 
+void BoxKalmanFilter::holdSize() {
+  for (int j = 6; j < 8; ++j) {
+    x_(j) = 0.0;
+    const double var = P_(j, j);
+    P_.row(j).setZero();
+    P_.col(j).setZero();
+    P_(j, j) = var;
+  }
+}
+
 }  // namespace stagvio::tracking

@@ -21,11 +21,12 @@
 ///    tracks still unmatched, gated at `low_score_min_iou`. They never start
 ///    tracks.
 /// 4. Matched tracks are updated with R from Eq. 2-3 (or a fixed R with
-///    `adaptive_noise: false`). Unmatched tentative tracks are deleted;
-///    unmatched confirmed tracks coast on their prediction and are deleted
+///    `adaptive_noise: false`). Unmatched confirmed tracks coast on their prediction and are deleted
 ///    once they have missed more than `max_age` frames in a row or their
-///    box has left the image. Unmatched round-1 detections start tentative
-///    tracks, confirmed after `min_hits` matches.
+///    box has left the image (with `hold_size_when_coasting` their size
+///    rates are zeroed at the first miss). Unmatched tentative tracks
+///    survive `max_age_tentative` missed frames. Unmatched round-1
+///    detections start tentative tracks, confirmed after `min_hits` matches.
 /// 5. Every live track becomes a Prompt: the box (clipped to the image),
 ///    its 4x4 covariance (px^2), its status (kTentative, kConfirmed when
 ///    matched this frame, kCoasting when predicted only).
@@ -75,11 +76,26 @@ struct STAGVIO_EXPORT AdaptiveKalmanPromptTrackerOptions {
   // --- Track lifecycle ---
   int min_hits = 3;  ///< matches (including the first detection) before a track is confirmed, in [1, 1000] (SORT: 3)
   int max_age = 10;  ///< consecutive missed frames a confirmed track coasts through before deletion, in [0, 10000]
+  /// Consecutive missed frames a tentative track survives (it emits only
+  /// tentative prompts meanwhile and is confirmed once it reaches
+  /// `min_hits` matches), in [0, 10000]. SORT's 0 deletes it on its first
+  /// miss, so an object the detector sees only every other frame (partial
+  /// occlusion) is never confirmed and its misses are never bridged.
+  int max_age_tentative = 3;
 
   // --- Motion model (Eq. 1), scaled by the predicted box height h ---
   double accel_std_position = 2.0;  ///< white-noise acceleration std of cx, cy, box heights/s^2, > 0
-  double accel_std_size = 1.0;      ///< the same for w, h, box heights/s^2, > 0
+  /// The same for w, h, box heights/s^2, > 0. 3: the looming boxes of the
+  /// simulated drive accelerate their size by 2-5 h/s^2 (RMS, measured on the
+  /// ground truth, docs/prompt_tracker.md "v3"); 1 made them lag.
+  double accel_std_size = 3.0;
   double init_velocity_std = 1.0;   ///< initial velocity std of a new track, box heights/s, > 0
+  /// Zero the size rates (vw, vh) when a track starts to coast: the last
+  /// detections before a miss are mostly an object going into occlusion,
+  /// whose visible box shrinks while the object does not.
+  /// With a free size rate a coasting box keeps growing or shrinking and
+  /// fails the IoU gate when its object is detected again (a new track).
+  bool hold_size_when_coasting = true;
 
   // --- Measurement noise (Eq. 2-3); see the units note above ---
   bool adaptive_noise = true;  ///< false: the fixed-R baseline, R = beta * fixed_r

@@ -52,6 +52,10 @@ class STAGVIO_EXPORT BoxKalmanFilter {
   /// it is zeroed (a coasting box must not invert).
   void clampSize(double min_size);
 
+  /// Sets the size rates vw, vh to zero (and their covariance rows to zero
+  /// but for the variances): the box keeps its size while it coasts.
+  void holdSize();
+
   const State& state() const { return x_; }
   const Covariance& covariance() const { return P_; }
   /// The box part H x.

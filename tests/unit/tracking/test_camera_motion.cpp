@@ -6,9 +6,12 @@
 #include <unistd.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
@@ -459,7 +462,9 @@ SimSequence loadSimSequence(const std::string& dir) {
                                                                std::stod(r[4])),
                                               std::stof(r[5]), std::stoi(r[6])});
   }
-  s.truth = readGroundTruthBoxes(dir + "/mav0/stagvio/gt_boxes.csv");
+  GroundTruthBoxesOptions gto;
+  if (const char* v = std::getenv("STAGVIO_DIAG_MIN_VISIBLE")) gto.min_visible_fraction = std::atof(v);
+  s.truth = readGroundTruthBoxes(dir + "/mav0/stagvio/gt_boxes.csv", gto);
   // The gyro between frames, as the Pipeline integrates it (trapezoid, t_imu = t_cam + td).
   const auto imu = csvCells(dir + "/mav0/imu0/data.csv");
   const Eigen::Matrix3d R_bc = cfg.T_body_cam.rotationMatrix();
@@ -602,6 +607,218 @@ TEST(PromptTrackerQuality, SimSequencesRawV1V2AndLambdaBetaSweep) {
   }
 }
 
+// Variants of the tracker on the same sequences, mean +- sd over them, and
+// why the detector misses that no prompt covered were not covered (the
+// bridging target of issue 17). STAGVIO_PROMPT_SEQUENCES as above.
+struct Spread {
+  std::vector<double> iou, jit, size, miss, fp, bridged;
+  void add(const PromptQualityComparisonResult& r) {
+    iou.push_back(r.prompts.mean_iou), jit.push_back(r.prompts.jitter_rms_px), size.push_back(r.prompts.size_jitter_pct),
+        miss.push_back(r.prompts.miss_rate), fp.push_back(r.prompts.false_prompt_rate),
+        bridged.push_back(r.bridging_rate);
+  }
+  static std::string ms(const std::vector<double>& v, const char* fmt) {
+    double m = 0, q = 0;
+    for (double x : v) m += x;
+    m /= static_cast<double>(v.size());
+    for (double x : v) q += (x - m) * (x - m);
+    const double sd = v.size() > 1 ? std::sqrt(q / static_cast<double>(v.size() - 1)) : 0.0;
+    char b[64];
+    std::snprintf(b, sizeof b, fmt, m, sd);
+    return b;
+  }
+  void print(const std::string& what) const {
+    std::printf("[ variant ] %-34s IoU %s jitter %s size %s miss %s false %s bridged %s\n", what.c_str(),
+                ms(iou, "%.3f+-%.3f").c_str(), ms(jit, "%5.2f+-%4.2f").c_str(), ms(size, "%5.1f+-%3.1f").c_str(),
+                ms(miss, "%.3f+-%.3f").c_str(), ms(fp, "%.3f+-%.3f").c_str(), ms(bridged, "%.3f+-%.3f").c_str());
+  }
+};
+
+// Unbridged detector misses by cause, for the default-like options `o`.
+void missBreakdown(const SimSequence& s, const AdaptiveKalmanPromptTrackerOptions& o, std::map<std::string, int>* out) {
+  AdaptiveKalmanPromptTracker tracker(o);
+  PromptQualityComparison cmp;
+  const CameraOptions& c = s.camera;
+  const cv::Size size(c.image_width, c.image_height);
+  static const Detections kNoDets;
+  static const std::vector<GroundTruthBox> kNoTruth;
+  std::map<int, int> last_detected;  // object -> frame
+  std::map<int, std::pair<int, bool>> own;  // object -> (track id that last covered it, tentative)
+  for (std::size_t i = 0; i < s.stamps.size(); ++i) {
+    const Timestamp t = s.stamps[i];
+    if (i > 0) tracker.setCameraMotion(rotationHomography(c.fx, c.fy, c.cx, c.cy, s.R_prev_cur[i]));
+    const auto d = s.detections.find(t);
+    const auto g = s.truth.find(t);
+    const Detections& dets = d == s.detections.end() ? kNoDets : d->second;
+    const std::vector<GroundTruthBox>& truth = g == s.truth.end() ? kNoTruth : g->second;
+    const Prompts p = tracker.update(t, size, dets);
+    throwIfError(cmp.addFrame(truth, dets, p));
+    const std::vector<int>& r = cmp.lastRaw().matched_object_ids;
+    const std::vector<int>& m = cmp.lastPrompts().matched_object_ids;
+    for (const GroundTruthBox& b : truth) {
+      if (!b.visible) continue;
+      const bool det = std::binary_search(r.begin(), r.end(), b.object_id);
+      if (det) {
+        last_detected[b.object_id] = static_cast<int>(i);
+        double bi = 0.3;
+        for (const Prompt& x : p)
+          if (iou(x.box, b.box) > bi) bi = iou(x.box, b.box), own[b.object_id] = {x.track_id, x.status == TrackStatus::kTentative};
+        continue;
+      }
+      ++(*out)["missed"];
+      if (std::binary_search(m.begin(), m.end(), b.object_id)) continue;
+      double best = 0.0, best_tent = 0.0;
+      for (const Prompt& x : p) (x.status == TrackStatus::kTentative ? best_tent : best) =
+          std::max(x.status == TrackStatus::kTentative ? best_tent : best, iou(x.box, b.box));
+      const auto l = last_detected.find(b.object_id);
+      const int gap = l == last_detected.end() ? -1 : static_cast<int>(i) - l->second;
+      std::string why;
+      {
+        const auto ow = own.find(b.object_id);
+        std::string st = "own: none";
+        if (ow != own.end()) {
+          st = ow->second.second ? "own: was tentative, " : "own: was confirmed, ";
+          const TrackInfo* ti = nullptr;
+          for (const TrackInfo& x : tracker.tracks())
+            if (x.id == ow->second.first) ti = &x;
+          if (!ti) st += "deleted";
+          else if (ti->frames_since_update == 0) st += "matched elsewhere";
+          else st += "coasting, IoU " + std::string(iou(ti->filter.box(), b.box) > 0.0 ? "(0, 0.1)" : "0");
+        }
+        ++(*out)["  " + st];
+      }
+      if (gap < 0) why = "not detected yet";
+      else if (best_tent >= 0.1) why = "tentative track";
+      else if (gap > o.max_age) why = "gap > max_age";
+      else if (best > 0.0) {
+        why = "prompt drifted (IoU < 0.1)";
+        const Prompt* q = nullptr;
+        for (const Prompt& x : p)
+          if (x.status != TrackStatus::kTentative && (!q || iou(x.box, b.box) > iou(q->box, b.box))) q = &x;
+        const double rh = q->box.h / b.box.h, rw = q->box.w / b.box.w;
+        const double dc = std::hypot(q->box.cx - b.box.cx, q->box.cy - b.box.cy) / b.box.h;
+        ++(*out)[std::string("  drift: gap ") + (gap <= 2 ? "1-2" : gap <= 5 ? "3-5" : "6+")];
+        ++(*out)[std::string("  drift: h ratio ") + (rh < 0.5 ? "<0.5" : rh < 0.8 ? "0.5-0.8" : rh < 1.25 ? "0.8-1.25" : ">1.25")];
+        ++(*out)[std::string("  drift: w ratio ") + (rw < 0.5 ? "<0.5" : rw < 0.8 ? "0.5-0.8" : rw < 1.25 ? "0.8-1.25" : ">1.25")];
+        ++(*out)[std::string("  drift: centre/h ") + (dc < 0.5 ? "<0.5" : dc < 1 ? "0.5-1" : ">1")];
+        ++(*out)[std::string("  drift: status ") + (q->status == TrackStatus::kCoasting ? "coasting" : "matched")];
+        ++(*out)[std::string("  drift: truth h ") + (b.box.h < 30 ? "<30" : b.box.h < 80 ? "30-80" : ">80")];
+      }
+      else why = "no prompt near (track died)";
+      ++(*out)["unbridged: " + why];
+    }
+  }
+}
+
+// Lag diagnostic: signed errors of matched prompts (and raw detections)
+// along the truth's own motion: centre error projected on the truth's
+// centre velocity direction (px, < 0 = behind) and log-height error signed
+// by the truth's growth (< 0 = the box lags the growth), for truth moving
+// faster than 1 px/frame / growing faster than 0.5 %/frame.
+void lagStats(const SimSequence& s, const AdaptiveKalmanPromptTrackerOptions& o, bool use_raw, double out[4]) {
+  AdaptiveKalmanPromptTracker tracker(o);
+  const CameraOptions& c = s.camera;
+  const cv::Size size(c.image_width, c.image_height);
+  static const Detections kNoDets;
+  std::map<int, Box> prev;
+  double along = 0, grow = 0;
+  int na = 0, ng = 0;
+  for (std::size_t i = 0; i < s.stamps.size(); ++i) {
+    const Timestamp t = s.stamps[i];
+    if (i > 0) tracker.setCameraMotion(rotationHomography(c.fx, c.fy, c.cx, c.cy, s.R_prev_cur[i]));
+    const auto d = s.detections.find(t);
+    const Detections& dets = d == s.detections.end() ? kNoDets : d->second;
+    Prompts p = tracker.update(t, size, dets);
+    if (use_raw) p = detectionsAsPrompts(dets);
+    const auto g = s.truth.find(t);
+    std::map<int, Box> cur;
+    if (g != s.truth.end()) {
+      for (const GroundTruthBox& b : g->second) {
+        cur[b.object_id] = b.box;
+        if (!b.visible) continue;
+        const auto q = prev.find(b.object_id);
+        if (q == prev.end()) continue;
+        const Prompt* best = nullptr;
+        for (const Prompt& x : p)
+          if (x.status == TrackStatus::kConfirmed && iou(x.box, b.box) > 0.3 && (!best || iou(x.box, b.box) > iou(best->box, b.box))) best = &x;
+        if (!best) continue;
+        const Eigen::Vector2d v(b.box.cx - q->second.cx, b.box.cy - q->second.cy);
+        if (v.norm() > 1.0) {
+          along += Eigen::Vector2d(best->box.cx - b.box.cx, best->box.cy - b.box.cy).dot(v.normalized());
+          ++na;
+        }
+        const double gr = std::log(b.box.h / q->second.h);
+        if (std::abs(gr) > 0.005) {
+          grow += std::log(best->box.h / b.box.h) * (gr > 0 ? 1.0 : -1.0);
+          ++ng;
+        }
+      }
+    }
+    prev = cur;
+  }
+  out[0] += na ? along / na : 0;
+  out[1] += ng ? 100.0 * grow / ng : 0;
+  out[2] += na;
+  out[3] += ng;
+}
+
+using OptVariant = std::pair<std::string, AdaptiveKalmanPromptTrackerOptions>;
+std::vector<OptVariant> optionGrid() {
+  std::vector<OptVariant> out;
+  out.push_back({"default", {}});
+  for (double pos : {2.0})
+    for (double size : {1.0, 2.0, 3.0})
+      for (int hits : {3})
+        for (int tent : {0, 2, 3})
+          for (int age : {10})
+            for (bool hold : {false, true}) {
+              AdaptiveKalmanPromptTrackerOptions o;
+              o.accel_std_position = pos, o.accel_std_size = size, o.min_hits = hits, o.max_age_tentative = tent,
+              o.max_age = age, o.hold_size_when_coasting = hold;
+              char b[96];
+              std::snprintf(b, sizeof b, "pos %.1f size %.0f hits %d tent %d age %d hold %d", pos, size, hits, tent, age,
+                            hold);
+              out.push_back({b, o});
+            }
+  return out;
+}
+
+TEST(PromptTrackerQuality, SimSequencesVariantsAndMissCauses) {
+  const char* env = std::getenv("STAGVIO_PROMPT_SEQUENCES");
+  if (env == nullptr || *env == '\0') GTEST_SKIP() << "set STAGVIO_PROMPT_SEQUENCES to `stagvio sim` folders";
+  std::vector<SimSequence> seqs;
+  std::stringstream ss(env);
+  std::string dir;
+  while (ss >> dir) seqs.push_back(loadSimSequence(dir));
+  ASSERT_FALSE(seqs.empty());
+  std::map<std::string, int> causes;
+  AdaptiveKalmanPromptTrackerOptions diag;
+  if (const char* t = std::getenv("STAGVIO_DIAG_TENTATIVE")) diag.max_age_tentative = std::atoi(t);
+  if (const char* t = std::getenv("STAGVIO_DIAG_HITS")) diag.min_hits = std::atoi(t);
+  if (const char* t = std::getenv("STAGVIO_DIAG_AGE")) diag.max_age = std::atoi(t);
+  for (const SimSequence& s : seqs) missBreakdown(s, diag, &causes);
+  for (const auto& [k, v] : causes) std::printf("[ causes ] %-34s %d\n", k.c_str(), v);
+  for (int raw_or_not = 0; raw_or_not < 2; ++raw_or_not) {
+    double l[4] = {0, 0, 0, 0};
+    for (const SimSequence& s : seqs) lagStats(s, diag, raw_or_not == 1, l);
+    std::printf("[ lag ] %s: centre error along the motion %.2f px (n %.0f), log-h error along growth %.2f %% (n %.0f)\n",
+                raw_or_not ? "raw" : "prompts", l[0] / seqs.size(), l[2], l[1] / seqs.size(), l[3]);
+  }
+  Spread raw;
+  for (const SimSequence& s : seqs) {
+    PromptQualityComparisonResult r = runSim(s, Hint::kNone, {});
+    r.prompts = r.raw;
+    r.bridging_rate = 0;
+    raw.add(r);
+  }
+  raw.print("raw detections");
+  for (const auto& [name, o] : optionGrid()) {
+    Spread sp;
+    for (const SimSequence& s : seqs) sp.add(runSim(s, Hint::kGyro, o));
+    sp.print(name);
+  }
+}
+
 }  // namespace
 }  // namespace stagvio::tracking
 
@@ -730,6 +947,24 @@ TEST(PromptTrackerQuality, YoloFastestOnVtestStabilizedJitterAndFragmentation) {
               a.samples, a.tracks, a.mean_length);
   std::printf("[ measured ] vtest v2 (image hint)  jitter %.2f px (%d samples), %d tracks, mean length %.1f\n", b.jitter,
               b.samples, b.tracks, b.mean_length);
+  if (std::getenv("STAGVIO_VTEST_VARIANTS")) {
+    for (const auto& [name, o] : optionGrid()) {
+      AdaptiveKalmanPromptTracker tv(o);
+      ImageMotionEstimator mv;
+      std::vector<Prompts> pv;
+      for (int i = 0; i < n; ++i) {
+        Eigen::Matrix3d Hv;
+        if (mv.update(grey[static_cast<std::size_t>(i)], &Hv)) tv.setCameraMotion(Hv);
+        Prompts out;
+        for (const Prompt& x : tv.update(static_cast<Timestamp>(i + 1) * 100'000'000LL, size, dets[static_cast<std::size_t>(i)]))
+          if (x.status != TrackStatus::kTentative) out.push_back(x);
+        pv.push_back(out);
+      }
+      const RealStats v = chainJitter(pv, false);
+      std::printf("[ variant ] vtest %-20s jitter %.2f px (%.3f x raw, %d samples), %d tracks, mean length %.1f\n",
+                  name.c_str(), v.jitter, v.jitter / r.jitter, v.samples, v.tracks, v.mean_length);
+    }
+  }
   EXPECT_GT(hints, n / 2);
   // Measured 0.57x (issue 17 asks 0.5x: not met, docs/prompt_tracker.md).
   EXPECT_LT(b.jitter, 0.65 * r.jitter);

@@ -4,6 +4,7 @@
 
 #include <unistd.h>
 
+#include <Eigen/Eigenvalues>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -183,6 +184,7 @@ TEST(AdaptiveKalmanPromptTracker, ConfirmsAfterMinHitsCoastsMaxAgeFramesThenDies
 TEST(AdaptiveKalmanPromptTracker, GapOfMaxAgeKeepsTheIdAndTentativeTracksDieOnAMiss) {
   AdaptiveKalmanPromptTrackerOptions o;
   o.max_age = 4;
+  o.max_age_tentative = 0;  // SORT's rule: a tentative track dies on its first miss
   AdaptiveKalmanPromptTracker tracker(o);
   Timestamp t = 0;
   int id = -1;
@@ -199,6 +201,85 @@ TEST(AdaptiveKalmanPromptTracker, GapOfMaxAgeKeepsTheIdAndTentativeTracksDieOnAM
   const Prompts after = tracker.update(t += kFrame, kSize, {det(206 + 3 * (5 + o.max_age), 200, 60, 150)});
   ASSERT_EQ(after.size(), 1u);
   EXPECT_EQ(after[0].track_id, id);
+}
+
+TEST(AdaptiveKalmanPromptTracker, TentativeTracksSurviveMaxAgeTentativeMissesAndConfirmLater) {
+  // An object seen every other frame (partial occlusion): with SORT's rule
+  // (max_age_tentative 0) it is never confirmed; with 1 it is, on its
+  // third detection, and then coasts through the gaps.
+  for (const int tentative_age : {0, 1}) {
+    AdaptiveKalmanPromptTrackerOptions o;
+    o.max_age_tentative = tentative_age;
+    AdaptiveKalmanPromptTracker tracker(o);
+    Timestamp t = 0;
+    int confirmed_frames = 0, coasting_frames = 0;
+    for (int i = 0; i < 12; ++i) {
+      const Detections d = i % 2 == 0 ? Detections{det(200 + 2 * i, 200, 60, 150)} : Detections{};
+      for (const Prompt& p : tracker.update(t += kFrame, kSize, d)) {
+        if (p.status == TrackStatus::kTentative) {
+          EXPECT_LE(p.frames_since_update, tentative_age);
+        }
+        confirmed_frames += p.status == TrackStatus::kConfirmed;
+        coasting_frames += p.status == TrackStatus::kCoasting;
+      }
+    }
+    if (tentative_age == 0) {
+      EXPECT_EQ(confirmed_frames + coasting_frames, 0);
+    } else {
+      EXPECT_EQ(confirmed_frames, 4);  // detections 3..6 (frames 4, 6, 8, 10)
+      EXPECT_EQ(coasting_frames, 4);   // the gaps after them
+      EXPECT_EQ(tracker.tracks().size(), 1u);
+    }
+  }
+  // A tentative track is deleted after max_age_tentative + 1 missed frames.
+  AdaptiveKalmanPromptTrackerOptions o;
+  o.max_age_tentative = 2;
+  AdaptiveKalmanPromptTracker tracker(o);
+  Timestamp t = 0;
+  tracker.update(t += kFrame, kSize, {det(300, 200, 60, 150)});
+  EXPECT_EQ(tracker.update(t += kFrame, kSize, {}).size(), 1u);
+  EXPECT_EQ(tracker.update(t += kFrame, kSize, {}).size(), 1u);
+  EXPECT_TRUE(tracker.update(t += kFrame, kSize, {}).empty());
+  o.max_age_tentative = -1;
+  EXPECT_THROW(AdaptiveKalmanPromptTracker bad(o), InvalidArgumentError);
+}
+
+TEST(AdaptiveKalmanPromptTracker, CoastingTracksHoldTheirSizeOnlyWhenAsked) {
+  // A box growing 4 px a frame, then lost: with hold_size_when_coasting it
+  // coasts at its size of the first missed frame (and keeps moving),
+  // without it keeps growing.
+  for (const bool hold : {false, true}) {
+    AdaptiveKalmanPromptTrackerOptions o;
+    o.hold_size_when_coasting = hold;
+    AdaptiveKalmanPromptTracker tracker(o);
+    Timestamp t = 0;
+    for (int i = 0; i < 15; ++i) tracker.update(t += kFrame, kSize, {det(200 + 3 * i, 240, 40 + 4 * i, 80 + 4 * i)});
+    const double cx0 = tracker.tracks().at(0).filter.state()(0);
+    // The first missed frame is predicted before the miss is known; the
+    // size is held from there on.
+    Prompts p = tracker.update(t += kFrame, kSize, {});
+    const double h0 = p.at(0).box.h;
+    for (int gap = 1; gap < 5; ++gap) p = tracker.update(t += kFrame, kSize, {});
+    ASSERT_EQ(p.size(), 1u);
+    EXPECT_EQ(p[0].status, TrackStatus::kCoasting);
+    EXPECT_GT(p[0].box.cx, cx0 + 10.0);  // the centre still moves
+    if (hold) {
+      EXPECT_NEAR(p[0].box.h, h0, 0.5);
+      EXPECT_NEAR(tracker.tracks().at(0).filter.state()(7), 0.0, 1e-12);
+    } else {
+      EXPECT_GT(p[0].box.h, h0 + 10.0);
+    }
+  }
+  BoxKalmanFilter f(Box{100, 100, 40, 80}, Eigen::Vector4d::Constant(4.0), Eigen::Vector4d::Constant(100.0));
+  f.update(Box{104, 100, 44, 86}, Eigen::Matrix4d::Identity());
+  f.predict(0.05, Eigen::Vector4d::Constant(10.0));
+  f.holdSize();
+  EXPECT_EQ(f.state()(6), 0.0);
+  EXPECT_EQ(f.state()(7), 0.0);
+  EXPECT_GT(f.covariance()(7, 7), 0.0);
+  EXPECT_EQ(f.covariance()(3, 7), 0.0);
+  EXPECT_EQ(f.covariance()(7, 3), 0.0);
+  EXPECT_GE(Eigen::SelfAdjointEigenSolver<BoxKalmanFilter::Covariance>(f.covariance()).eigenvalues().minCoeff(), -1e-9);
 }
 
 TEST(AdaptiveKalmanPromptTracker, IdsStayStableThroughCrossingObjects) {
