@@ -783,6 +783,35 @@ std::vector<OptVariant> optionGrid() {
   return out;
 }
 
+// Paired IoU: raw and prompts on the same object-frames (both matched at
+// IoU >= 0.1; each object takes its best box, not one-to-one: a diagnostic).
+// The issue's IoU compares raw on the frames it matched with prompts on
+// more frames (the bridged ones, under occlusion), so it is not paired.
+void pairedIoU(const SimSequence& s, const AdaptiveKalmanPromptTrackerOptions& o, double* raw, double* prompts, int* n) {
+  AdaptiveKalmanPromptTracker tracker(o);
+  const CameraOptions& c = s.camera;
+  const cv::Size size(c.image_width, c.image_height);
+  static const Detections kNoDets;
+  for (std::size_t i = 0; i < s.stamps.size(); ++i) {
+    const Timestamp t = s.stamps[i];
+    if (i > 0) tracker.setCameraMotion(rotationHomography(c.fx, c.fy, c.cx, c.cy, s.R_prev_cur[i]));
+    const auto d = s.detections.find(t);
+    const Detections& dets = d == s.detections.end() ? kNoDets : d->second;
+    const Prompts p = tracker.update(t, size, dets);
+    const auto g = s.truth.find(t);
+    if (g == s.truth.end()) continue;
+    for (const GroundTruthBox& b : g->second) {
+      if (!b.visible) continue;
+      double br = 0.0, bp = 0.0;
+      for (const Detection& x : dets) br = std::max(br, iou(x.box, b.box));
+      for (const Prompt& x : p)
+        if (x.status != TrackStatus::kTentative) bp = std::max(bp, iou(x.box, b.box));
+      if (br < 0.1 || bp < 0.1) continue;
+      *raw += br, *prompts += bp, ++*n;
+    }
+  }
+}
+
 TEST(PromptTrackerQuality, SimSequencesVariantsAndMissCauses) {
   const char* env = std::getenv("STAGVIO_PROMPT_SEQUENCES");
   if (env == nullptr || *env == '\0') GTEST_SKIP() << "set STAGVIO_PROMPT_SEQUENCES to `stagvio sim` folders";
@@ -812,6 +841,21 @@ TEST(PromptTrackerQuality, SimSequencesVariantsAndMissCauses) {
     raw.add(r);
   }
   raw.print("raw detections");
+  {
+    AdaptiveKalmanPromptTrackerOptions v2;
+    v2.max_age_tentative = 0, v2.hold_size_when_coasting = false, v2.accel_std_size = 1.0;
+    for (const auto& [name, o] : {std::make_pair("v2", v2), std::make_pair("v3 (defaults)", AdaptiveKalmanPromptTrackerOptions{})}) {
+      std::vector<double> r, q;
+      for (const SimSequence& s : seqs) {
+        double a = 0, b = 0;
+        int n = 0;
+        pairedIoU(s, o, &a, &b, &n);
+        r.push_back(a / std::max(n, 1)), q.push_back(b / std::max(n, 1));
+      }
+      std::printf("[ paired ] %-14s IoU on the same object-frames: raw %s prompts %s\n", name,
+                  Spread::ms(r, "%.3f+-%.3f").c_str(), Spread::ms(q, "%.3f+-%.3f").c_str());
+    }
+  }
   for (const auto& [name, o] : optionGrid()) {
     Spread sp;
     for (const SimSequence& s : seqs) sp.add(runSim(s, Hint::kGyro, o));
@@ -966,7 +1010,8 @@ TEST(PromptTrackerQuality, YoloFastestOnVtestStabilizedJitterAndFragmentation) {
     }
   }
   EXPECT_GT(hints, n / 2);
-  // Measured 0.57x (issue 17 asks 0.5x: not met, docs/prompt_tracker.md).
+  // Measured 0.56x with the v3 defaults (issue 17 asks 0.5x: not met,
+  // docs/prompt_tracker.md; 35 tracks, v2: 33).
   EXPECT_LT(b.jitter, 0.65 * r.jitter);
   EXPECT_LE(b.tracks, a.tracks);
   EXPECT_LT(b.tracks, r.tracks);
