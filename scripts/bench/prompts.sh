@@ -8,6 +8,8 @@
 # Grid (environment variables, space-separated lists):
 #   MOTIONS="drive flight" ENVS="day night parking" SEEDS="1 2 3"
 #   LEVELS="high" DURATION=20 VARIANTS="v3 v2 nostab"
+#   RUN_ARGS="--init-from-gt" (extra `stagvio run` arguments; the run folders
+#   get TAG, e.g. TAG=gtinit, in their name)
 # Variants: v3 = the tracker's defaults; v2 = the same with the issue-17 v2
 # defaults (max_age_tentative 0, hold_size_when_coasting false,
 # accel_std_size 1), via a config_v2.yaml next to the sequence's config;
@@ -23,6 +25,8 @@ SEEDS=${SEEDS:-"1 2 3"}
 LEVELS=${LEVELS:-"high"}
 DURATION=${DURATION:-20}
 VARIANTS=${VARIANTS:-"v3 v2 nostab"}
+RUN_ARGS=${RUN_ARGS:-}
+TAG=${TAG:-}
 mkdir -p "$WORK"
 for motion in $MOTIONS; do for level in $LEVELS; do for env in $ENVS; do for seed in $SEEDS; do
   seq="$WORK/seq-$motion-$level-$env-$DURATION-$seed"
@@ -37,21 +41,21 @@ for motion in $MOTIONS; do for level in $LEVELS; do for env in $ENVS; do for see
       "$seq/config.yaml" > "$seq/config_v2.yaml"
   fi
   for v in $VARIANTS; do
-    run="$WORK/run-$v-$motion-$level-$env-$DURATION-$seed"
+    run="$WORK/run$TAG-$v-$motion-$level-$env-$DURATION-$seed"
     [ -f "$run/summary.json" ] && [ "$run/summary.json" -nt "$BIN" ] && continue
     case $v in
-      v3) "$BIN" run "$seq" --out "$run" --quiet >"$run.log" 2>&1 || echo "run failed: $run.log" >&2 ;;
-      v2) "$BIN" run "$seq" --config "$seq/config_v2.yaml" --out "$run" --quiet >"$run.log" 2>&1 || echo "run failed: $run.log" >&2 ;;
-      nostab) "$BIN" run "$seq" --mode no-stabilization --out "$run" --quiet >"$run.log" 2>&1 || echo "run failed: $run.log" >&2 ;;
+      v3) "$BIN" run "$seq" --out "$run" $RUN_ARGS --quiet >"$run.log" 2>&1 || echo "run failed: $run.log" >&2 ;;
+      v2) "$BIN" run "$seq" --config "$seq/config_v2.yaml" --out "$run" $RUN_ARGS --quiet >"$run.log" 2>&1 || echo "run failed: $run.log" >&2 ;;
+      nostab) "$BIN" run "$seq" --mode no-stabilization --out "$run" $RUN_ARGS --quiet >"$run.log" 2>&1 || echo "run failed: $run.log" >&2 ;;
       *) echo "unknown variant $v" >&2; exit 2 ;;
     esac
   done
 done; done; done; done
 
-WORK="$WORK" MOTIONS="$MOTIONS" ENVS="$ENVS" SEEDS="$SEEDS" LEVELS="$LEVELS" DURATION="$DURATION" VARIANTS="$VARIANTS" \
+WORK="$WORK" TAG="$TAG" MOTIONS="$MOTIONS" ENVS="$ENVS" SEEDS="$SEEDS" LEVELS="$LEVELS" DURATION="$DURATION" VARIANTS="$VARIANTS" \
 python3 - <<'EOF'
 import json, os, statistics as st
-W = os.environ["WORK"]; D = os.environ["DURATION"]
+W = os.environ["WORK"]; D = os.environ["DURATION"]; T = os.environ["TAG"]
 def ms(xs, f="%.3f"):
     xs = [x for x in xs if x is not None]
     if not xs: return "–"
@@ -67,7 +71,7 @@ for motion in os.environ["MOTIONS"].split():
         rows = []
         for e in (os.environ["ENVS"].split() if env == "all" else [env]):
           for s in os.environ["SEEDS"].split():
-            p = f"{W}/run-{v}-{motion}-{level}-{e}-{D}-{s}/summary.json"
+            p = f"{W}/run{T}-{v}-{motion}-{level}-{e}-{D}-{s}/summary.json"
             if os.path.exists(p): rows.append(json.load(open(p)))
         if not rows: continue
         pq = [r.get("prompt_quality") for r in rows]
