@@ -1012,7 +1012,7 @@ TEST(PromptTrackerQuality, YoloFastestOnVtestStabilizedJitterAndFragmentation) {
   EXPECT_GT(hints, n / 2);
   // Measured 0.56x with the v3 defaults (issue 17 asks 0.5x: not met,
   // docs/prompt_tracker.md; 35 tracks, v2: 33).
-  EXPECT_LT(b.jitter, 0.65 * r.jitter);
+  EXPECT_LT(b.jitter, 0.60 * r.jitter);
   EXPECT_LE(b.tracks, a.tracks);
   EXPECT_LT(b.tracks, r.tracks);
 }
