@@ -311,6 +311,7 @@ void registerFeatureTrackers(StageRegistry& r) {
         o.readInt("ransac_min_features", &k->ransac_min_features);
         o.readBool("use_rotation_prediction", &k->use_rotation_prediction);
         o.readInt("prediction_pyramid_level", &k->prediction_pyramid_level);
+        o.readInt("subpixel_refine_half_px", &k->subpixel_refine_half_px);
       },
       [](const StageContext& x) -> std::unique_ptr<IFeatureTracker> {
         return std::make_unique<frontend::KltFeatureTracker>(

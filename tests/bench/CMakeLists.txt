@@ -23,3 +23,9 @@ target_link_libraries(stagvio_bench PRIVATE stagvio::stagvio stagvio::dataset st
 # bench_front_end.cpp reads real frames from ../shared when present.
 set_source_files_properties(bench_front_end.cpp bench_pipeline.cpp PROPERTIES
   COMPILE_DEFINITIONS STAGVIO_BENCH_DEFAULT_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+
+# stagvio_track_drift: KLT track drift against exact projections on a
+# rendered drive, and the estimator on both (docs/frontend.md). Prints figures.
+add_executable(stagvio_track_drift track_drift.cpp)
+stagvio_target_defaults(stagvio_track_drift)
+target_link_libraries(stagvio_track_drift PRIVATE stagvio::stagvio stagvio::eval stagvio::sim opencv_imgproc)

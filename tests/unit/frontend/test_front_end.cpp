@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <map>
 #include <opencv2/imgproc.hpp>
@@ -113,6 +114,54 @@ TEST(FrontEndKlt, TracksAKnownHomographyWithin0p1Px) {
   EXPECT_LT(err[err.size() / 2], 0.05);
   EXPECT_LT(err[err.size() * 95 / 100], 0.1);
   EXPECT_LT(err.back(), 0.5);
+}
+
+/// Mean distance, px, between each feature and the true image of where it
+/// started, after `frames` frames approaching a textured plane (a zoom of
+/// 2 % per frame about a point off the image centre: the patches grow, as
+/// on a forward-moving camera), with new features refined or not.
+double meanDriftWhileApproaching(int refine_half_px, int frames) {
+  const cv::Mat img = smoothTexture({320, 240}, 41);
+  KltFeatureTrackerOptions ko;
+  ko.subpixel_refine_half_px = refine_half_px;
+  ko.ransac = false;  // a pure zoom: the fundamental matrix is degenerate
+  KltFeatureTracker tracker(ko, camera320());
+  tracker.track({0, 0, img});
+  AnmsRedistributorOptions ao;
+  ao.max_features = 80;
+  tracker.add(AnmsRedistributor(ao).propose(img, cv::Mat(), {}));
+  const auto start = byId(tracker.features());
+  Eigen::Matrix3d H = Eigen::Matrix3d::Identity();
+  for (int k = 1; k <= frames; ++k) {
+    Eigen::Matrix3d step = Eigen::Matrix3d::Identity();
+    step(0, 0) = step(1, 1) = 1.02;
+    step(0, 2) = -0.02 * 130.0;  // zoom about (130, 110)
+    step(1, 2) = -0.02 * 110.0;
+    H = step * H;
+    tracker.track({k * 50'000'000LL, static_cast<std::uint64_t>(k), warp(img, H)});
+  }
+  double sum = 0.0;
+  int n = 0;
+  for (const Feature& f : tracker.features()) {
+    sum += (f.pixel - apply(H, start.at(f.id))).norm();
+    ++n;
+  }
+  EXPECT_GT(n, 30) << "too few features survived the approach";
+  return n > 0 ? sum / n : 1e9;
+}
+
+// Why the option exists: translation-only LK holds the structure-tensor-
+// weighted centre of its window fixed, not the detector's integer corner,
+// so a patch that grows drags an unrefined feature along (docs/frontend.md,
+// "Track drift"). Starting features at that centre removes most of it.
+TEST(FrontEndKlt, SubpixelRefinementReducesDriftOnAnApproachingPlane) {
+  const double off = meanDriftWhileApproaching(0, 8);
+  const double on = meanDriftWhileApproaching(10, 8);
+  std::printf("mean drift after 8 frames of 2 %% zoom: %.3f px unrefined, %.3f px refined\n", off, on);
+  EXPECT_LT(on, 0.7 * off);
+  KltFeatureTrackerOptions bad;
+  bad.subpixel_refine_half_px = 40;
+  EXPECT_NE(bad.validate().message().find("subpixel_refine_half_px"), std::string::npos);
 }
 
 TEST(FrontEndKlt, RotationPredictionRecoversMotionBeyondThePyramid) {

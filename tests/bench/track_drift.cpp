@@ -1,0 +1,237 @@
+// stagvio_track_drift: how far the KLT front-end's tracks drift from the
+// points they started on, and what that drift costs the estimator's scale.
+// Renders a simulated drive in memory (the simulator's renderer, with its
+// depth image), tracks it with KltFeatureTracker + AnmsRedistributor (no
+// masks; the true inter-frame rotation as the prediction), and compares
+// each tracked pixel with the exact projection of the 3-D point under the
+// track's first pixel. Then runs SlidingWindowEstimator from the true
+// initial state twice: on the tracked pixels and on the exact projections
+// of the same tracks (same ids, same lifetimes). docs/frontend.md,
+// "Track drift", reports its figures.
+//
+// Usage: stagvio_track_drift [--env day|night|parking] [--seed N]
+//        [--duration S] [--refine HALF_PX] [--window PX]
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "stagvio/estimation/sliding_window_estimator.hpp"
+#include "stagvio/eval/alignment.hpp"
+#include "stagvio/frontend/anms_redistributor.hpp"
+#include "stagvio/frontend/klt_feature_tracker.hpp"
+#include "stagvio/sim/imu_simulator.hpp"
+#include "stagvio/sim/renderer.hpp"
+#include "stagvio/sim/scene.hpp"
+#include "stagvio/sim/simulation.hpp"
+#include "stagvio/sim/trajectory.hpp"
+
+namespace {
+
+using namespace stagvio;
+
+struct Args {
+  std::string env = "day";
+  int seed = 2;
+  double duration_s = 10.0;
+  int refine_half_px = -1;  // -1: the tracker's default
+  int window_px = 0;        // 0: the tracker's default
+};
+
+bool parseArgs(int argc, char** argv, Args* a) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string k = argv[i];
+    if (i + 1 >= argc) return false;
+    const char* v = argv[++i];
+    if (k == "--env") a->env = v;
+    else if (k == "--seed") a->seed = std::atoi(v);
+    else if (k == "--duration") a->duration_s = std::atof(v);
+    else if (k == "--refine") a->refine_half_px = std::atoi(v);
+    else if (k == "--window") a->window_px = std::atoi(v);
+    else return false;
+  }
+  return a->duration_s > 0.5 && a->seed >= 0;
+}
+
+struct Frame {
+  Timestamp stamp = 0;
+  Pose3 T_world_body;
+  Features tracked, exact;
+};
+
+struct Fit {
+  long poses = 0;
+  double se3 = 0.0, sim3 = 0.0, scale = 1.0;
+};
+
+Fit runEstimator(const std::vector<Frame>& frames, bool exact, const std::vector<ImuSample>& imu,
+                 const sim::SimulationOptions& so, const NavState& init) {
+  ImuNoiseOptions noise;
+  noise.g_norm = so.imu.gravity;
+  noise.acc_n = so.imu.accel_noise_density;
+  noise.gyr_n = so.imu.gyro_noise_density;
+  noise.acc_w = so.imu.accel_random_walk;
+  noise.gyr_w = so.imu.gyro_random_walk;
+  estimation::SlidingWindowEstimatorOptions opt;
+  opt.solver.max_solver_time_s = 0.0;  // iteration-bounded: deterministic
+  estimation::SlidingWindowEstimator est(opt, noise, so.T_body_cam);
+  if (!est.setInitialState(init).ok()) return {};
+  std::size_t k = 0;
+  std::vector<Eigen::Vector3d> gt, es;
+  for (const Frame& f : frames) {
+    while (k < imu.size() && imu[k].stamp <= f.stamp) (void)est.addImu(imu[k++]);
+    const auto out = est.addFrame(f.stamp, exact ? f.exact : f.tracked);
+    if (out.status != estimation::EstimatorStatus::kTracking) continue;
+    gt.push_back(f.T_world_body.translation());
+    es.push_back(out.state.T_world_body.translation());
+  }
+  Fit fit;
+  fit.poses = static_cast<long>(gt.size());
+  if (fit.poses < 3) return fit;
+  Eigen::Matrix3Xd G(3, fit.poses), E(3, fit.poses);
+  for (long i = 0; i < fit.poses; ++i) {
+    G.col(i) = gt[static_cast<std::size_t>(i)];
+    E.col(i) = es[static_cast<std::size_t>(i)];
+  }
+  for (const bool with_scale : {false, true}) {
+    const eval::Similarity3 S = eval::umeyamaAlignment(E, G, with_scale);
+    double sq = 0.0;
+    for (long i = 0; i < fit.poses; ++i) sq += (S.apply(Eigen::Vector3d(E.col(i))) - G.col(i)).squaredNorm();
+    (with_scale ? fit.sim3 : fit.se3) = std::sqrt(sq / static_cast<double>(fit.poses));
+    if (with_scale) fit.scale = 1.0 / S.scale;  // estimated / true length
+  }
+  return fit;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args a;
+  if (!parseArgs(argc, argv, &a)) {
+    std::fprintf(stderr, "usage: %s [--env day|night|parking] [--seed N] [--duration S] [--refine HALF_PX] [--window PX]\n",
+                 argv[0]);
+    return 2;
+  }
+  sim::SimulationOptions so;
+  so.scene.duration_s = a.duration_s;
+  so.scene.seed = static_cast<std::uint64_t>(a.seed);
+  so.scene.level = sim::DynamicLevel::kNone;
+  if (!sim::parseEnvironment(a.env, &so.scene.environment)) {
+    std::fprintf(stderr, "unknown --env '%s' (day, night, parking)\n", a.env.c_str());
+    return 2;
+  }
+  const sim::Trajectory traj(so.trajectory);
+  const sim::Scene scene = sim::buildScene(so.scene, traj);
+  const sim::Renderer renderer(so.camera, scene, traj, so.scene.seed);
+  const std::shared_ptr<const CameraModel> cam = makeCamera(so.camera);
+  frontend::KltFeatureTrackerOptions ko;
+  if (a.refine_half_px >= 0) ko.subpixel_refine_half_px = a.refine_half_px;
+  if (a.window_px > 0) ko.window_size = a.window_px;
+  if (const Status st = ko.validate(); !st.ok()) {
+    std::fprintf(stderr, "%s\n", st.message().c_str());
+    return 2;
+  }
+  frontend::KltFeatureTracker klt(ko, cam);
+  frontend::AnmsRedistributor anms(frontend::AnmsRedistributorOptions{});
+
+  sim::ImuSimulator imu_sim(so.imu, so.scene.seed);
+  std::vector<ImuSample> imu;
+  const auto n_imu = static_cast<long>(std::floor(so.scene.duration_s * so.imu.rate_hz + 1e-9));
+  for (long k = 0; k <= n_imu; ++k) {
+    const double t = static_cast<double>(k) / so.imu.rate_hz;
+    imu.push_back(imu_sim.measure(traj.at(t), so.start_stamp + fromSeconds(t)));
+  }
+
+  // Per track: the world point under its first pixel (depth is the ray
+  // length), and whether that pixel sits on a depth edge (a silhouette,
+  // where no single 3-D point is tracked).
+  std::map<FeatureId, Eigen::Vector3d> point;
+  std::map<FeatureId, bool> on_edge;
+  std::map<int, std::pair<double, long>> by_length;  // track length -> (sum of error, count)
+  std::vector<double> errors;
+  std::vector<Frame> frames;
+  const int n_frames = static_cast<int>(std::floor(so.scene.duration_s * so.camera_rate_hz + 1e-9)) + 1;
+  Pose3 last_T_wc;
+  for (int i = 0; i < n_frames; ++i) {
+    const double t = static_cast<double>(i) / so.camera_rate_hz;
+    const sim::KinematicState s = traj.at(t);
+    const Pose3 T_wc = s.T_world_body() * so.T_body_cam;
+    const sim::RenderedFrame r = renderer.render(t, T_wc, static_cast<std::uint64_t>(i));
+    if (i > 0) klt.setPredictedRotation((last_T_wc.rotation().conjugate() * T_wc.rotation()).toRotationMatrix());
+    last_T_wc = T_wc;
+    klt.track({so.start_stamp + fromSeconds(t), static_cast<std::uint64_t>(i), r.image});
+    klt.add(anms.propose(r.image, cv::Mat(), klt.features()));
+    Frame fr;
+    fr.stamp = so.start_stamp + fromSeconds(t);
+    fr.T_world_body = s.T_world_body();
+    fr.tracked = klt.features();
+    const Pose3 T_cw = T_wc.inverse();
+    for (const Feature& f : fr.tracked) {
+      if (!point.count(f.id)) {
+        const int u = std::clamp(static_cast<int>(std::lround(f.pixel.x())), 0, r.depth.cols - 1);
+        const int v = std::clamp(static_cast<int>(std::lround(f.pixel.y())), 0, r.depth.rows - 1);
+        float lo = 1e9f, hi = 0.0f;
+        for (int dv = -2; dv <= 2; ++dv) {
+          for (int du = -2; du <= 2; ++du) {
+            const float d = r.depth.at<float>(std::clamp(v + dv, 0, r.depth.rows - 1), std::clamp(u + du, 0, r.depth.cols - 1));
+            lo = std::min(lo, d);
+            hi = std::max(hi, d);
+          }
+        }
+        const float d = r.depth.at<float>(v, u);
+        on_edge[f.id] = !(d > 0.0f) || hi > 1.05f * lo;
+        point[f.id] = T_wc * (f.bearing * static_cast<double>(d));
+      }
+      Feature e = f;
+      Eigen::Vector2d px;
+      const Eigen::Vector3d pc = T_cw * point[f.id];
+      if (pc.z() > 0.1 && cam->project(pc, &px)) {
+        e.pixel = px;
+        e.bearing = pc.normalized();
+        e.normalized = pc.head<2>() / pc.z();
+        if (f.track_length > 1 && !on_edge[f.id]) {
+          const double err = std::min((f.pixel - px).norm(), 20.0);  // clipped: lost tracks are few
+          errors.push_back(err);
+          auto& b = by_length[std::min(f.track_length, 21)];
+          b.first += err;
+          ++b.second;
+        }
+      }
+      fr.exact.push_back(e);
+    }
+    frames.push_back(std::move(fr));
+  }
+  std::sort(errors.begin(), errors.end());
+  if (errors.empty()) {
+    std::fprintf(stderr, "no tracked features\n");
+    return 1;
+  }
+  std::printf("track_drift: env %s seed %d, %.1f s, %d frames, KLT window %d px, refine half %d px\n", a.env.c_str(),
+              a.seed, a.duration_s, n_frames, ko.window_size, ko.subpixel_refine_half_px);
+  std::printf("tracked vs exact (%zu observations off depth edges): median %.3f px, p90 %.3f px\n", errors.size(),
+              errors[errors.size() / 2], errors[errors.size() * 9 / 10]);
+  std::printf("mean error by track length (frames):");
+  for (const auto& [len, v] : by_length) {
+    if (len == 2 || len == 4 || len == 6 || len == 8 || len == 12 || len == 16 || len == 21) {
+      std::printf(" %d%s: %.2f", len, len == 21 ? "+" : "", v.first / static_cast<double>(v.second));
+    }
+  }
+  std::printf(" px\n");
+  NavState init;
+  init.stamp = frames.front().stamp;
+  init.T_world_body = frames.front().T_world_body;
+  init.v_world = traj.at(0.0).v_world;
+  init.bias_accel = so.imu.initial_accel_bias;
+  init.bias_gyro = so.imu.initial_gyro_bias;
+  for (const bool exact : {false, true}) {
+    const Fit f = runEstimator(frames, exact, imu, so, init);
+    std::printf("estimator on %-8s pixels: %ld poses, ATE SE3 %.3f m, Sim3 %.3f m, length ratio %.4f\n",
+                exact ? "exact" : "tracked", f.poses, f.se3, f.sim3, f.scale);
+  }
+  return 0;
+}
