@@ -14,6 +14,7 @@ add_executable(stagvio_tests
   unit/estimation/test_backend_v2.cpp
   unit/estimation/test_calibration.cpp
   unit/estimation/test_factors.cpp
+  unit/estimation/test_imu_faults.cpp
   unit/estimation/test_initialization.cpp
   unit/estimation/test_preintegration.cpp
   unit/estimation/test_recovery.cpp

@@ -458,7 +458,8 @@ struct SlidingWindowEstimator::Impl {
 
     Frame& prev = *window.back();
     const Quaterniond q_prev = poseFromArray(prev.pose).rotation();
-    auto pre = imu.preintegrate(prev.stamp, stamp, prev.ba(), prev.bg(), &q_prev);
+    const Vector3d v_prev = prev.state().v_world;
+    auto pre = imu.preintegrate(prev.stamp, stamp, prev.ba(), prev.bg(), &q_prev, &v_prev);
     if (!pre) {
       out.status = EstimatorStatus::kTracking;
       out.state = prev.state();

@@ -1,9 +1,11 @@
 #include "estimation/sliding_window/imu_propagator.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <iterator>
 
 #include "stagvio/core/pose.hpp"
+#include "stagvio/core/so3.hpp"
 
 namespace stagvio::estimation::sw {
 
@@ -64,17 +66,60 @@ bool ImuPropagator::uncovered(Timestamp a, Timestamp b) const {
   return toSeconds(next->stamp - std::prev(next)->stamp) > max_gap;
 }
 
+const ImuSample& ImuPropagator::heldSample(Timestamp t) const {
+  auto next = std::upper_bound(imu_buffer.begin(), imu_buffer.end(), t,
+                               [](Timestamp x, const ImuSample& y) { return x < y.stamp; });
+  return next == imu_buffer.begin() ? imu_buffer.front() : *std::prev(next);
+}
+
 std::unique_ptr<ImuPreintegration> ImuPropagator::preintegrate(Timestamp t0, Timestamp t1, const Vector3d& ba,
-                                                               const Vector3d& bg,
-                                                               const Quaterniond* q_world_i) const {
-  const std::vector<ImuSample> s = samplesBetween(t0, t1);
+                                                               const Vector3d& bg, const Quaterniond* q_world_i,
+                                                               const Vector3d* v_world_i) const {
+  std::vector<ImuSample> s = samplesBetween(t0, t1);
   if (s.empty()) return nullptr;
+  const bool turn_model = q_world_i != nullptr && v_world_i != nullptr && v_world_i->allFinite();
+  const Vector3d up_i =
+      q_world_i != nullptr ? Vector3d(q_world_i->conjugate() * Vector3d::UnitZ()) : Vector3d::Zero();
+  const Vector3d v_body = turn_model ? Vector3d(q_world_i->conjugate() * *v_world_i) : Vector3d::Zero();
+  // The constant-turn model's sample at a gap step's end: the rate held from
+  // the last real sample, the specific force of a turn at constant body
+  // velocity (the biases added back, as a sensor would read it).
+  auto synthetic = [&](const ImuSample& held, const Quaterniond& q_i_t, Timestamp stamp) {
+    ImuSample x;
+    x.stamp = stamp;
+    const Vector3d w = held.gyro - bg;
+    x.gyro = held.gyro;
+    x.accel = w.cross(v_body) + noise.g_norm * (q_i_t.conjugate() * up_i) + ba;
+    return x;
+  };
+  if (turn_model && s.size() >= 2 && uncovered(s[0].stamp, s[1].stamp)) {
+    // The interval starts inside a gap: its first sample is held or
+    // interpolated across the gap, not measured.
+    s[0] = synthetic(heldSample(s[0].stamp), Quaterniond::Identity(), s[0].stamp);
+  }
   auto pre = std::make_unique<ImuPreintegration>(noise, s.front(), ba, bg);
-  pre->setGapNoise(gap_accel_sigma_, gap_gyro_sigma_,
-                   q_world_i != nullptr ? Vector3d(q_world_i->conjugate() * Vector3d::UnitZ()) : Vector3d::Zero());
+  // The turn model integrates its synthetic samples (no up: the mid-point
+  // step); without a velocity, constant world velocity and attitude.
+  pre->setGapNoise(gap_accel_sigma_, gap_gyro_sigma_, turn_model ? Vector3d::Zero() : up_i);
   for (std::size_t k = 1; k < s.size(); ++k) {
     if (uncovered(s[k - 1].stamp, s[k].stamp)) {
-      (void)pre->integrateGap(s[k]);
+      if (turn_model) {
+        // Sub-steps of at most max_imu_gap_s, each with the gap sigmas: the
+        // acceleration varies within the stretch, so position and velocity
+        // are not fully correlated (one long step would make the factor's
+        // covariance near-singular).
+        const ImuSample& held = heldSample(s[k - 1].stamp);
+        const Duration span = s[k].stamp - s[k - 1].stamp;
+        const auto n = static_cast<Duration>(std::ceil(toSeconds(span) / max_imu_gap_s_));
+        for (Duration j = 1; j <= n; ++j) {
+          const Timestamp t = j == n ? s[k].stamp : s[k - 1].stamp + span * j / n;
+          const double dt = toSeconds(t - pre->endStamp());
+          const Quaterniond q_end = pre->deltas().gamma * so3::exp((held.gyro - bg) * dt);
+          (void)pre->integrateGap(synthetic(held, q_end, t));
+        }
+      } else {
+        (void)pre->integrateGap(s[k]);
+      }
     } else {
       (void)pre->integrate(s[k]);
     }

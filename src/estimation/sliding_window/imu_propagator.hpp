@@ -53,10 +53,20 @@ class STAGVIO_EXPORT ImuPropagator {
 
   /// Pre-integration over [t0, t1] at the biases (ba, bg); null without IMU.
   /// `q_world_i`: frame i's attitude when known (the gap model's up
-  /// direction, ImuPreintegration::setGapNoise).
+  /// direction, ImuPreintegration::setGapNoise). With `v_world_i` (frame i's
+  /// velocity) too, a gap is bridged by a constant-turn model instead of
+  /// constant world velocity: the body keeps its body-frame velocity and the
+  /// last measured rate, so the synthetic specific force is
+  /// w x v_body + g up_body (the centripetal acceleration of a turn; the
+  /// longitudinal acceleration at the gap's start is not extrapolated). The
+  /// gap steps still carry the gap sigmas.
   std::unique_ptr<ImuPreintegration> preintegrate(Timestamp t0, Timestamp t1, const Eigen::Vector3d& ba,
                                                   const Eigen::Vector3d& bg,
-                                                  const Eigen::Quaterniond* q_world_i = nullptr) const;
+                                                  const Eigen::Quaterniond* q_world_i = nullptr,
+                                                  const Eigen::Vector3d* v_world_i = nullptr) const;
+
+  /// The last real sample at or before `t` (the first one when none is).
+  const ImuSample& heldSample(Timestamp t) const;
 
   /// Drops samples before `keep_from`, keeping one at or before it (for
   /// interpolation) and at least `min_keep`.

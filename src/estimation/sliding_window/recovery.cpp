@@ -15,7 +15,7 @@ bool propagate(const ImuPropagator& imu, const NavState& s, Timestamp stamp, Nav
   }
   if (stamp < s.stamp) return false;
   const Quaterniond q_i = s.T_world_body.rotation();
-  auto pre = imu.preintegrate(s.stamp, stamp, s.bias_accel, s.bias_gyro, &q_i);
+  auto pre = imu.preintegrate(s.stamp, stamp, s.bias_accel, s.bias_gyro, &q_i, &s.v_world);
   if (!pre) return false;
   const ImuPrediction r = predictFrom(*pre, s);
   *out = s;
