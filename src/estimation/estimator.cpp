@@ -35,6 +35,7 @@ const char* toString(EstimatorReason reason) {
     case EstimatorReason::kImuOnly: return "imu_only";
     case EstimatorReason::kImuGap: return "imu_gap";
     case EstimatorReason::kLost: return "lost";
+    case EstimatorReason::kImuGapUnbridged: return "imu_gap_unbridged";
   }
   return "unknown";
 }

@@ -281,7 +281,8 @@ struct SlidingWindowEstimator::Impl {
       out.status = EstimatorStatus::kLost;
       setReason(&out, EstimatorReason::kLost);
     }
-    const bool imu_only = out.reason_code == EstimatorReason::kImuOnly;
+    const bool imu_only =
+        out.reason_code == EstimatorReason::kImuOnly || out.reason_code == EstimatorReason::kImuGapUnbridged;
     rec.account(stamp, out, imu_only, opt, &rstats);
     out.segment = std::max(rec.segment, 0);
     return out;
@@ -503,11 +504,20 @@ struct SlidingWindowEstimator::Impl {
     out.status = EstimatorStatus::kTracking;
     out.state = window.back()->state();
     if (imu_gap) {
+      // Without visual support nothing measured the motion over the gap:
+      // the state is the gap model's prediction (counted as IMU-only time).
+      const bool bridged = tracked >= opt.min_visual_features;
       std::ostringstream os;
       os << "IMU gap in the frame interval (" << sw::frameGapS(*window.back()) << " s without samples > max_imu_gap_s "
-         << opt.max_imu_gap_s << "): bridged by vision";
+         << opt.max_imu_gap_s << ", " << gap_run_s << " s in a row): ";
+      if (bridged) {
+        os << "bridged by vision";
+      } else {
+        os << "unbridged (" << tracked << " tracked features < min_visual_features " << opt.min_visual_features
+           << "), the gap model's prediction for " << imu_only_s << " s of max_imu_only_s " << opt.max_imu_only_s;
+      }
       out.message = os.str();
-      setReason(&out, EstimatorReason::kImuGap);
+      setReason(&out, bridged ? EstimatorReason::kImuGap : EstimatorReason::kImuGapUnbridged);
     } else if (tracked < opt.min_visual_features) {
       std::ostringstream os;
       os << "degraded: IMU-only (" << tracked << " tracked features < min_visual_features "
@@ -566,6 +576,7 @@ void SlidingWindowEstimator::reset() {
   d.w.td[0] = d.opt.td_s;
   d.message = "waiting for an initial state or a still start";
   d.rstats = BackendRecoveryStats();
+  d.gap_run_s = 0.0;
   d.rec.segment = -1;
   d.rec.last_good.reset();
   d.rec.restart_anchor.reset();

@@ -25,7 +25,7 @@ STAGVIO_EXPORT const char* toString(EstimatorStatus status);
 
 /// Why a frame is degraded, restarted or lost (kNone: nominal). The
 /// failure kinds (kTooFewFeatures .. kImuRotationDeviation) are the health
-/// monitor's; kImuOnly, kImuGap and kLost describe frames that are not a
+/// monitor's; kImuOnly, kImuGap, kImuGapUnbridged and kLost describe frames that are not a
 /// failure of their own.
 enum class EstimatorReason {
   kNone,
@@ -42,6 +42,7 @@ enum class EstimatorReason {
   kImuOnly,                ///< tracked on the IMU alone (visual outage)
   kImuGap,                 ///< the IMU has a gap in this frame's interval (bridged by vision)
   kLost,                   ///< waiting for a new initialization after a loss
+  kImuGapUnbridged,        ///< an IMU gap without visual support: the state is the gap model's prediction
 };
 /// Snake-case token ("none", "too_few_features", "imu_gap", ...), the form
 /// written to diagnostics.csv and summary.json.

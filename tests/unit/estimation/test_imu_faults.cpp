@@ -3,6 +3,7 @@
 // gap bookkeeping cleared by reset(), spikes rejected.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -18,6 +19,8 @@ namespace {
 
 using Eigen::Quaterniond;
 using Eigen::Vector3d;
+using sw::ImuPropagator;
+using sw::predictState;
 
 ImuNoiseOptions noiseOf(const estimation_test::Sequence& seq) {
   ImuNoiseOptions n;
@@ -83,19 +86,119 @@ SlidingWindowEstimatorOptions options() {
 }
 
 TEST(ImuGapBridge, APostInitGapOnATurningDriveStaysWithinTwiceTheIntactError) {
+  // The drive turns (lap 20 s: about 5 m/s^2 centripetal) and changes speed:
+  // the gap model must hold the turn, vision the rest.
   for (unsigned seed : {7u, 11u}) {
     const estimation_test::Sequence seq = drive(seed, 6.0);
     const auto none = [](double) { return false; };
     SlidingWindowEstimator intact_est(options(), noiseOf(seq), seq.T_body_cam);
     const GapRun intact = runWith(intact_est, seq, none, none);
+    EXPECT_EQ(intact.report.recovery.imu_gap_frames, 0);
     for (double gap_s : {0.5, 1.0, 1.5}) {
       SlidingWindowEstimator est(options(), noiseOf(seq), seq.T_body_cam);
       const GapRun gap = runWith(est, seq, [&](double t) { return t >= 2.0 && t < 2.0 + gap_s; }, none);
       std::printf("seed %u gap %.1f s: position RMSE %.3f m (intact %.3f m), %d gap frames, max gap %.2f s\n", seed,
                   gap_s, gap.rmse, intact.rmse, gap.report.recovery.imu_gap_frames,
                   gap.report.recovery.max_imu_gap_s);
+      int gap_frames = 0, lost = 0;
+      for (const EstimatorOutput& o : gap.out) {
+        gap_frames += o.reason_code == EstimatorReason::kImuGap;
+        lost += o.status != EstimatorStatus::kTracking;
+      }
+      // Every gap frame is named, and the run stays tracked.
+      EXPECT_EQ(gap_frames, static_cast<int>(std::lround(gap_s * 10.0))) << "seed " << seed << " gap " << gap_s;
+      EXPECT_EQ(gap.report.recovery.imu_gap_frames, gap_frames);
+      EXPECT_NEAR(gap.report.recovery.max_imu_gap_s, gap_s, 0.06);
+      EXPECT_EQ(lost, 0);
+      EXPECT_LE(gap.rmse, 2.0 * intact.rmse) << "seed " << seed << " gap " << gap_s;
     }
   }
+}
+
+TEST(ImuGapBridge, AGapWithoutVisionIsReportedUnbridgedAndCountedAsImuOnly) {
+  const estimation_test::Sequence seq = drive(7, 4.0);
+  SlidingWindowEstimator est(options(), noiseOf(seq), seq.T_body_cam);
+  const auto gap = [](double t) { return t >= 2.0 && t < 2.5; };
+  const GapRun r = runWith(est, seq, gap, gap);  // IMU and camera out together
+  int unbridged = 0, bridged = 0;
+  for (std::size_t i = 0; i < r.out.size(); ++i) {
+    unbridged += r.out[i].reason_code == EstimatorReason::kImuGapUnbridged;
+    bridged += r.out[i].reason_code == EstimatorReason::kImuGap;
+    if (r.out[i].reason_code == EstimatorReason::kImuGapUnbridged) {
+      EXPECT_NE(r.out[i].message.find("unbridged"), std::string::npos) << r.out[i].message;
+      EXPECT_EQ(r.out[i].message.find("bridged by vision"), std::string::npos) << r.out[i].message;
+    }
+  }
+  EXPECT_GE(unbridged, 4);
+  EXPECT_LE(bridged, 1);  // the first frame after the outage may see features again
+  EXPECT_STREQ(toString(EstimatorReason::kImuGapUnbridged), "imu_gap_unbridged");
+  // Time without any measurement is IMU-only time (the outage timer's).
+  EXPECT_GE(r.report.recovery.time_imu_only_s, 0.35);
+}
+
+TEST(ImuGapBridge, ResetClearsTheGapRun) {
+  const estimation_test::Sequence seq = drive(7, 3.0);
+  SlidingWindowEstimator est(options(), noiseOf(seq), seq.T_body_cam);
+  const auto none = [](double) { return false; };
+  // The first run ends inside a 1 s gap ...
+  (void)runWith(est, seq, [](double t) { return t >= 2.0; }, none);
+  ASSERT_NEAR(est.report().recovery.max_imu_gap_s, 1.0, 0.06);
+  est.reset();
+  // ... the second, after reset(), starts with a 0.2 s gap (after the
+  // first sample): its run starts at 0, not where the first one stopped.
+  const GapRun r = runWith(est, seq, [](double t) { return t > 0.0 && t < 0.2; }, none);
+  EXPECT_GE(r.report.recovery.imu_gap_frames, 2);
+  EXPECT_NEAR(r.report.recovery.max_imu_gap_s, 0.2, 0.06);
+}
+
+TEST(ImuGapModel, AGapInATurnKeepsTurningAtTheHeldRate) {
+  // Level turn at 0.3 rad/s and 10 m/s body-forward speed: the specific
+  // force is w x v (3 m/s^2 towards the centre) + g up, in the body frame.
+  ImuNoiseOptions noise;
+  ImuPropagator imu(noise, 0.03, 4.0, 0.5);
+  const Vector3d w(0, 0, 0.3), v_body(10, 0, 0);
+  for (int k = 0; k <= 40; ++k) {  // 0.2 s at 200 Hz, then nothing
+    ImuSample s;
+    s.stamp = fromSeconds(0.005 * k);
+    s.gyro = w;
+    s.accel = w.cross(v_body) + Vector3d(0, 0, noise.g_norm);
+    imu.imu_buffer.push_back(s);
+  }
+  const Quaterniond q_i = Quaterniond::Identity();
+  const Vector3d v_i = v_body;
+  auto pre = imu.preintegrate(fromSeconds(0.2), fromSeconds(1.2), Vector3d::Zero(), Vector3d::Zero(), &q_i, &v_i);
+  ASSERT_NE(pre, nullptr);
+  EXPECT_NEAR(pre->gapTime(), 1.0, 1e-9);
+  NavState s0;
+  s0.stamp = fromSeconds(0.2);
+  s0.v_world = v_i;
+  const NavState s1 = predictState(*pre, s0, fromSeconds(1.2));
+  // After 1 s the heading turned 0.3 rad and the velocity with it.
+  const Vector3d v_true = Eigen::AngleAxisd(0.3, Vector3d::UnitZ()) * v_body;
+  EXPECT_LT((s1.v_world - v_true).norm(), 0.05) << s1.v_world.transpose();
+  EXPECT_NEAR(s1.T_world_body.rotation().angularDistance(Quaterniond(Eigen::AngleAxisd(0.3, Vector3d::UnitZ()))), 0.0,
+              1e-6);
+  // Chord of the arc: radius 33.3 m, 0.3 rad.
+  const double r = 10.0 / 0.3;
+  const Vector3d p_true(r * std::sin(0.3), r * (1.0 - std::cos(0.3)), 0.0);
+  EXPECT_LT((s1.T_world_body.translation() - p_true).norm(), 0.05) << s1.T_world_body.translation().transpose();
+  // Without the velocity, the model is constant world velocity (straight on).
+  auto straight = imu.preintegrate(fromSeconds(0.2), fromSeconds(1.2), Vector3d::Zero(), Vector3d::Zero(), &q_i);
+  const NavState s2 = predictState(*straight, s0, fromSeconds(1.2));
+  EXPECT_LT((s2.v_world - v_body).norm(), 1e-9);
+  // Sub-steps of at most max_imu_gap_s: the velocity std grows like a random
+  // walk (sigma^2 per sub-step of dt: var = sigma^2 dt T; the rate's
+  // uncertainty tilts gravity into it too), and the factor's
+  // position-velocity block is well conditioned.
+  const double sv = std::sqrt(pre->covariance()(kIdxV, kIdxV));
+  EXPECT_GE(sv, 4.0 * std::sqrt(0.03 * 1.0));
+  EXPECT_LE(sv, 1.5 * 4.0 * std::sqrt(0.03 * 1.0));
+  const Matrix15d& c = pre->covariance();
+  Eigen::Matrix<double, 6, 6> pv;
+  pv << c.block<3, 3>(kIdxP, kIdxP), c.block<3, 3>(kIdxP, kIdxV), c.block<3, 3>(kIdxV, kIdxP),
+      c.block<3, 3>(kIdxV, kIdxV);
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(pv);
+  EXPECT_GT(eig.eigenvalues().minCoeff() / eig.eigenvalues().maxCoeff(), 1e-8);
 }
 
 }  // namespace
