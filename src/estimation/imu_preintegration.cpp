@@ -49,14 +49,17 @@ Status ImuPreintegration::integrate(const ImuSample& next) { return integrateImp
 
 Status ImuPreintegration::integrateGap(const ImuSample& next) { return integrateImpl(next, true); }
 
-void ImuPreintegration::setGapNoise(double accel_sigma, double gyro_sigma, const Vector3d& up_in_body_i) {
+void ImuPreintegration::setGapNoise(double accel_sigma, double gyro_sigma, const Vector3d& up_in_body_i,
+                                    const Vector3d& rate_body, const Vector3d& velocity_body) {
   if (!(accel_sigma > 0.0) || !(gyro_sigma > 0.0) || !std::isfinite(accel_sigma) || !std::isfinite(gyro_sigma) ||
-      !up_in_body_i.allFinite()) {
-    throw InvalidArgumentError("ImuPreintegration::setGapNoise: sigmas must be finite and > 0, up finite");
+      !up_in_body_i.allFinite() || !rate_body.allFinite() || !velocity_body.allFinite()) {
+    throw InvalidArgumentError("ImuPreintegration::setGapNoise: sigmas must be finite and > 0, vectors finite");
   }
   gap_accel_sigma_ = accel_sigma;
   gap_gyro_sigma_ = gyro_sigma;
   gap_up_ = up_in_body_i.norm() > 1e-9 ? Vector3d(up_in_body_i.normalized()) : Vector3d::Zero();
+  gap_rate_ = rate_body;
+  gap_velocity_ = velocity_body;
 }
 
 double ImuPreintegration::gapTime() const {
@@ -152,12 +155,23 @@ void ImuPreintegration::step(const ImuSample& s0, const ImuSample& s1, bool gap)
 }
 
 void ImuPreintegration::gapStep(double dt) {
-  // Constant world velocity and attitude: in frame i the specific force is
-  // g * up_i (independent of the biases and the rotation so far) and the
-  // rotation does not change; the gap sigmas are its noise on frame i's axes.
-  const Vector3d a_mid = noise_.g_norm * gap_up_;
+  // Constant turn (constant world velocity and attitude at zero rate): the
+  // attitude turns at gap_rate_, the body keeps its body-axes velocity, so in
+  // frame i the specific force is R(t) (rate x v_body) + g * up_i; nothing
+  // depends on the biases. The gap sigmas are its noise on frame i's axes.
+  const Matrix3d R0 = deltas_.gamma.toRotationMatrix();
+  const Quaterniond dq = so3::exp(gap_rate_ * dt);
+  const Quaterniond q1 = (deltas_.gamma * dq).normalized();
+  const Matrix3d R1 = q1.toRotationMatrix();
+  const Vector3d c = gap_rate_.cross(gap_velocity_);
+  const Vector3d a_mid = 0.5 * (R0 + R1) * c + noise_.g_norm * gap_up_;
   Matrix15d F = Matrix15d::Identity();
+  const Matrix3d Et = dq.toRotationMatrix().transpose();
+  const Matrix3d A_th = -0.5 * (R0 * so3::hat(c) + R1 * so3::hat(c) * Et);
   F.block<3, 3>(kIdxP, kIdxV) = Matrix3d::Identity() * dt;
+  F.block<3, 3>(kIdxP, kIdxR) = 0.5 * dt * dt * A_th;
+  F.block<3, 3>(kIdxR, kIdxR) = Et;
+  F.block<3, 3>(kIdxV, kIdxR) = dt * A_th;
   Eigen::Matrix<double, 15, 12> G = Eigen::Matrix<double, 15, 12>::Zero();
   G.block<3, 3>(kIdxP, 0) = 0.5 * dt * dt * Matrix3d::Identity();
   G.block<3, 3>(kIdxV, 0) = dt * Matrix3d::Identity();
@@ -171,6 +185,7 @@ void ImuPreintegration::gapStep(double dt) {
   jacobian_ = F * jacobian_;
   deltas_.alpha += deltas_.beta * dt + 0.5 * a_mid * dt * dt;
   deltas_.beta += a_mid * dt;
+  deltas_.gamma = q1;
   dt_ += dt;
 }
 

@@ -75,8 +75,15 @@ class STAGVIO_EXPORT ImuPreintegration {
   /// interpolated samples, whose error would act like an unbounded
   /// acceleration bias that mono vision cannot see (scale). Takes effect
   /// from the next step or repropagate().
+  /// With `rate_body` / `velocity_body` (the body's angular rate and its
+  /// velocity in body axes, both held over the gap) the model is a constant
+  /// turn instead: the attitude turns at the rate and the specific force is
+  /// rate x velocity + g up (the centripetal acceleration of the turn). Gap
+  /// steps do not depend on the biases (no measurement to correct).
   void setGapNoise(double accel_sigma, double gyro_sigma,
-                   const Eigen::Vector3d& up_in_body_i = Eigen::Vector3d::Zero());
+                   const Eigen::Vector3d& up_in_body_i = Eigen::Vector3d::Zero(),
+                   const Eigen::Vector3d& rate_body = Eigen::Vector3d::Zero(),
+                   const Eigen::Vector3d& velocity_body = Eigen::Vector3d::Zero());
   /// Integrated time not covered by measurements, s.
   double gapTime() const;
 
@@ -121,6 +128,7 @@ class STAGVIO_EXPORT ImuPreintegration {
   std::vector<char> gap_;  ///< gap_[k]: the step samples_[k-1] -> samples_[k] is a gap (gap_[0] unused)
   double gap_accel_sigma_ = 2.0, gap_gyro_sigma_ = 0.5;
   Eigen::Vector3d gap_up_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d gap_rate_ = Eigen::Vector3d::Zero(), gap_velocity_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d ba_, bg_;
   ImuDeltas deltas_;
   double dt_ = 0.0;

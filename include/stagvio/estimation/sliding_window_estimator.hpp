@@ -273,7 +273,7 @@ struct STAGVIO_EXPORT SlidingWindowEstimatorOptions {
   /// addImu (counted in BackendRecoveryStats::imu_rejected): a saturated or
   /// corrupt sample must not move the state.
   double max_imu_gap_s = 0.03;
-  double imu_gap_accel_sigma = 4.0;
+  double imu_gap_accel_sigma = 6.0;
   double imu_gap_gyro_sigma = 0.5;
   double max_accel_mps2 = 16.0 * 9.80665;
   double max_gyro_rps = 35.0;

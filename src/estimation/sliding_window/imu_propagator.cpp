@@ -5,7 +5,6 @@
 #include <iterator>
 
 #include "stagvio/core/pose.hpp"
-#include "stagvio/core/so3.hpp"
 
 namespace stagvio::estimation::sw {
 
@@ -75,53 +74,38 @@ const ImuSample& ImuPropagator::heldSample(Timestamp t) const {
 std::unique_ptr<ImuPreintegration> ImuPropagator::preintegrate(Timestamp t0, Timestamp t1, const Vector3d& ba,
                                                                const Vector3d& bg, const Quaterniond* q_world_i,
                                                                const Vector3d* v_world_i) const {
-  std::vector<ImuSample> s = samplesBetween(t0, t1);
+  const std::vector<ImuSample> s = samplesBetween(t0, t1);
   if (s.empty()) return nullptr;
   const bool turn_model = q_world_i != nullptr && v_world_i != nullptr && v_world_i->allFinite();
   const Vector3d up_i =
       q_world_i != nullptr ? Vector3d(q_world_i->conjugate() * Vector3d::UnitZ()) : Vector3d::Zero();
-  const Vector3d v_body = turn_model ? Vector3d(q_world_i->conjugate() * *v_world_i) : Vector3d::Zero();
-  // The constant-turn model's sample at a gap step's end: the rate held from
-  // the last real sample, the specific force of a turn at constant body
-  // velocity (the biases added back, as a sensor would read it).
-  auto synthetic = [&](const ImuSample& held, const Quaterniond& q_i_t, Timestamp stamp) {
-    ImuSample x;
-    x.stamp = stamp;
-    const Vector3d w = held.gyro - bg;
-    x.gyro = held.gyro;
-    x.accel = w.cross(v_body) + noise.g_norm * (q_i_t.conjugate() * up_i) + ba;
-    return x;
-  };
-  if (turn_model && s.size() >= 2 && uncovered(s[0].stamp, s[1].stamp)) {
-    // The interval starts inside a gap: its first sample is held or
-    // interpolated across the gap, not measured.
-    s[0] = synthetic(heldSample(s[0].stamp), Quaterniond::Identity(), s[0].stamp);
-  }
   auto pre = std::make_unique<ImuPreintegration>(noise, s.front(), ba, bg);
-  // The turn model integrates its synthetic samples (no up: the mid-point
-  // step); without a velocity, constant world velocity and attitude.
-  pre->setGapNoise(gap_accel_sigma_, gap_gyro_sigma_, turn_model ? Vector3d::Zero() : up_i);
+  Vector3d rate = Vector3d::Zero();
+  if (turn_model) {
+    // The rate of the last real sample before the interval's first gap.
+    for (std::size_t k = 1; k < s.size(); ++k) {
+      if (!uncovered(s[k - 1].stamp, s[k].stamp)) continue;
+      rate = heldSample(s[k - 1].stamp).gyro - bg;
+      break;
+    }
+  }
+  pre->setGapNoise(gap_accel_sigma_, gap_gyro_sigma_, up_i, rate,
+                   turn_model ? Vector3d(q_world_i->conjugate() * *v_world_i) : Vector3d::Zero());
   for (std::size_t k = 1; k < s.size(); ++k) {
-    if (uncovered(s[k - 1].stamp, s[k].stamp)) {
-      if (turn_model) {
-        // Sub-steps of at most max_imu_gap_s, each with the gap sigmas: the
-        // acceleration varies within the stretch, so position and velocity
-        // are not fully correlated (one long step would make the factor's
-        // covariance near-singular).
-        const ImuSample& held = heldSample(s[k - 1].stamp);
-        const Duration span = s[k].stamp - s[k - 1].stamp;
-        const auto n = static_cast<Duration>(std::ceil(toSeconds(span) / max_imu_gap_s_));
-        for (Duration j = 1; j <= n; ++j) {
-          const Timestamp t = j == n ? s[k].stamp : s[k - 1].stamp + span * j / n;
-          const double dt = toSeconds(t - pre->endStamp());
-          const Quaterniond q_end = pre->deltas().gamma * so3::exp((held.gyro - bg) * dt);
-          (void)pre->integrateGap(synthetic(held, q_end, t));
-        }
-      } else {
-        (void)pre->integrateGap(s[k]);
-      }
-    } else {
+    if (!uncovered(s[k - 1].stamp, s[k].stamp)) {
       (void)pre->integrate(s[k]);
+      continue;
+    }
+    // Sub-steps of at most max_imu_gap_s, each with the gap sigmas: the
+    // acceleration varies within the stretch, so position and velocity are
+    // not fully correlated (one long step makes the factor's covariance
+    // near-singular).
+    const Duration span = s[k].stamp - s[k - 1].stamp;
+    const auto n = std::max<Duration>(1, static_cast<Duration>(std::ceil(toSeconds(span) / max_imu_gap_s_)));
+    for (Duration j = 1; j <= n; ++j) {
+      ImuSample x = s[k];
+      x.stamp = j == n ? s[k].stamp : s[k - 1].stamp + span * j / n;
+      (void)pre->integrateGap(x);
     }
   }
   return pre;

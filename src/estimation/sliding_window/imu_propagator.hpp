@@ -55,11 +55,11 @@ class STAGVIO_EXPORT ImuPropagator {
   /// `q_world_i`: frame i's attitude when known (the gap model's up
   /// direction, ImuPreintegration::setGapNoise). With `v_world_i` (frame i's
   /// velocity) too, a gap is bridged by a constant-turn model instead of
-  /// constant world velocity: the body keeps its body-frame velocity and the
-  /// last measured rate, so the synthetic specific force is
-  /// w x v_body + g up_body (the centripetal acceleration of a turn; the
-  /// longitudinal acceleration at the gap's start is not extrapolated). The
-  /// gap steps still carry the gap sigmas.
+  /// constant world velocity (ImuPreintegration::setGapNoise): the body keeps
+  /// its body-axes velocity and the last measured rate, i.e. the centripetal
+  /// acceleration of a turn is modelled; the longitudinal acceleration at the
+  /// gap's start is not extrapolated. Gap stretches are integrated in
+  /// sub-steps of at most max_imu_gap_s, each with the gap sigmas.
   std::unique_ptr<ImuPreintegration> preintegrate(Timestamp t0, Timestamp t1, const Eigen::Vector3d& ba,
                                                   const Eigen::Vector3d& bg,
                                                   const Eigen::Quaterniond* q_world_i = nullptr,
