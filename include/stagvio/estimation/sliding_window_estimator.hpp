@@ -265,9 +265,11 @@ struct STAGVIO_EXPORT SlidingWindowEstimatorOptions {
   /// IMU faults. A stretch of a frame interval longer than max_imu_gap_s
   /// (s, > 0; a few sample periods) without IMU samples is an IMU gap: the
   /// frame is reported with EstimatorReason::kImuGap and bridged by vision
-  /// (the gap's steps carry imu_gap_accel_sigma m/s^2 and imu_gap_gyro_sigma
-  /// rad/s instead of the sensor noise, > 0; the IMU-deviation checks are
-  /// skipped on it); before initialization a gap restarts the buffer.
+  /// (a constant-turn gap model in sub-steps of at most max_imu_gap_s, each
+  /// carrying imu_gap_accel_sigma m/s^2 and imu_gap_gyro_sigma rad/s instead
+  /// of the sensor noise, > 0; the IMU-deviation checks are skipped on it);
+  /// without visual support it is kImuGapUnbridged (IMU-only time); before
+  /// initialization a gap restarts the buffer.
   /// Samples with a component beyond max_accel_mps2 / max_gyro_rps (the
   /// sensor's range, > 0; default a 16 g / 35 rad/s IMU) are rejected by
   /// addImu (counted in BackendRecoveryStats::imu_rejected): a saturated or

@@ -333,11 +333,11 @@ TEST(ImuFaults, AGapIsReportedAndBridgedByVision) {
     }
   }
   std::printf("IMU gap 1.5 s: position RMSE %.3f m (intact %.3f m), %d gap frames\n", gap.rmse, intact.rmse, gap_frames);
-  // NOT YET: the vision bridge does not hold the position over a 1.5 s gap
-  // (issue 15 item 4, ATE within 2x the intact run): measured 14.6 m vs
-  // 0.17 m intact; the velocity drifts from the first gap frame. Only the
-  // reporting is asserted here.
-  EXPECT_TRUE(std::isfinite(gap.rmse));
+  // With the constant-velocity gap model this was 14.6 m (the drive's
+  // centripetal acceleration unmodelled); the constant-turn model gives
+  // 0.325 m vs 0.168 m intact (1.93x). More seeds and gap lengths:
+  // test_imu_faults.cpp. Here a regression guard with some margin.
+  EXPECT_LT(gap.rmse, 2.5 * intact.rmse);
 }
 
 TEST(ImuFaults, ASampleBeyondTheSensorRangeIsRejectedAndCounted) {
