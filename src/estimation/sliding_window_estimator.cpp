@@ -127,6 +127,8 @@ Status InitializationOptions::validate() const {
   STAGVIO_REQUIRE_FIELD(std::isfinite(stationary_parallax_quantile) && stationary_parallax_quantile > 0.0 &&
                             stationary_parallax_quantile <= 1.0,
                         kOwner, "stationary_parallax_quantile", "in (0, 1]", stationary_parallax_quantile);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(still_hold_window_s) && still_hold_window_s >= 0.0, kOwner,
+                        "still_hold_window_s", ">= 0 s", still_hold_window_s);
   STAGVIO_REQUIRE_FIELD(min_frames >= 3, kOwner, "min_frames", ">= 3", min_frames);
   STAGVIO_REQUIRE_FIELD(std::isfinite(min_span_s) && min_span_s >= 0.0, kOwner, "min_span_s", ">= 0 s", min_span_s);
   STAGVIO_REQUIRE_FIELD(std::isfinite(max_span_s) && max_span_s >= min_span_s, kOwner, "max_span_s", ">= min_span_s s",
@@ -226,7 +228,7 @@ struct SlidingWindowEstimator::Impl {
     // Stillness was confirmed by the features too: the hold has visual
     // support, so a long wait does not count as an IMU-only outage.
     rec.last_visual_stamp = stamp;
-    trimImu(stamp);
+    trimImu(stamp - fromSeconds(opt.initialization.still_hold_window_s));  // the hold's IMU means look back so far
   }
 
   /// Handles `failure` detected on the frame at `stamp`: a warm restart

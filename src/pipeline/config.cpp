@@ -83,6 +83,7 @@ void readSlidingWindowOptions(OptionsReader& o, estimation::SlidingWindowEstimat
     in.readInt("vi_refine_iterations", &io->vi_refine_iterations);
     in.readInt("vi_refine_solves", &io->vi_refine_solves);
     in.readBool("hold_while_still", &io->hold_while_still);
+    in.readDouble("still_hold_window_s", &io->still_hold_window_s);
     estimation::VisualSfmOptions* sfm = &io->visual_inertial.sfm;
     in.readDouble("min_parallax_px", &sfm->min_parallax_px);
     in.readInt("min_correspondences", &sfm->min_correspondences);

@@ -137,6 +137,12 @@ struct STAGVIO_EXPORT InitializationOptions {
   /// min_static_features features tracked from the still frame; fewer ends
   /// the hold). The window starts when motion is detected.
   bool hold_while_still = true;
+  /// The hold's IMU means are over at least this long before the frame (s,
+  /// >= 0; the frame interval when longer): a vibrating platform at rest
+  /// (rotors spinning up, an idling engine) has a per-frame mean noisy enough
+  /// to end the hold (measured on the real EuRoC V1_01 slice: 0.37 m/s^2 off
+  /// the still mean over one 50 ms interval, at most 0.21 over 0.1 s).
+  double still_hold_window_s = 0.1;
   /// Visual-inertial: tried once the window holds this many frames
   /// (>= 3; capped at window_size + 1; VINS-Mono: a full window).
   int min_frames = 11;

@@ -111,6 +111,7 @@ bool StillStart::stillSince(const std::deque<ImuSample>& imu_buffer, const Slidi
   const InitializationOptions& io = opt.initialization;
   Vector3d acc = Vector3d::Zero(), gyro = Vector3d::Zero();
   int n = 0;
+  t0 = std::min(t0, t1 - fromSeconds(io.still_hold_window_s));  // vibration at rest averages out
   for (const ImuSample& x : imu_buffer) {
     if (x.stamp <= t0 || x.stamp > t1) continue;
     acc += x.accel;
