@@ -10,7 +10,13 @@
 #include <string>
 #include <vector>
 
+#include <filesystem>
+
 #include "estimation/sliding_window/imu_propagator.hpp"
+#include "stagvio/dataset/euroc_dataset.hpp"
+#include "stagvio/pipeline/config.hpp"
+#include "stagvio/pipeline/pipeline.hpp"
+#include "support/test_util.hpp"
 #include "stagvio/estimation/sliding_window_estimator.hpp"
 #include "support/backend_test_scene.hpp"
 
@@ -199,6 +205,66 @@ TEST(ImuGapModel, AGapInATurnKeepsTurningAtTheHeldRate) {
       c.block<3, 3>(kIdxV, kIdxV);
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(pv);
   EXPECT_GT(eig.eigenvalues().minCoeff() / eig.eigenvalues().maxCoeff(), 1e-8);
+}
+
+/// The real EuRoC slice at rest through the configured pipeline; `spike_row`
+/// (>= 0): that IMU row's accelerometer x set to 500 m/s^2.
+std::vector<EstimatorOutput> runEurocSlice(const std::filesystem::path& root, int spike_row, int* rejected) {
+  Config c = loadConfig(test::sourceDir() + "/config/euroc.yaml");
+  c.estimator_type = "sliding_window";
+  Pipeline p = Pipeline::fromConfig(c);
+  std::vector<EstimatorOutput> outs;
+  p.setOutputCallback([&](const PipelineOutput& o) { outs.push_back(o.estimate); });
+  dataset::EurocDataset ds(root.string());
+  ImuSample s;
+  bool have = ds.nextImu(&s);
+  int row = 0;
+  *rejected = 0;
+  for (std::size_t i = 0; i < ds.imageCount(); ++i) {
+    const Timestamp t = ds.imageEntry(i).stamp;
+    while (have && s.stamp <= t) {
+      if (row++ == spike_row) s.accel.x() = 500.0;
+      if (!p.onImu(s).ok()) ++*rejected;
+      have = ds.nextImu(&s);
+    }
+    EXPECT_TRUE(p.onImage(ds.loadImage(i)).ok());
+  }
+  return outs;
+}
+
+TEST(ImuFaultsReal, EurocSliceAtRestHoldsStillAndIgnoresASpike) {
+  const std::filesystem::path root = test::sharedDataDir("euroc-v1_01-micro");
+  if (root.empty() || !std::filesystem::exists(root / "mav0")) {
+    GTEST_SKIP() << "shared EuRoC slice not found (set STAGVIO_SHARED_DIR); a user's clone does not have it";
+  }
+  int rejected = 0;
+  const std::vector<EstimatorOutput> outs = runEurocSlice(root, -1, &rejected);
+  EXPECT_EQ(rejected, 0);
+  int poses = 0, first = -1;
+  double drift = 0.0;
+  for (std::size_t i = 0; i < outs.size(); ++i) {
+    if (outs[i].status != EstimatorStatus::kTracking) continue;
+    if (first < 0) first = static_cast<int>(i);
+    ++poses;
+    drift = std::max(drift, (outs[i].state.T_world_body.translation() -
+                             outs[static_cast<std::size_t>(first)].state.T_world_body.translation()).norm());
+  }
+  std::printf("EuRoC V1_01 slice: %d poses from frame %d, max drift %.4f m\n", poses, first, drift);
+  // Issue 15 Done means: >= 60 poses, max drift < 1 cm (the truth moves
+  // < 0.25 cm over the slice).
+  EXPECT_GE(poses, 60);
+  EXPECT_LT(drift, 0.01);
+  // One 500 m/s^2 accelerometer value (row 500, at 2.5 s: inside the hold) is
+  // beyond the sensor range: rejected, counted, and the output unchanged.
+  int spike_rejected = 0;
+  const std::vector<EstimatorOutput> spiked = runEurocSlice(root, 500, &spike_rejected);
+  EXPECT_EQ(spike_rejected, 1);
+  ASSERT_EQ(spiked.size(), outs.size());
+  for (std::size_t i = 0; i < outs.size(); ++i) {
+    EXPECT_EQ(spiked[i].status, outs[i].status) << i;
+    EXPECT_LT((spiked[i].state.T_world_body.translation() - outs[i].state.T_world_body.translation()).norm(), 1e-4)
+        << i;
+  }
 }
 
 }  // namespace
