@@ -344,7 +344,9 @@ struct SlidingWindowEstimator::Impl {
       out.message = "frame stamp is not after the previous frame's; ignored";
       return out;
     }
+    const int gap_frames_before = rstats.imu_gap_frames;
     sw::bufferFrame(w, imu, stamp, features, &gap_run_s, &rstats);
+    const bool buffer_gap = rstats.imu_gap_frames > gap_frames_before;
     if (window.empty() || window.back()->stamp != stamp) {
       out.message = message = "waiting for IMU samples";
       init_report.last_refusal = message;
@@ -416,6 +418,14 @@ struct SlidingWindowEstimator::Impl {
       reasons += (reasons.empty() ? "" : "; ") + message;
     }
     sw::slideBuffer(w, calib, opt, &prior, &report);
+    if (buffer_gap) {
+      // Named, so a gap during initialization is visible in diagnostics.
+      std::ostringstream os;
+      os << "IMU gap (" << gap_run_s << " s in a row > max_imu_gap_s " << opt.max_imu_gap_s
+         << "): the initialization buffer restarts at this frame; " << reasons;
+      reasons = os.str();
+      setReason(&out, EstimatorReason::kImuGap);
+    }
     out.message = message = reasons;
     init_report.last_refusal = reasons;
     return out;

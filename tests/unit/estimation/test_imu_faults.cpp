@@ -207,6 +207,36 @@ TEST(ImuGapModel, AGapInATurnKeepsTurningAtTheHeldRate) {
   EXPECT_GT(eig.eigenvalues().minCoeff() / eig.eigenvalues().maxCoeff(), 1e-8);
 }
 
+TEST(ImuGapBridge, AGapDuringInitializationIsNamedAndNeverTracked) {
+  estimation_test::SceneOptions so;
+  so.duration_s = 3.0;
+  so.imu_noise = true;
+  so.still_s = 3.0;  // at rest: a still start would come after 1 s of IMU
+  const estimation_test::Sequence seq = estimation_test::makeSequence(so);
+  SlidingWindowEstimator est(options(), noiseOf(seq), seq.T_body_cam);
+  const Timestamp t0 = seq.frames.front().stamp;
+  std::size_t k = 0;
+  int gap_frames = 0;
+  for (const auto& f : seq.frames) {
+    while (k < seq.imu.size() && seq.imu[k].stamp <= f.stamp) {
+      const ImuSample& s = seq.imu[k++];
+      const double t = toSeconds(s.stamp - t0);
+      if (t < 0.5 || t >= 1.5) (void)est.addImu(s);
+    }
+    const double t = toSeconds(f.stamp - t0);
+    const EstimatorOutput o = est.addFrame(f.stamp, f.features);
+    if (t > 0.55 && t < 1.5) {
+      // Inside the gap: not initialized from unmeasured motion, and named.
+      EXPECT_NE(o.status, EstimatorStatus::kTracking) << t;
+      EXPECT_EQ(o.reason_code, EstimatorReason::kImuGap) << t << " " << o.message;
+      EXPECT_NE(o.message.find("initialization buffer restarts"), std::string::npos) << o.message;
+    }
+    gap_frames += o.reason_code == EstimatorReason::kImuGap;
+  }
+  EXPECT_GE(gap_frames, 9);
+  EXPECT_EQ(est.report().recovery.imu_gap_frames, gap_frames);
+}
+
 /// The real EuRoC slice at rest through the configured pipeline; `spike_row`
 /// (>= 0): that IMU row's accelerometer x set to 500 m/s^2.
 std::vector<EstimatorOutput> runEurocSlice(const std::filesystem::path& root, int spike_row, int* rejected) {
