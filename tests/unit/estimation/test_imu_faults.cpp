@@ -85,11 +85,7 @@ estimation_test::Sequence drive(unsigned seed, double duration_s) {
   return estimation_test::makeSequence(so);
 }
 
-SlidingWindowEstimatorOptions options() {
-  SlidingWindowEstimatorOptions o;
-  if (const char* s = std::getenv("STAGVIO_GAP_SIGMA")) o.imu_gap_accel_sigma = std::atof(s);
-  return o;
-}
+SlidingWindowEstimatorOptions options() { return SlidingWindowEstimatorOptions{}; }
 
 TEST(ImuGapBridge, APostInitGapOnATurningDriveStaysWithinTwiceTheIntactError) {
   // The drive turns (lap 20 s: about 5 m/s^2 centripetal) and changes speed:
