@@ -127,6 +127,8 @@ Status InitializationOptions::validate() const {
   STAGVIO_REQUIRE_FIELD(std::isfinite(stationary_parallax_quantile) && stationary_parallax_quantile > 0.0 &&
                             stationary_parallax_quantile <= 1.0,
                         kOwner, "stationary_parallax_quantile", "in (0, 1]", stationary_parallax_quantile);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(still_hold_window_s) && still_hold_window_s >= 0.0, kOwner,
+                        "still_hold_window_s", ">= 0 s", still_hold_window_s);
   STAGVIO_REQUIRE_FIELD(min_frames >= 3, kOwner, "min_frames", ">= 3", min_frames);
   STAGVIO_REQUIRE_FIELD(std::isfinite(min_span_s) && min_span_s >= 0.0, kOwner, "min_span_s", ">= 0 s", min_span_s);
   STAGVIO_REQUIRE_FIELD(std::isfinite(max_span_s) && max_span_s >= min_span_s, kOwner, "max_span_s", ">= min_span_s s",
@@ -226,7 +228,7 @@ struct SlidingWindowEstimator::Impl {
     // Stillness was confirmed by the features too: the hold has visual
     // support, so a long wait does not count as an IMU-only outage.
     rec.last_visual_stamp = stamp;
-    trimImu(stamp);
+    trimImu(stamp - fromSeconds(opt.initialization.still_hold_window_s));  // the hold's IMU means look back so far
   }
 
   /// Handles `failure` detected on the frame at `stamp`: a warm restart
@@ -281,7 +283,8 @@ struct SlidingWindowEstimator::Impl {
       out.status = EstimatorStatus::kLost;
       setReason(&out, EstimatorReason::kLost);
     }
-    const bool imu_only = out.reason_code == EstimatorReason::kImuOnly;
+    const bool imu_only =
+        out.reason_code == EstimatorReason::kImuOnly || out.reason_code == EstimatorReason::kImuGapUnbridged;
     rec.account(stamp, out, imu_only, opt, &rstats);
     out.segment = std::max(rec.segment, 0);
     return out;
@@ -341,7 +344,9 @@ struct SlidingWindowEstimator::Impl {
       out.message = "frame stamp is not after the previous frame's; ignored";
       return out;
     }
+    const int gap_frames_before = rstats.imu_gap_frames;
     sw::bufferFrame(w, imu, stamp, features, &gap_run_s, &rstats);
+    const bool buffer_gap = rstats.imu_gap_frames > gap_frames_before;
     if (window.empty() || window.back()->stamp != stamp) {
       out.message = message = "waiting for IMU samples";
       init_report.last_refusal = message;
@@ -413,6 +418,14 @@ struct SlidingWindowEstimator::Impl {
       reasons += (reasons.empty() ? "" : "; ") + message;
     }
     sw::slideBuffer(w, calib, opt, &prior, &report);
+    if (buffer_gap) {
+      // Named, so a gap during initialization is visible in diagnostics.
+      std::ostringstream os;
+      os << "IMU gap (" << gap_run_s << " s in a row > max_imu_gap_s " << opt.max_imu_gap_s
+         << "): the initialization buffer restarts at this frame; " << reasons;
+      reasons = os.str();
+      setReason(&out, EstimatorReason::kImuGap);
+    }
     out.message = message = reasons;
     init_report.last_refusal = reasons;
     return out;
@@ -458,7 +471,8 @@ struct SlidingWindowEstimator::Impl {
 
     Frame& prev = *window.back();
     const Quaterniond q_prev = poseFromArray(prev.pose).rotation();
-    auto pre = imu.preintegrate(prev.stamp, stamp, prev.ba(), prev.bg(), &q_prev);
+    const Vector3d v_prev = prev.state().v_world;
+    auto pre = imu.preintegrate(prev.stamp, stamp, prev.ba(), prev.bg(), &q_prev, &v_prev);
     if (!pre) {
       out.status = EstimatorStatus::kTracking;
       out.state = prev.state();
@@ -502,11 +516,20 @@ struct SlidingWindowEstimator::Impl {
     out.status = EstimatorStatus::kTracking;
     out.state = window.back()->state();
     if (imu_gap) {
+      // Without visual support nothing measured the motion over the gap:
+      // the state is the gap model's prediction (counted as IMU-only time).
+      const bool bridged = tracked >= opt.min_visual_features;
       std::ostringstream os;
       os << "IMU gap in the frame interval (" << sw::frameGapS(*window.back()) << " s without samples > max_imu_gap_s "
-         << opt.max_imu_gap_s << "): bridged by vision";
+         << opt.max_imu_gap_s << ", " << gap_run_s << " s in a row): ";
+      if (bridged) {
+        os << "bridged by vision";
+      } else {
+        os << "unbridged (" << tracked << " tracked features < min_visual_features " << opt.min_visual_features
+           << "), the gap model's prediction for " << imu_only_s << " s of max_imu_only_s " << opt.max_imu_only_s;
+      }
       out.message = os.str();
-      setReason(&out, EstimatorReason::kImuGap);
+      setReason(&out, bridged ? EstimatorReason::kImuGap : EstimatorReason::kImuGapUnbridged);
     } else if (tracked < opt.min_visual_features) {
       std::ostringstream os;
       os << "degraded: IMU-only (" << tracked << " tracked features < min_visual_features "
@@ -565,6 +588,7 @@ void SlidingWindowEstimator::reset() {
   d.w.td[0] = d.opt.td_s;
   d.message = "waiting for an initial state or a still start";
   d.rstats = BackendRecoveryStats();
+  d.gap_run_s = 0.0;
   d.rec.segment = -1;
   d.rec.last_good.reset();
   d.rec.restart_anchor.reset();

@@ -137,6 +137,12 @@ struct STAGVIO_EXPORT InitializationOptions {
   /// min_static_features features tracked from the still frame; fewer ends
   /// the hold). The window starts when motion is detected.
   bool hold_while_still = true;
+  /// The hold's IMU means are over at least this long before the frame (s,
+  /// >= 0; the frame interval when longer): a vibrating platform at rest
+  /// (rotors spinning up, an idling engine) has a per-frame mean noisy enough
+  /// to end the hold (measured on the real EuRoC V1_01 slice: 0.37 m/s^2 off
+  /// the still mean over one 50 ms interval, at most 0.21 over 0.1 s).
+  double still_hold_window_s = 0.1;
   /// Visual-inertial: tried once the window holds this many frames
   /// (>= 3; capped at window_size + 1; VINS-Mono: a full window).
   int min_frames = 11;
@@ -265,15 +271,17 @@ struct STAGVIO_EXPORT SlidingWindowEstimatorOptions {
   /// IMU faults. A stretch of a frame interval longer than max_imu_gap_s
   /// (s, > 0; a few sample periods) without IMU samples is an IMU gap: the
   /// frame is reported with EstimatorReason::kImuGap and bridged by vision
-  /// (the gap's steps carry imu_gap_accel_sigma m/s^2 and imu_gap_gyro_sigma
-  /// rad/s instead of the sensor noise, > 0; the IMU-deviation checks are
-  /// skipped on it); before initialization a gap restarts the buffer.
+  /// (a constant-turn gap model in sub-steps of at most max_imu_gap_s, each
+  /// carrying imu_gap_accel_sigma m/s^2 and imu_gap_gyro_sigma rad/s instead
+  /// of the sensor noise, > 0; the IMU-deviation checks are skipped on it);
+  /// without visual support it is kImuGapUnbridged (IMU-only time); before
+  /// initialization a gap restarts the buffer.
   /// Samples with a component beyond max_accel_mps2 / max_gyro_rps (the
   /// sensor's range, > 0; default a 16 g / 35 rad/s IMU) are rejected by
   /// addImu (counted in BackendRecoveryStats::imu_rejected): a saturated or
   /// corrupt sample must not move the state.
   double max_imu_gap_s = 0.03;
-  double imu_gap_accel_sigma = 2.0;
+  double imu_gap_accel_sigma = 6.0;
   double imu_gap_gyro_sigma = 0.5;
   double max_accel_mps2 = 16.0 * 9.80665;
   double max_gyro_rps = 35.0;

@@ -1,6 +1,7 @@
 #include "estimation/sliding_window/imu_propagator.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <iterator>
 
 #include "stagvio/core/pose.hpp"
@@ -64,19 +65,47 @@ bool ImuPropagator::uncovered(Timestamp a, Timestamp b) const {
   return toSeconds(next->stamp - std::prev(next)->stamp) > max_gap;
 }
 
+const ImuSample& ImuPropagator::heldSample(Timestamp t) const {
+  auto next = std::upper_bound(imu_buffer.begin(), imu_buffer.end(), t,
+                               [](Timestamp x, const ImuSample& y) { return x < y.stamp; });
+  return next == imu_buffer.begin() ? imu_buffer.front() : *std::prev(next);
+}
+
 std::unique_ptr<ImuPreintegration> ImuPropagator::preintegrate(Timestamp t0, Timestamp t1, const Vector3d& ba,
-                                                               const Vector3d& bg,
-                                                               const Quaterniond* q_world_i) const {
+                                                               const Vector3d& bg, const Quaterniond* q_world_i,
+                                                               const Vector3d* v_world_i) const {
   const std::vector<ImuSample> s = samplesBetween(t0, t1);
   if (s.empty()) return nullptr;
+  const bool turn_model = q_world_i != nullptr && v_world_i != nullptr && v_world_i->allFinite();
+  const Vector3d up_i =
+      q_world_i != nullptr ? Vector3d(q_world_i->conjugate() * Vector3d::UnitZ()) : Vector3d::Zero();
   auto pre = std::make_unique<ImuPreintegration>(noise, s.front(), ba, bg);
-  pre->setGapNoise(gap_accel_sigma_, gap_gyro_sigma_,
-                   q_world_i != nullptr ? Vector3d(q_world_i->conjugate() * Vector3d::UnitZ()) : Vector3d::Zero());
+  Vector3d rate = Vector3d::Zero();
+  if (turn_model) {
+    // The rate of the last real sample before the interval's first gap.
+    for (std::size_t k = 1; k < s.size(); ++k) {
+      if (!uncovered(s[k - 1].stamp, s[k].stamp)) continue;
+      rate = heldSample(s[k - 1].stamp).gyro - bg;
+      break;
+    }
+  }
+  pre->setGapNoise(gap_accel_sigma_, gap_gyro_sigma_, up_i, rate,
+                   turn_model ? Vector3d(q_world_i->conjugate() * *v_world_i) : Vector3d::Zero());
   for (std::size_t k = 1; k < s.size(); ++k) {
-    if (uncovered(s[k - 1].stamp, s[k].stamp)) {
-      (void)pre->integrateGap(s[k]);
-    } else {
+    if (!uncovered(s[k - 1].stamp, s[k].stamp)) {
       (void)pre->integrate(s[k]);
+      continue;
+    }
+    // Sub-steps of at most max_imu_gap_s, each with the gap sigmas: the
+    // acceleration varies within the stretch, so position and velocity are
+    // not fully correlated (one long step makes the factor's covariance
+    // near-singular).
+    const Duration span = s[k].stamp - s[k - 1].stamp;
+    const auto n = std::max<Duration>(1, static_cast<Duration>(std::ceil(toSeconds(span) / max_imu_gap_s_)));
+    for (Duration j = 1; j <= n; ++j) {
+      ImuSample x = s[k];
+      x.stamp = j == n ? s[k].stamp : s[k - 1].stamp + span * j / n;
+      (void)pre->integrateGap(x);
     }
   }
   return pre;

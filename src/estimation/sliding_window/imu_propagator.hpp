@@ -53,10 +53,20 @@ class STAGVIO_EXPORT ImuPropagator {
 
   /// Pre-integration over [t0, t1] at the biases (ba, bg); null without IMU.
   /// `q_world_i`: frame i's attitude when known (the gap model's up
-  /// direction, ImuPreintegration::setGapNoise).
+  /// direction, ImuPreintegration::setGapNoise). With `v_world_i` (frame i's
+  /// velocity) too, a gap is bridged by a constant-turn model instead of
+  /// constant world velocity (ImuPreintegration::setGapNoise): the body keeps
+  /// its body-axes velocity and the last measured rate, i.e. the centripetal
+  /// acceleration of a turn is modelled; the longitudinal acceleration at the
+  /// gap's start is not extrapolated. Gap stretches are integrated in
+  /// sub-steps of at most max_imu_gap_s, each with the gap sigmas.
   std::unique_ptr<ImuPreintegration> preintegrate(Timestamp t0, Timestamp t1, const Eigen::Vector3d& ba,
                                                   const Eigen::Vector3d& bg,
-                                                  const Eigen::Quaterniond* q_world_i = nullptr) const;
+                                                  const Eigen::Quaterniond* q_world_i = nullptr,
+                                                  const Eigen::Vector3d* v_world_i = nullptr) const;
+
+  /// The last real sample at or before `t` (the first one when none is).
+  const ImuSample& heldSample(Timestamp t) const;
 
   /// Drops samples before `keep_from`, keeping one at or before it (for
   /// interpolation) and at least `min_keep`.
