@@ -5,9 +5,11 @@
 #include <limits>
 #include <numeric>
 #include <opencv2/features2d.hpp>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 
 #include "internal/validation.hpp"
+#include "stagvio/core/mask.hpp"
 
 namespace stagvio::frontend {
 
@@ -21,6 +23,8 @@ Status AnmsRedistributorOptions::validate() const {
   STAGVIO_REQUIRE_FIELD(min_fast_threshold >= 1 && min_fast_threshold <= fast_threshold, kOwner,
                         "min_fast_threshold", "in [1, fast_threshold]", min_fast_threshold);
   STAGVIO_REQUIRE_FIELD(max_candidates >= 0, kOwner, "max_candidates", ">= 0 (0 = all)", max_candidates);
+  STAGVIO_REQUIRE_FIELD(subpixel_refine_half_px >= 0 && subpixel_refine_half_px <= 32, kOwner,
+                        "subpixel_refine_half_px", "in [0, 32]", subpixel_refine_half_px);
   return Status::Ok();
 }
 
@@ -299,6 +303,22 @@ std::vector<cv::Point2f> AnmsRedistributor::propose(const cv::Mat& image, const 
     if (std::isfinite(p.x) && std::isfinite(p.y)) seeds.push_back(p);
   }
 
+  // Sub-pixel refinement of one accepted corner; FAST's pixel when the
+  // refined one is unusable (the caller re-checks D_min).
+  const int half = options_.subpixel_refine_half_px;
+  const auto refine = [&](const cv::Point2f& c) {
+    if (half == 0) return c;
+    std::vector<cv::Point2f> v{c};
+    cv::cornerSubPix(image, v, cv::Size(half, half), cv::Size(-1, -1),
+                     cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 20, 0.01));
+    const cv::Point2f p = v[0];
+    constexpr float kEdge = 1.0f;
+    const bool ok = std::isfinite(p.x) && std::isfinite(p.y) && p.x >= kEdge && p.y >= kEdge &&
+                    p.x <= static_cast<float>(image.cols) - 1.0f - kEdge &&
+                    p.y <= static_cast<float>(image.rows) - 1.0f - kEdge && std::hypot(p.x - c.x, p.y - c.y) <= half &&
+                    (dynamic_mask.empty() || !isDynamic(dynamic_mask, p.x, p.y));
+    return ok ? p : c;
+  };
   std::vector<cv::Point2f> out;
   for (const int threshold : {options_.fast_threshold, options_.min_fast_threshold}) {
     PointGrid taken(0.0, 0.0, image.cols, image.rows, dmin);
@@ -348,8 +368,10 @@ std::vector<cv::Point2f> AnmsRedistributor::propose(const cv::Mat& image, const 
     for (int i : order) {
       if (static_cast<int>(out.size()) >= wanted) break;
       if (taken.anyWithin2(cand[i], dmin2)) continue;
-      taken.insert(cand[i]);
-      out.push_back(cand[i]);
+      const cv::Point2f p = refine(cand[i]);
+      const cv::Point2f q = taken.anyWithin2(p, dmin2) ? cand[i] : p;
+      taken.insert(q);
+      out.push_back(q);
     }
     if (static_cast<int>(out.size()) >= wanted || threshold <= options_.min_fast_threshold) break;
   }

@@ -1,7 +1,6 @@
 #include "stagvio/frontend/klt_feature_tracker.hpp"
 
 #include <algorithm>
-#include <cmath>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
@@ -35,8 +34,6 @@ Status KltFeatureTrackerOptions::validate() const {
   STAGVIO_REQUIRE_FIELD(ransac_confidence > 0.0 && ransac_confidence < 1.0, kOwner, "ransac_confidence",
                         "in (0, 1)", ransac_confidence);
   STAGVIO_REQUIRE_FIELD(ransac_min_features >= 8, kOwner, "ransac_min_features", ">= 8", ransac_min_features);
-  STAGVIO_REQUIRE_FIELD(subpixel_refine_half_px >= 0 && subpixel_refine_half_px <= 32, kOwner,
-                        "subpixel_refine_half_px", "in [0, 32]", subpixel_refine_half_px);
   STAGVIO_REQUIRE_FIELD(prediction_pyramid_level >= 0 && prediction_pyramid_level <= max_pyramid_level, kOwner,
                         "prediction_pyramid_level", "in [0, max_pyramid_level]", prediction_pyramid_level);
   return Status::Ok();
@@ -235,31 +232,14 @@ void KltFeatureTracker::add(const std::vector<cv::Point2f>& pixels) {
     throw InvalidArgumentError("KltFeatureTracker::add: call track() on a frame before adding features");
   }
   for (const cv::Point2f& p : pixels) {
-    if (!camera_->inImage(Eigen::Vector2d(p.x, p.y))) {
+    Feature f;
+    f.pixel = Eigen::Vector2d(p.x, p.y);
+    if (!camera_->inImage(f.pixel)) {
       std::ostringstream os;
       os << "KltFeatureTracker::add: pixel (" << p.x << ", " << p.y << ") is outside the " << camera_->width()
          << 'x' << camera_->height() << " image";
       throw InvalidArgumentError(os.str());
     }
-  }
-  std::vector<cv::Point2f> refined = pixels;
-  const int half = options_.subpixel_refine_half_px;
-  if (half > 0 && !refined.empty()) {
-    // prev_pyramid_[0] is the last tracked image (an ROI of the padded level 0).
-    cv::cornerSubPix(prev_pyramid_[0], refined, cv::Size(half, half), cv::Size(-1, -1),
-                     cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 20, 0.01));
-    // A refinement that leaves the image or wanders off (flat patch) keeps the detector's pixel.
-    for (std::size_t i = 0; i < refined.size(); ++i) {
-      const Eigen::Vector2d q(refined[i].x, refined[i].y);
-      if (!std::isfinite(q.x()) || !std::isfinite(q.y()) || !camera_->inImage(q) ||
-          (q - Eigen::Vector2d(pixels[i].x, pixels[i].y)).norm() > half) {
-        refined[i] = pixels[i];
-      }
-    }
-  }
-  for (const cv::Point2f& p : refined) {
-    Feature f;
-    f.pixel = Eigen::Vector2d(p.x, p.y);
     // A pixel the model cannot unproject cannot constrain the estimator.
     if (!undistort(&f)) continue;
     f.id = next_id_++;

@@ -311,7 +311,6 @@ void registerFeatureTrackers(StageRegistry& r) {
         o.readInt("ransac_min_features", &k->ransac_min_features);
         o.readBool("use_rotation_prediction", &k->use_rotation_prediction);
         o.readInt("prediction_pyramid_level", &k->prediction_pyramid_level);
-        o.readInt("subpixel_refine_half_px", &k->subpixel_refine_half_px);
       },
       [](const StageContext& x) -> std::unique_ptr<IFeatureTracker> {
         return std::make_unique<frontend::KltFeatureTracker>(
@@ -341,6 +340,7 @@ void registerRedistributors(StageRegistry& r) {
         a.readInt("min_fast_threshold", &an->min_fast_threshold);
         a.readBool("harris_score", &an->harris_score);
         a.readInt("max_candidates", &an->max_candidates);
+        a.readInt("subpixel_refine_half_px", &an->subpixel_refine_half_px);
         a.readBool("existing_suppress", &an->existing_suppress);
       },
       [](const StageContext& x) -> std::unique_ptr<IFeatureRedistributor> {

@@ -130,14 +130,19 @@ int main(int argc, char** argv) {
   const sim::Renderer renderer(so.camera, scene, traj, so.scene.seed);
   const std::shared_ptr<const CameraModel> cam = makeCamera(so.camera);
   frontend::KltFeatureTrackerOptions ko;
-  if (a.refine_half_px >= 0) ko.subpixel_refine_half_px = a.refine_half_px;
   if (a.window_px > 0) ko.window_size = a.window_px;
   if (const Status st = ko.validate(); !st.ok()) {
     std::fprintf(stderr, "%s\n", st.message().c_str());
     return 2;
   }
   frontend::KltFeatureTracker klt(ko, cam);
-  frontend::AnmsRedistributor anms(frontend::AnmsRedistributorOptions{});
+  frontend::AnmsRedistributorOptions ao;
+  if (a.refine_half_px >= 0) ao.subpixel_refine_half_px = a.refine_half_px;
+  if (const Status st = ao.validate(); !st.ok()) {
+    std::fprintf(stderr, "%s\n", st.message().c_str());
+    return 2;
+  }
+  frontend::AnmsRedistributor anms(ao);
 
   sim::ImuSimulator imu_sim(so.imu, so.scene.seed);
   std::vector<ImuSample> imu;
@@ -212,7 +217,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::printf("track_drift: env %s seed %d, %.1f s, %d frames, KLT window %d px, refine half %d px\n", a.env.c_str(),
-              a.seed, a.duration_s, n_frames, ko.window_size, ko.subpixel_refine_half_px);
+              a.seed, a.duration_s, n_frames, ko.window_size, ao.subpixel_refine_half_px);
   std::printf("tracked vs exact (%zu observations off depth edges): median %.3f px, p90 %.3f px\n", errors.size(),
               errors[errors.size() / 2], errors[errors.size() * 9 / 10]);
   std::printf("mean error by track length (frames):");

@@ -33,6 +33,15 @@ struct STAGVIO_EXPORT AnmsRedistributorOptions {
   bool harris_score = true;
   /// Keep at most this many strongest candidates before ANMS (0 = all).
   int max_candidates = 5000;
+  /// Half-size, px, of the cv::cornerSubPix window that moves each proposed
+  /// corner from FAST's integer pixel to the structure-tensor-weighted centre
+  /// of its patch; 0 = off. Why: that centre, not the detector's pixel, is
+  /// the point translation-only LK keeps fixed, so a refined feature drifts
+  /// less along its track (docs/frontend.md, "Track drift"); 10 matches the
+  /// KLT tracker's 21 px window. A refinement that would leave the image,
+  /// move further than the half-size, enter the dynamic mask or break D_min
+  /// keeps FAST's pixel, so the contract above still holds.
+  int subpixel_refine_half_px = 10;  ///< px, in [0, 32]
   /// Existing tracked points take part in ANMS as the strongest points, so
   /// new points go into the gaps between them rather than next to them.
   bool existing_suppress = true;

@@ -50,14 +50,6 @@ struct STAGVIO_EXPORT KltFeatureTrackerOptions {
   bool use_rotation_prediction = true;
   int prediction_pyramid_level = 1;  ///< maxLevel with a prediction, in [0, max_pyramid_level]
 
-  /// Half-size, px, of the cv::cornerSubPix window that moves each new
-  /// feature to the structure-tensor-weighted centre of its patch before it
-  /// is tracked; 0 = off. Why: a detector's integer corner is not the point
-  /// translation-only LK keeps fixed; with the LK window's half-size
-  /// (window_size / 2) the feature starts where LK holds it, and its drift
-  /// along the track shrinks (docs/frontend.md, "Track drift").
-  int subpixel_refine_half_px = 10;  ///< px, in [0, 32] (10: window_size 21 / 2)
-
   Status validate() const;
 };
 

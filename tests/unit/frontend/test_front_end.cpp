@@ -123,12 +123,12 @@ TEST(FrontEndKlt, TracksAKnownHomographyWithin0p1Px) {
 double meanDriftWhileApproaching(int refine_half_px, int frames) {
   const cv::Mat img = smoothTexture({320, 240}, 41);
   KltFeatureTrackerOptions ko;
-  ko.subpixel_refine_half_px = refine_half_px;
   ko.ransac = false;  // a pure zoom: the fundamental matrix is degenerate
   KltFeatureTracker tracker(ko, camera320());
   tracker.track({0, 0, img});
   AnmsRedistributorOptions ao;
   ao.max_features = 80;
+  ao.subpixel_refine_half_px = refine_half_px;
   tracker.add(AnmsRedistributor(ao).propose(img, cv::Mat(), {}));
   const auto start = byId(tracker.features());
   Eigen::Matrix3d H = Eigen::Matrix3d::Identity();
@@ -159,7 +159,7 @@ TEST(FrontEndKlt, SubpixelRefinementReducesDriftOnAnApproachingPlane) {
   const double on = meanDriftWhileApproaching(10, 8);
   std::printf("mean drift after 8 frames of 2 %% zoom: %.3f px unrefined, %.3f px refined\n", off, on);
   EXPECT_LT(on, 0.7 * off);
-  KltFeatureTrackerOptions bad;
+  AnmsRedistributorOptions bad;
   bad.subpixel_refine_half_px = 40;
   EXPECT_NE(bad.validate().message().find("subpixel_refine_half_px"), std::string::npos);
 }
