@@ -15,6 +15,7 @@ add_executable(stagvio_tests
   unit/estimation/test_calibration.cpp
   unit/estimation/test_factors.cpp
   unit/estimation/test_initialization.cpp
+  unit/estimation/test_closed_form_init.cpp
   unit/estimation/test_preintegration.cpp
   unit/estimation/test_recovery.cpp
   unit/estimation/test_sliding_window_components.cpp

@@ -113,6 +113,22 @@ struct STAGVIO_EXPORT VisualInertialAlignmentOptions {
 struct STAGVIO_EXPORT VisualInertialInitializerOptions {
   VisualSfmOptions sfm;
   VisualInertialAlignmentOptions alignment;
+  /// When the SfM + alignment path refuses, try the closed-form solve
+  /// (visual_inertial_initializer.hpp, initializeClosedForm): rotations
+  /// from the gyro, positions from the pre-integrated accelerometer, so a
+  /// feature needs only >= 2 observations in the buffer, not a track from
+  /// the SfM reference frame (a car's features live 1-2 s). Same gates:
+  /// alignment.max_relative_scale_std, max_gravity_error. Off by default:
+  /// on `stagvio sim` drives it initializes at 2 s but its scale std is
+  /// overconfident there (std 0.03-0.05 reported, speed 12-85 % wrong;
+  /// docs/initialization.md), so it would accept wrong scales.
+  bool closed_form = false;
+  /// Closed form: an observation whose ray misses its point by more than
+  /// this (px at sfm.focal_length_px) removes the feature, > 0. Looser than
+  /// sfm.max_reprojection_px: the gyro bias is not yet estimated.
+  double closed_form_outlier_px = 8.0;
+  /// Closed form: the fewest features with a solved position, >= 6.
+  int closed_form_min_features = 20;
   Status validate() const;
 };
 

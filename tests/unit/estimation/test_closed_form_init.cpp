@@ -1,0 +1,163 @@
+// Closed-form visual-inertial initialization (initializeClosedForm) and the
+// SfM fallback on sequences whose feature tracks are short, as a car's are.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "estimation/imu_preintegration.hpp"
+#include "estimation/visual_inertial_initializer.hpp"
+#include "stagvio/estimation/sliding_window_estimator.hpp"
+#include "support/backend_noise.hpp"
+#include "support/backend_test_scene.hpp"
+
+namespace stagvio::estimation {
+namespace {
+
+using Eigen::Vector3d;
+
+constexpr double kPi = 3.14159265358979323846;
+
+/// The buffer the estimator would hand over: every `stride`-th frame over
+/// `span_s`, pre-integrated at zero bias, each feature track cut into pieces
+/// of at most `max_track` frames (a new id per piece): short tracks.
+struct ShortTrackFixture {
+  estimation_test::Sequence seq;
+  ImuNoiseOptions noise;
+  std::vector<std::unique_ptr<ImuPreintegration>> pre;
+  std::vector<InitializerFrame> frames;
+  std::vector<std::size_t> index;  ///< sequence frame of each buffered frame
+
+  ShortTrackFixture(const sim::TrajectoryOptions& trajectory, double span_s, int stride, int max_track,
+                    double pixel_noise_px = 0.5, bool imu_noise = true) {
+    estimation_test::SceneOptions so;
+    so.duration_s = span_s + 0.5;
+    so.camera_rate_hz = 20.0;
+    so.imu_noise = imu_noise;
+    so.pixel_noise_px = pixel_noise_px;
+    so.trajectory = trajectory;
+    seq = estimation_test::makeSequence(so);
+    noise = estimation_test::noiseFor(seq, true);
+    std::map<FeatureId, int> seen;  // observations of each id so far
+    const auto n = static_cast<std::size_t>(std::lround(span_s * so.camera_rate_hz));
+    for (std::size_t k = 0; k <= n; k += static_cast<std::size_t>(stride)) {
+      InitializerFrame f;
+      f.stamp = seq.frames[k].stamp;
+      for (const Feature& ft : seq.frames[k].features) {
+        const int i = seen[ft.id]++;
+        f.observations[ft.id * 1000 + static_cast<FeatureId>(i / max_track)] = ft.normalized;
+      }
+      if (!frames.empty()) {
+        pre.push_back(preintegrate(frames.back().stamp, f.stamp));
+        f.preintegration = pre.back().get();
+      }
+      frames.push_back(std::move(f));
+      index.push_back(k);
+    }
+  }
+
+  std::unique_ptr<ImuPreintegration> preintegrate(Timestamp t0, Timestamp t1) const {
+    std::unique_ptr<ImuPreintegration> p;
+    for (const ImuSample& s : seq.imu) {
+      if (s.stamp < t0) continue;
+      if (s.stamp > t1) break;
+      if (!p) {
+        p = std::make_unique<ImuPreintegration>(noise, s, Vector3d::Zero(), Vector3d::Zero());
+      } else {
+        EXPECT_TRUE(p->integrate(s).ok());
+      }
+    }
+    return p;
+  }
+
+  const NavState& truth(std::size_t buffered) const { return seq.frames[index[buffered]].truth; }
+};
+
+double speedError(const InitializerResult& r, const ShortTrackFixture& fx) {
+  double worst = 0.0;
+  for (std::size_t k = 0; k < r.states.size(); ++k) {
+    const double v = fx.truth(k).v_world.norm();
+    worst = std::max(worst, std::abs(r.states[k].v_world.norm() / v - 1.0));
+  }
+  return worst;
+}
+
+double tiltErrorDeg(const NavState& est, const NavState& truth) {
+  const Vector3d a = est.T_world_body.rotation().conjugate() * Vector3d::UnitZ();
+  const Vector3d b = truth.T_world_body.rotation().conjugate() * Vector3d::UnitZ();
+  return std::acos(std::min(1.0, a.dot(b))) * 180.0 / kPi;
+}
+
+TEST(ClosedFormInit, ExactOnIdealData) {
+  // Ideal IMU and pixels, tracks of 3 buffered frames (0.4 s).
+  ShortTrackFixture fx(estimation_test::dynamicDrive(), 2.0, 4, 3, 0.0, false);
+  VisualInertialInitializerOptions o;
+  InitializerResult r;
+  const Status st = initializeClosedForm(fx.frames, fx.seq.T_body_cam, fx.noise.g_norm, o, &r);
+  ASSERT_TRUE(st.ok()) << st.message();
+  std::printf("ideal: speed error %.6f, tilt error %.4f deg, |g| free %.4f, scale std %.5f, %zu points\n",
+              speedError(r, fx), tiltErrorDeg(r.states.back(), fx.truth(fx.frames.size() - 1)), r.free_gravity_norm,
+              r.relative_scale_std, r.points_world.size());
+  EXPECT_LT(speedError(r, fx), 1e-3);
+  EXPECT_LT(tiltErrorDeg(r.states.back(), fx.truth(fx.frames.size() - 1)), 0.01);
+  EXPECT_NEAR(r.free_gravity_norm, fx.noise.g_norm, 1e-3);
+}
+
+TEST(ClosedFormInit, RefusesTheScaleOnANearConstantSpeedTurn) {
+  // The simulator's default drive (near-constant speed on an ellipse), 2 s,
+  // even with an ideal IMU: the centripetal acceleration is body-fixed, so a
+  // horizontal accelerometer bias (prior 0.2 m/s^2) explains it as well as
+  // the scale does. The closed form must refuse, naming it.
+  ShortTrackFixture fx(sim::TrajectoryOptions{}, 2.0, 4, 6, 0.0, false);
+  VisualInertialInitializerOptions o;
+  InitializerResult r;
+  const Status st = initializeClosedForm(fx.frames, fx.seq.T_body_cam, fx.noise.g_norm, o, &r);
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("not observable"), std::string::npos) << st.message();
+  EXPECT_GT(r.relative_scale_std, o.alignment.max_relative_scale_std);
+  std::printf("constant-speed turn: %s\n", st.message().c_str());
+}
+
+TEST(ClosedFormInit, RecoversSpeedAndGravityFromShortTracksOnALivelyDrive) {
+  // 2 s at 20 Hz, every 4th frame buffered (11 frames), tracks cut to 3
+  // buffered frames (0.4 s): no feature is seen by the oldest and the newest
+  // frame, and the SfM finds no reference frame.
+  ShortTrackFixture fx(estimation_test::dynamicDrive(), 2.0, 4, 3);
+  ASSERT_EQ(fx.frames.size(), 11u);
+  VisualInertialInitializerOptions o;
+  InitializerResult sfm_only;
+  o.closed_form = false;
+  const Status sfm = initializeVisualInertial(fx.frames, fx.seq.T_body_cam, fx.noise.g_norm, o, &sfm_only);
+  EXPECT_FALSE(sfm.ok()) << "the SfM needs tracks from its reference frame to the newest";
+  std::printf("SfM alone: %s\n", sfm.message().c_str());
+  InitializerResult r;
+  const Status st = initializeClosedForm(fx.frames, fx.seq.T_body_cam, fx.noise.g_norm, o, &r);
+  ASSERT_TRUE(st.ok()) << st.message();
+  ASSERT_EQ(r.states.size(), fx.frames.size());
+  std::printf("closed form: speed error %.4f, tilt error %.3f deg, scale std %.4f, %zu points\n", speedError(r, fx),
+              tiltErrorDeg(r.states.back(), fx.truth(fx.frames.size() - 1)), r.relative_scale_std,
+              r.points_world.size());
+  // Measured 3.8 % and 1.4-1.6 deg with 0.5 px noise on 0.4 s tracks (an
+  // ideal IMU with noisy pixels gives the same): the reported std (2.2 %)
+  // is a little optimistic but within 3x.
+  EXPECT_LT(speedError(r, fx), 3.0 * r.relative_scale_std);
+  EXPECT_LT(speedError(r, fx), 0.06);
+  EXPECT_LT(tiltErrorDeg(r.states.front(), fx.truth(0)), 2.5);
+  EXPECT_LT(tiltErrorDeg(r.states.back(), fx.truth(fx.frames.size() - 1)), 2.5);
+  EXPECT_LE(r.relative_scale_std, o.alignment.max_relative_scale_std);
+  EXPECT_GT(r.points_world.size(), 50u);
+  // The distance travelled, oldest to newest, is metric.
+  const double d_true = (fx.truth(fx.frames.size() - 1).T_world_body.translation() - fx.truth(0).T_world_body.translation()).norm();
+  const double d_est = (r.states.back().T_world_body.translation() - r.states.front().T_world_body.translation()).norm();
+  EXPECT_NEAR(d_est, d_true, 0.06 * d_true);
+  // initializeVisualInertial falls back to it when enabled.
+  o.closed_form = true;
+  InitializerResult fb;
+  const Status st2 = initializeVisualInertial(fx.frames, fx.seq.T_body_cam, fx.noise.g_norm, o, &fb);
+  ASSERT_TRUE(st2.ok()) << st2.message();
+  EXPECT_EQ(fb.sfm_reference_frame, -1);
+}
+
+}  // namespace
+}  // namespace stagvio::estimation
