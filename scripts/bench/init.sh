@@ -7,6 +7,8 @@
 # Grid (environment variables, space-separated lists):
 #   ENVS="day night parking" LEVELS="none high" STARTS="moving rest"
 #   SEEDS="1 2 3" DURATION=20 MODE=stag TAG=run (names the run directories)
+#   ESTIMATOR='{ type: sliding_window, sliding_window: { initialization: { closed_form: true } } }'
+#     replaces the sequence config's `estimator:` line (a copy, config-TAG.yaml)
 # "moving": moving from t = 0, init time from the first frame.
 # "rest": --still 3 --launch 3, init time from the launch (t = 3 s; a still
 #   start during the rest is negative).
@@ -39,7 +41,12 @@ for env in $ENVS; do for level in $LEVELS; do for start in $STARTS; do for seed 
   if [ ! -f "$seq/mav0/state_groundtruth_estimate0/data.csv" ]; then
     "$BIN" sim --env "$env" --level "$level" --duration "$DURATION" --seed "$seed" "${extra[@]}" --out "$seq" >/dev/null 2>&1
   fi
-  "$BIN" run "$seq" --out "$run" --mode "$MODE" --quiet >"$run.log" 2>&1 || true
+  cfg=()
+  if [ -n "${ESTIMATOR:-}" ]; then
+    sed "s|^  estimator: .*|  estimator: $ESTIMATOR|" "$seq/config.yaml" >"$seq/config-$TAG.yaml"
+    cfg=(--config "$seq/config-$TAG.yaml")
+  fi
+  "$BIN" run "$seq" --out "$run" --mode "$MODE" "${cfg[@]}" --quiet >"$run.log" 2>&1 || true
   gt="$seq/mav0/state_groundtruth_estimate0/data.csv"
   for a in se3 sim3; do
     "$BIN" eval --gt "$gt" --est "$run/trajectory.tum" --align "$a" --json "$run/eval-$a.json" --quiet >/dev/null 2>&1 || true

@@ -1,6 +1,7 @@
 #include "estimation/visual_inertial_initializer.hpp"
 
 #include <ceres/ceres.h>
+#include <ceres/rotation.h>
 
 #include <Eigen/Dense>
 #include <array>
@@ -10,6 +11,7 @@
 #include <sstream>
 
 #include "internal/validation.hpp"
+#include "stagvio/core/so3.hpp"
 
 namespace stagvio::estimation {
 
@@ -140,6 +142,8 @@ struct CfFeature {
 /// with respect to the accelerometer bias, T_k the time since frame 0.
 struct CfChain {
   std::vector<Matrix3d> R, JP, JV;
+  /// Gyro-bias Jacobians: R_k(bg) = R_k Exp(JR_k dbg), P_k + JPg_k dbg, V_k + JVg_k dbg.
+  std::vector<Matrix3d> JR, JPg, JVg;
   std::vector<Vector3d> P, V;
   std::vector<double> T;
 };
@@ -176,15 +180,24 @@ struct CfSystem {
 /// Reprojection of a point p_f (b0 frame) into frame k, whose body position
 /// is T v0 + 1/2 T^2 g + P_k + JPu_k c (the rhs holds P_k + R_k p_bc).
 struct CfReprojection {
-  CfReprojection(const Matrix3d& R_b0_c, const Vector3d& rhs, const Vector3d& jpu, double T, const Eigen::Vector2d& m,
-                 double f)
-      : Rt_(R_b0_c.transpose()), rhs_(rhs), jpu_(jpu), T_(T), m_(m), f_(f) {}
+  CfReprojection(const Matrix3d& R_b0_bk, const Matrix3d& R_bc, const Vector3d& rhs, const Vector3d& jpu,
+                 const Matrix3d& jpg, const Matrix3d& jr, double T, const Eigen::Vector2d& m, double f)
+      : Rkt_(R_b0_bk.transpose()), Rcbt_(R_bc.transpose()), rhs_(rhs), jpu_(jpu), jpg_(jpg), jr_(jr), T_(T), m_(m),
+        f_(f) {}
   template <typename S>
-  bool operator()(const S* v0, const S* g, const S* c, const S* p, S* r) const {
-    Eigen::Matrix<S, 3, 1> d;
+  bool operator()(const S* v0, const S* g, const S* c, const S* bg, const S* p, S* r) const {
+    using V3 = Eigen::Matrix<S, 3, 1>;
+    const Eigen::Map<const V3> dbg(bg);
+    const V3 jpg = jpg_.cast<S>() * dbg;
+    V3 d;
     for (int i = 0; i < 3; ++i)
-      d[i] = p[i] - (S(T_) * v0[i] + S(0.5 * T_ * T_) * g[i] + S(rhs_[i]) + S(jpu_[i]) * c[0]);
-    const Eigen::Matrix<S, 3, 1> x = Rt_.cast<S>() * d;
+      d[i] = p[i] - (S(T_) * v0[i] + S(0.5 * T_ * T_) * g[i] + S(rhs_[i]) + S(jpu_[i]) * c[0] + jpg[i]);
+    // Body k: R_k Exp(JR dbg); the point in it is Exp(-JR dbg) R_k^T d.
+    const V3 xb0 = Rkt_.cast<S>() * d;
+    const V3 aa = -(jr_.cast<S>() * dbg);
+    V3 xb;
+    ceres::AngleAxisRotatePoint(aa.data(), xb0.data(), xb.data());
+    const V3 x = Rcbt_.cast<S>() * xb;
     if (x.z() < S(1e-6)) {
       r[0] = r[1] = S(1e3);
       return true;
@@ -193,11 +206,23 @@ struct CfReprojection {
     r[1] = S(f_) * (x.y() / x.z() - S(m_.y()));
     return true;
   }
-  Matrix3d Rt_;
+  Matrix3d Rkt_, Rcbt_;
   Vector3d rhs_, jpu_;
+  Matrix3d jpg_, jr_;
   double T_;
   Eigen::Vector2d m_;
   double f_;
+};
+
+/// Prior on the gyro-bias correction: dbg / sigma.
+struct CfGyroPrior {
+  explicit CfGyroPrior(double sigma) : w_(1.0 / sigma) {}
+  template <typename S>
+  bool operator()(const S* bg, S* r) const {
+    for (int i = 0; i < 3; ++i) r[i] = S(w_) * bg[i];
+    return true;
+  }
+  double w_;
 };
 
 class ClosedForm {
@@ -248,6 +273,7 @@ class ClosedForm {
     removeOutliers(model, v0, g, c);
     if (Status s = countFeatures(); !s.ok()) return s;
     if (!refine(&v0, &g, &c, /*on_sphere=*/true, model.u_body)) return refuseCf("the refinement failed");
+    applyGyroBias();
     setTangentModel(g, g_norm, 1, &model);
     removeOutliers(model, v0, g, c);
     if (Status s = countFeatures(); !s.ok()) return s;
@@ -277,7 +303,7 @@ class ClosedForm {
       st.stamp = frames_[ku].stamp;
       st.T_world_body = Pose3(Matrix3d(R_w_b0 * chain_.R[ku]), Vector3d(R_w_b0 * p));
       st.v_world = R_w_b0 * v;
-      st.bias_gyro = frames_[1].preintegration->linearizedBiasGyro();
+      st.bias_gyro = frames_[1].preintegration->linearizedBiasGyro() + bg_total_;
       st.bias_accel = ba_lin + dba;
       result->states.push_back(st);
     }
@@ -304,10 +330,20 @@ class ClosedForm {
     chain_.P.assign(n, Vector3d::Zero());
     chain_.V.assign(n, Vector3d::Zero());
     chain_.T.assign(n, 0.0);
+    chain_.JR.assign(n, Matrix3d::Zero());
+    chain_.JPg.assign(n, Matrix3d::Zero());
+    chain_.JVg.assign(n, Matrix3d::Zero());
     for (std::size_t k = 1; k < n; ++k) {
       const ImuPreintegration& pre = *frames_[k].preintegration;
       const double dt = pre.dt();
       const Matrix3d& R = chain_.R[k - 1];
+      // R_{k-1}(bg) alpha = R_{k-1} (alpha - [alpha]x JR_{k-1} dbg), first order.
+      const Matrix3d& JRp = chain_.JR[k - 1];
+      const Matrix3d gamma = pre.deltas().gamma.toRotationMatrix();
+      chain_.JPg[k] = chain_.JPg[k - 1] + chain_.JVg[k - 1] * dt +
+                      R * (pre.jacobian().block<3, 3>(kIdxP, kIdxBg) - so3::hat(pre.deltas().alpha) * JRp);
+      chain_.JVg[k] = chain_.JVg[k - 1] + R * (pre.jacobian().block<3, 3>(kIdxV, kIdxBg) - so3::hat(pre.deltas().beta) * JRp);
+      chain_.JR[k] = gamma.transpose() * JRp + pre.jacobian().block<3, 3>(kIdxR, kIdxBg);
       chain_.P[k] = chain_.P[k - 1] + chain_.V[k - 1] * dt + R * pre.deltas().alpha;
       chain_.V[k] = chain_.V[k - 1] + R * pre.deltas().beta;
       chain_.JP[k] = chain_.JP[k - 1] + chain_.JV[k - 1] * dt + R * pre.jacobian().block<3, 3>(kIdxP, kIdxBa);
@@ -315,6 +351,22 @@ class ClosedForm {
       chain_.R[k] = R * pre.deltas().gamma.toRotationMatrix();
       chain_.T[k] = chain_.T[k - 1] + dt;
     }
+  }
+
+  /// Moves the refined gyro-bias correction into the chain (first order)
+  /// and the bearings; Jacobians kept.
+  void applyGyroBias() {
+    for (std::size_t k = 0; k < chain_.R.size(); ++k) {
+      const Matrix3d dR = so3::exp(Vector3d(chain_.JR[k] * dbg_)).toRotationMatrix();
+      for (CfFeature& f : features_)
+        for (CfObservation& o : f.obs)
+          if (o.k == static_cast<int>(k)) o.d = (chain_.R[k] * dR * chain_.R[k].transpose() * o.d).normalized();
+      chain_.R[k] = chain_.R[k] * dR;
+      chain_.P[k] += chain_.JPg[k] * dbg_;
+      chain_.V[k] += chain_.JVg[k] * dbg_;
+    }
+    bg_total_ += dbg_;
+    dbg_.setZero();
   }
 
   void collectFeatures() {
@@ -478,6 +530,7 @@ class ClosedForm {
   /// Maximum likelihood over v0, g, c and the points (Huber 1 px on the
   /// reprojection error at focal_length_px): g free or on its sphere.
   bool refine(Vector3d* v0, Vector3d* g, double* c, bool on_sphere, const Vector3d& u_body) {
+    double pb[3] = {dbg_.x(), dbg_.y(), dbg_.z()};
     ceres::Problem::Options po;
     po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -495,15 +548,18 @@ class ClosedForm {
         const Matrix3d R_b0_c = chain_.R[k] * R_bc_;
         const Vector3d rhs = chain_.P[k] + chain_.R[k] * p_bc_;
         const Vector3d m_obs = R_b0_c.transpose() * o.d;  // the observed ray in the camera
-        auto* cost = new ceres::AutoDiffCostFunction<CfReprojection, 2, 3, 3, 1, 3>(new CfReprojection(
-            R_b0_c, rhs, chain_.JP[k] * u_body, chain_.T[k], Eigen::Vector2d(m_obs.x() / m_obs.z(), m_obs.y() / m_obs.z()), f));
-        problem.AddResidualBlock(cost, &loss, pv, pg, pc, pf[i].data());
+        auto* cost = new ceres::AutoDiffCostFunction<CfReprojection, 2, 3, 3, 1, 3, 3>(new CfReprojection(
+            chain_.R[k], R_bc_, rhs, chain_.JP[k] * u_body, chain_.JPg[k], chain_.JR[k], chain_.T[k],
+            Eigen::Vector2d(m_obs.x() / m_obs.z(), m_obs.y() / m_obs.z()), f));
+        problem.AddResidualBlock(cost, &loss, pv, pg, pc, pb, pf[i].data());
       }
     }
     if (on_sphere) {
       problem.SetManifold(pg, &sphere);
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<CfGyroPrior, 3, 3>(new CfGyroPrior(0.02)), nullptr, pb);
     } else {
       problem.SetParameterBlockConstant(pc);
+      problem.SetParameterBlockConstant(pb);
     }
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::SPARSE_SCHUR;
@@ -516,6 +572,7 @@ class ClosedForm {
     *v0 = Vector3d(pv[0], pv[1], pv[2]);
     *g = Vector3d(pg[0], pg[1], pg[2]);
     *c = pc[0];
+    dbg_ = Vector3d(pb[0], pb[1], pb[2]);
     for (std::size_t i = 0; i < features_.size(); ++i) features_[i].p = Vector3d(pf[i][0], pf[i][1], pf[i][2]);
     return v0->allFinite() && g->allFinite() && std::isfinite(*c);
   }
@@ -568,6 +625,8 @@ class ClosedForm {
   Vector3d p_bc_;
   CfChain chain_;
   std::vector<CfFeature> features_;
+  Vector3d dbg_ = Vector3d::Zero();      ///< gyro-bias correction from the refinement
+  Vector3d bg_total_ = Vector3d::Zero(); ///< applied to the chain
 };
 
 }  // namespace

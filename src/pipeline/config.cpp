@@ -100,6 +100,9 @@ void readSlidingWindowOptions(OptionsReader& o, estimation::SlidingWindowEstimat
     in.readDouble("accel_bias_sigma", &al->accel_bias_sigma);
     in.readDouble("max_relative_scale_std", &al->max_relative_scale_std);
     in.readInt("gravity_refinement_iterations", &al->gravity_refinement_iterations);
+    in.readBool("closed_form", &io->visual_inertial.closed_form);
+    in.readDouble("closed_form_outlier_px", &io->visual_inertial.closed_form_outlier_px);
+    in.readInt("closed_form_min_features", &io->visual_inertial.closed_form_min_features);
     in.finish();
   }
   o.readDouble("initial_position_sigma_m", &w->initial_position_sigma_m);
