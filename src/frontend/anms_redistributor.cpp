@@ -307,7 +307,8 @@ std::vector<cv::Point2f> AnmsRedistributor::propose(const cv::Mat& image, const 
   // refined one is unusable (the caller re-checks D_min).
   const int half = options_.subpixel_refine_half_px;
   const auto refine = [&](const cv::Point2f& c) {
-    if (half == 0) return c;
+    // cornerSubPix needs the window (plus its 2 px margin) inside the image.
+    if (half == 0 || image.cols < 2 * half + 5 || image.rows < 2 * half + 5) return c;
     std::vector<cv::Point2f> v{c};
     cv::cornerSubPix(image, v, cv::Size(half, half), cv::Size(-1, -1),
                      cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 20, 0.01));

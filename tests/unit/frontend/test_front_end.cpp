@@ -159,6 +159,13 @@ TEST(FrontEndKlt, SubpixelRefinementReducesDriftOnAnApproachingPlane) {
   const double on = meanDriftWhileApproaching(10, 8);
   std::printf("mean drift after 8 frames of 2 %% zoom: %.3f px unrefined, %.3f px refined\n", off, on);
   EXPECT_LT(on, 0.7 * off);
+  // An image smaller than the refinement window keeps FAST's pixels
+  // (cornerSubPix would refuse it) instead of throwing.
+  const cv::Mat tiny = smoothTexture({22, 22}, 43);
+  AnmsRedistributorOptions small;
+  small.min_distance_px = 3.0;
+  const std::vector<cv::Point2f> corners = AnmsRedistributor(small).propose(tiny, cv::Mat(), {});
+  for (const cv::Point2f& p : corners) EXPECT_EQ(p.x, std::round(p.x));
   AnmsRedistributorOptions bad;
   bad.subpixel_refine_half_px = 40;
   EXPECT_NE(bad.validate().message().find("subpixel_refine_half_px"), std::string::npos);
