@@ -65,6 +65,7 @@ add_library(stagvio
   frontend/feature_metrics.cpp
   frontend/feature_redistributor.cpp
   frontend/feature_tracker.cpp
+  frontend/affine_template.cpp
   frontend/klt_feature_tracker.cpp
   frontend/vins_redistributor.cpp
   estimation/estimator.cpp

@@ -25,6 +25,7 @@ add_executable(stagvio_tests
   unit/eval/test_metrics.cpp
   unit/eval/test_shared_references.cpp
   unit/eval/test_trajectory_io.cpp
+  unit/frontend/test_affine_template.cpp
   unit/frontend/test_front_end.cpp
   unit/pipeline/test_async_pipeline.cpp
   unit/pipeline/test_config.cpp

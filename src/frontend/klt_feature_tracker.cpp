@@ -1,16 +1,37 @@
 #include "stagvio/frontend/klt_feature_tracker.hpp"
 
+#include <Eigen/SVD>
 #include <algorithm>
+#include <cmath>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 #include <sstream>
+#include <unordered_map>
 #include <unordered_set>
 
+#include "frontend/affine_template.hpp"
 #include "internal/rotation_check.hpp"
 #include "internal/validation.hpp"
 
 namespace stagvio::frontend {
+
+struct KltFeatureTracker::TemplateStore {
+  struct Entry {
+    klt::AffineTemplate tmpl;
+    Eigen::Matrix2d A = Eigen::Matrix2d::Identity();  // template px -> current image px
+  };
+  std::unordered_map<FeatureId, Entry> by_id;
+
+  // Takes (or retakes) the feature's template at `pixel` of `image`; a
+  // feature whose template cannot be taken (border, no texture) is tracked
+  // by LK alone until a later frame succeeds.
+  void take(FeatureId id, const cv::Mat& image, const Eigen::Vector2d& pixel, int half) {
+    Entry& e = by_id[id];
+    e.A.setIdentity();
+    e.tmpl.capture(image, pixel, half);
+  }
+};
 
 Status KltFeatureTrackerOptions::validate() const {
   constexpr const char* kOwner = "KltFeatureTrackerOptions";
@@ -36,14 +57,61 @@ Status KltFeatureTrackerOptions::validate() const {
   STAGVIO_REQUIRE_FIELD(ransac_min_features >= 8, kOwner, "ransac_min_features", ">= 8", ransac_min_features);
   STAGVIO_REQUIRE_FIELD(prediction_pyramid_level >= 0 && prediction_pyramid_level <= max_pyramid_level, kOwner,
                         "prediction_pyramid_level", "in [0, max_pyramid_level]", prediction_pyramid_level);
+  STAGVIO_REQUIRE_FIELD(template_half_px >= 2 && template_half_px <= 25, kOwner, "template_half_px",
+                        "in [2, 25] px", template_half_px);
+  STAGVIO_REQUIRE_FIELD(template_max_iterations >= 1, kOwner, "template_max_iterations", ">= 1",
+                        template_max_iterations);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(template_epsilon_px), kOwner, "template_epsilon_px", "> 0 px",
+                        template_epsilon_px);
+  STAGVIO_REQUIRE_FIELD(template_min_zncc >= -1.0 && template_min_zncc <= 1.0, kOwner, "template_min_zncc",
+                        "in [-1, 1]", template_min_zncc);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(template_max_shift_px), kOwner, "template_max_shift_px", "> 0 px",
+                        template_max_shift_px);
+  STAGVIO_REQUIRE_FIELD(template_min_scale > 0.0 && template_min_scale <= 1.0, kOwner, "template_min_scale",
+                        "in (0, 1]", template_min_scale);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(template_max_scale) && template_max_scale >= 1.0, kOwner,
+                        "template_max_scale", ">= 1", template_max_scale);
   return Status::Ok();
 }
 
 KltFeatureTracker::KltFeatureTracker(const KltFeatureTrackerOptions& options,
                                      std::shared_ptr<const CameraModel> camera)
-    : options_(options), camera_(std::move(camera)) {
+    : templates_(std::make_unique<TemplateStore>()), options_(options), camera_(std::move(camera)) {
   throwIfError(options_.validate());
   if (!camera_) throw InvalidArgumentError("KltFeatureTracker: camera must not be null");
+}
+
+KltFeatureTracker::~KltFeatureTracker() = default;
+
+void KltFeatureTracker::refineWithTemplates(const cv::Mat& image, std::vector<cv::Point2f>* cur_pts,
+                                            const std::vector<unsigned char>& status) {
+  const int half = options_.template_half_px;
+  for (std::size_t i = 0; i < features_.size(); ++i) {
+    if (!status[i]) continue;
+    const FeatureId id = features_[i].id;
+    const Eigen::Vector2d lk((*cur_pts)[i].x, (*cur_pts)[i].y);
+    auto it = templates_->by_id.find(id);
+    if (it == templates_->by_id.end() || !it->second.tmpl.valid()) {
+      templates_->take(id, image, lk, half);
+      continue;
+    }
+    TemplateStore::Entry& e = it->second;
+    const klt::AffineTemplate::Result r =
+        e.tmpl.align(image, e.A, lk, options_.template_max_iterations, options_.template_epsilon_px);
+    if (!r.ok || r.zncc < options_.template_min_zncc || (r.centre - lk).norm() > options_.template_max_shift_px) {
+      ++stats_.template_refused;
+      templates_->take(id, image, lk, half);
+      continue;
+    }
+    ++stats_.template_refined;
+    (*cur_pts)[i] = cv::Point2f(static_cast<float>(r.centre.x()), static_cast<float>(r.centre.y()));
+    e.A = r.A;
+    const Eigen::Vector2d sv = Eigen::JacobiSVD<Eigen::Matrix2d>(r.A).singularValues();
+    if (sv(1) < options_.template_min_scale || sv(0) > options_.template_max_scale) {
+      ++stats_.template_retaken;
+      templates_->take(id, image, r.centre, half);
+    }
+  }
 }
 
 bool KltFeatureTracker::undistort(Feature* f) const {
@@ -161,6 +229,7 @@ const Features& KltFeatureTracker::track(const ImageFrame& frame) {
         }
       }
     }
+    if (options_.template_refinement) refineWithTemplates(pyramid[0], &cur_pts, status);
     const double dt = toSeconds(frame.stamp - prev_stamp_);
     Features survivors;
     std::vector<Eigen::Vector2d> prev_normalized;
@@ -211,6 +280,13 @@ const Features& KltFeatureTracker::track(const ImageFrame& frame) {
       }
     }
     features_ = std::move(survivors);
+    if (options_.template_refinement) {
+      // Forget the templates of the features lost above.
+      std::unordered_set<FeatureId> alive;
+      for (const Feature& f : features_) alive.insert(f.id);
+      for (auto it = templates_->by_id.begin(); it != templates_->by_id.end();)
+        it = alive.count(it->first) ? std::next(it) : templates_->by_id.erase(it);
+    }
   }
   stats_.output = static_cast<int>(features_.size());
   prev_pyramid_ = std::move(pyramid);
@@ -222,6 +298,7 @@ const Features& KltFeatureTracker::track(const ImageFrame& frame) {
 void KltFeatureTracker::remove(const std::vector<FeatureId>& ids) {
   if (ids.empty()) return;
   const std::unordered_set<FeatureId> drop(ids.begin(), ids.end());
+  for (FeatureId id : ids) templates_->by_id.erase(id);
   features_.erase(std::remove_if(features_.begin(), features_.end(),
                                  [&](const Feature& f) { return drop.count(f.id) > 0; }),
                   features_.end());
@@ -245,6 +322,8 @@ void KltFeatureTracker::add(const std::vector<cv::Point2f>& pixels) {
     f.id = next_id_++;
     f.track_length = 1;
     f.velocity = Eigen::Vector2d::Zero();
+    // The template is the feature's appearance in the frame it was added on.
+    if (options_.template_refinement) templates_->take(f.id, prev_pyramid_[0], f.pixel, options_.template_half_px);
     features_.push_back(f);
   }
 }
@@ -254,6 +333,7 @@ void KltFeatureTracker::reset() {
   has_prev_ = false;
   has_prediction_ = false;
   features_.clear();
+  templates_->by_id.clear();
   stats_ = KltTrackStats{};
   // next_id_ keeps counting: ids are never reused, even across resets.
 }

@@ -311,6 +311,14 @@ void registerFeatureTrackers(StageRegistry& r) {
         o.readInt("ransac_min_features", &k->ransac_min_features);
         o.readBool("use_rotation_prediction", &k->use_rotation_prediction);
         o.readInt("prediction_pyramid_level", &k->prediction_pyramid_level);
+        o.readBool("template_refinement", &k->template_refinement);
+        o.readInt("template_half_px", &k->template_half_px);
+        o.readInt("template_max_iterations", &k->template_max_iterations);
+        o.readDouble("template_epsilon_px", &k->template_epsilon_px);
+        o.readDouble("template_min_zncc", &k->template_min_zncc);
+        o.readDouble("template_max_shift_px", &k->template_max_shift_px);
+        o.readDouble("template_min_scale", &k->template_min_scale);
+        o.readDouble("template_max_scale", &k->template_max_scale);
       },
       [](const StageContext& x) -> std::unique_ptr<IFeatureTracker> {
         return std::make_unique<frontend::KltFeatureTracker>(

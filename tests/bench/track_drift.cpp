@@ -10,7 +10,8 @@
 // "Track drift", reports its figures.
 //
 // Usage: stagvio_track_drift [--env day|night|parking] [--seed N]
-//        [--duration S] [--refine HALF_PX] [--window PX]
+//        [--duration S] [--refine HALF_PX] [--window PX] [--template 0|1]
+//        [--template-half H] [--template-zncc Z]
 
 #include <algorithm>
 #include <cmath>
@@ -41,6 +42,9 @@ struct Args {
   double duration_s = 10.0;
   int refine_half_px = -1;  // -1: the tracker's default
   int window_px = 0;        // 0: the tracker's default
+  int use_template = -1;    // -1: the tracker's default, 0 off, 1 on
+  int template_half_px = 0;     // 0: the tracker's default
+  double template_min_zncc = -2.0;  // < -1: the tracker's default
 };
 
 bool parseArgs(int argc, char** argv, Args* a) {
@@ -53,6 +57,9 @@ bool parseArgs(int argc, char** argv, Args* a) {
     else if (k == "--duration") a->duration_s = std::atof(v);
     else if (k == "--refine") a->refine_half_px = std::atoi(v);
     else if (k == "--window") a->window_px = std::atoi(v);
+    else if (k == "--template") a->use_template = std::atoi(v);
+    else if (k == "--template-half") a->template_half_px = std::atoi(v);
+    else if (k == "--template-zncc") a->template_min_zncc = std::atof(v);
     else return false;
   }
   return a->duration_s > 0.5 && a->seed >= 0;
@@ -113,7 +120,7 @@ Fit runEstimator(const std::vector<Frame>& frames, bool exact, const std::vector
 int main(int argc, char** argv) {
   Args a;
   if (!parseArgs(argc, argv, &a)) {
-    std::fprintf(stderr, "usage: %s [--env day|night|parking] [--seed N] [--duration S] [--refine HALF_PX] [--window PX]\n",
+    std::fprintf(stderr, "usage: %s [--env day|night|parking] [--seed N] [--duration S] [--refine HALF_PX] [--window PX] [--template 0|1] [--template-half H] [--template-zncc Z]\n",
                  argv[0]);
     return 2;
   }
@@ -131,6 +138,9 @@ int main(int argc, char** argv) {
   const std::shared_ptr<const CameraModel> cam = makeCamera(so.camera);
   frontend::KltFeatureTrackerOptions ko;
   if (a.window_px > 0) ko.window_size = a.window_px;
+  if (a.use_template >= 0) ko.template_refinement = a.use_template != 0;
+  if (a.template_half_px > 0) ko.template_half_px = a.template_half_px;
+  if (a.template_min_zncc >= -1.0) ko.template_min_zncc = a.template_min_zncc;
   if (const Status st = ko.validate(); !st.ok()) {
     std::fprintf(stderr, "%s\n", st.message().c_str());
     return 2;
@@ -162,6 +172,7 @@ int main(int argc, char** argv) {
   std::vector<Frame> frames;
   const int n_frames = static_cast<int>(std::floor(so.scene.duration_s * so.camera_rate_hz + 1e-9)) + 1;
   Pose3 last_T_wc;
+  long tmpl_refined = 0, tmpl_refused = 0, tmpl_retaken = 0;
   for (int i = 0; i < n_frames; ++i) {
     const double t = static_cast<double>(i) / so.camera_rate_hz;
     const sim::KinematicState s = traj.at(t);
@@ -170,6 +181,9 @@ int main(int argc, char** argv) {
     if (i > 0) klt.setPredictedRotation((last_T_wc.rotation().conjugate() * T_wc.rotation()).toRotationMatrix());
     last_T_wc = T_wc;
     klt.track({so.start_stamp + fromSeconds(t), static_cast<std::uint64_t>(i), r.image});
+    tmpl_refined += klt.lastStats().template_refined;
+    tmpl_refused += klt.lastStats().template_refused;
+    tmpl_retaken += klt.lastStats().template_retaken;
     klt.add(anms.propose(r.image, cv::Mat(), klt.features()));
     Frame fr;
     fr.stamp = so.start_stamp + fromSeconds(t);
@@ -220,6 +234,9 @@ int main(int argc, char** argv) {
               a.seed, a.duration_s, n_frames, ko.window_size, ao.subpixel_refine_half_px);
   std::printf("tracked vs exact (%zu observations off depth edges): median %.3f px, p90 %.3f px\n", errors.size(),
               errors[errors.size() / 2], errors[errors.size() * 9 / 10]);
+  if (ko.template_refinement)
+    std::printf("affine templates: %ld alignments accepted, %ld refused, %ld retaken for scale\n", tmpl_refined,
+                tmpl_refused, tmpl_retaken);
   std::printf("mean error by track length (frames):");
   for (const auto& [len, v] : by_length) {
     if (len == 2 || len == 4 || len == 6 || len == 8 || len == 12 || len == 16 || len == 21) {

@@ -5,7 +5,11 @@
 /// rotation, see `setPredictedRotation`), forward-backward consistency
 /// check, border check, undistortion through the camera model, and
 /// outlier rejection by a fundamental-matrix RANSAC on the undistorted
-/// points (VINS-Mono's rejectWithF).
+/// points (VINS-Mono's rejectWithF). Optionally each tracked pixel is then
+/// aligned to the feature's first appearance under an affine warp (Shi &
+/// Tomasi 1994), which stops the sub-pixel drift that frame-to-frame
+/// translational LK accumulates on growing patches (docs/frontend.md,
+/// "Track drift").
 
 #include <memory>
 
@@ -50,6 +54,25 @@ struct STAGVIO_EXPORT KltFeatureTrackerOptions {
   bool use_rotation_prediction = true;
   int prediction_pyramid_level = 1;  ///< maxLevel with a prediction, in [0, max_pyramid_level]
 
+  /// Affine template refinement: every feature keeps a (2 h + 1)^2 template
+  /// of its first appearance; after LK each tracked pixel is moved to where
+  /// that template aligns under an affine warp (inverse compositional, gain
+  /// and bias normalized). A refinement that does not converge, correlates
+  /// below `template_min_zncc` (an occlusion, a silhouette whose background
+  /// changes) or moves more than `template_max_shift_px` from LK's pixel is
+  /// refused: LK's pixel is kept and the template is retaken there. The
+  /// template is also retaken when the warp's singular values leave
+  /// [template_min_scale, template_max_scale] (its pixels would under- or
+  /// over-sample the image).
+  bool template_refinement = true;
+  int template_half_px = 7;             ///< template side 2 h + 1, px; h in [2, 25]
+  int template_max_iterations = 10;     ///< Gauss-Newton iterations per feature and frame, >= 1
+  double template_epsilon_px = 0.01;    ///< convergence: centre step below this, px, > 0
+  double template_min_zncc = 0.9;       ///< in [-1, 1]
+  double template_max_shift_px = 2.0;   ///< px, > 0
+  double template_min_scale = 0.6;      ///< in (0, 1]
+  double template_max_scale = 2.0;      ///< >= 1
+
   Status validate() const;
 };
 
@@ -63,12 +86,18 @@ struct KltTrackStats {
   int output = 0;           ///< survivors
   bool predicted = false;   ///< a rotation prediction was used
   int prediction_retracked = 0;  ///< predicted features re-tracked without the prediction
+  int template_refined = 0;      ///< survivors moved by the affine template alignment
+  int template_refused = 0;      ///< alignments refused (LK's pixel kept, template retaken)
+  int template_retaken = 0;      ///< templates retaken for scale after an accepted alignment
 };
 
 class STAGVIO_EXPORT KltFeatureTracker final : public IFeatureTracker {
  public:
   /// Throws InvalidArgumentError for invalid options or a null camera.
   KltFeatureTracker(const KltFeatureTrackerOptions& options, std::shared_ptr<const CameraModel> camera);
+  ~KltFeatureTracker() override;
+  KltFeatureTracker(const KltFeatureTracker&) = delete;
+  KltFeatureTracker& operator=(const KltFeatureTracker&) = delete;
 
   /// Throws InvalidArgumentError if the image is not CV_8UC1 of the
   /// camera's size.
@@ -90,6 +119,12 @@ class STAGVIO_EXPORT KltFeatureTracker final : public IFeatureTracker {
  private:
   /// Fills normalized and bearing from pixel; false if it cannot be unprojected.
   bool undistort(Feature* f) const;
+  /// Affine template refinement of the LK results (see the options).
+  void refineWithTemplates(const cv::Mat& image, std::vector<cv::Point2f>* cur_pts,
+                           const std::vector<unsigned char>& status);
+
+  struct TemplateStore;  // per-feature affine templates (src/frontend/affine_template.hpp)
+  std::unique_ptr<TemplateStore> templates_;
 
   KltFeatureTrackerOptions options_;
   std::shared_ptr<const CameraModel> camera_;

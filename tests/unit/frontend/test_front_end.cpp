@@ -86,7 +86,8 @@ cv::Mat smoothTexture(cv::Size size, unsigned seed) {
   return img;
 }
 
-TEST(FrontEndKlt, TracksAKnownHomographyWithin0p1Px) {
+// Errors of one frame of tracking a textured plane under a known homography.
+std::vector<double> homographyErrors(bool templates) {
   const cv::Mat img = smoothTexture({320, 240}, 31);
   // Frame-to-frame motion of a textured plane: sub-pixel translation, a
   // slight rotation and perspective. (LK's translational window is biased
@@ -97,33 +98,52 @@ TEST(FrontEndKlt, TracksAKnownHomographyWithin0p1Px) {
   H(0, 2) += 3.4;
   H(1, 2) -= 2.2;
   H(2, 0) += 1e-5;
-  KltFeatureTracker tracker({}, camera320());
+  KltFeatureTrackerOptions ko;
+  ko.template_refinement = templates;
+  KltFeatureTracker tracker(ko, camera320());
   tracker.track({0, 0, img});
   VinsRedistributorOptions ro;
   ro.min_distance_px = 12.0;
   tracker.add(VinsRedistributor(ro).propose(img, cv::Mat(), {}));
   const auto before = byId(tracker.features());
-  ASSERT_GT(before.size(), 100u);
+  EXPECT_GT(before.size(), 100u);
   const Features& after = tracker.track({50'000'000, 1, warp(img, H)});
   EXPECT_GT(after.size(), before.size() * 8 / 10) << tracker.lastStats().lost_flow << " lost by LK";
   std::vector<double> err;
   for (const Feature& f : after) err.push_back((f.pixel - apply(H, before.at(f.id))).norm());
   std::sort(err.begin(), err.end());
+  if (err.empty()) err.push_back(1e9);
+  return err;
+}
+
+TEST(FrontEndKlt, TracksAKnownHomographyWithin0p1Px) {
+  const std::vector<double> err = homographyErrors(false);
   // The bulk is well inside 0.1 px; the few above it sit on edges where
   // the window is nearly one-dimensional.
   EXPECT_LT(err[err.size() / 2], 0.05);
   EXPECT_LT(err[err.size() * 95 / 100], 0.1);
   EXPECT_LT(err.back(), 0.5);
+  // The affine template alignment costs a little on one frame (its shape
+  // parameters trade against the position on weak corners; VINS' corners at
+  // 12 px include many), and saves much more over a track (the next tests).
+  const std::vector<double> t = homographyErrors(true);
+  std::printf("one frame: LK median %.3f p95 %.3f px; with templates median %.3f p95 %.3f px\n", err[err.size() / 2],
+              err[err.size() * 95 / 100], t[t.size() / 2], t[t.size() * 95 / 100]);
+  EXPECT_LT(t[t.size() / 2], 0.06);
+  EXPECT_LT(t[t.size() * 95 / 100], 0.15);
+  EXPECT_LT(t.back(), 0.5);
 }
 
 /// Mean distance, px, between each feature and the true image of where it
 /// started, after `frames` frames approaching a textured plane (a zoom of
 /// 2 % per frame about a point off the image centre: the patches grow, as
 /// on a forward-moving camera), with new features refined or not.
-double meanDriftWhileApproaching(int refine_half_px, int frames) {
+double meanDriftWhileApproaching(int refine_half_px, int frames, bool templates = false,
+                                 KltTrackStats* total = nullptr) {
   const cv::Mat img = smoothTexture({320, 240}, 41);
   KltFeatureTrackerOptions ko;
   ko.ransac = false;  // a pure zoom: the fundamental matrix is degenerate
+  ko.template_refinement = templates;
   KltFeatureTracker tracker(ko, camera320());
   tracker.track({0, 0, img});
   AnmsRedistributorOptions ao;
@@ -139,6 +159,11 @@ double meanDriftWhileApproaching(int refine_half_px, int frames) {
     step(1, 2) = -0.02 * 110.0;
     H = step * H;
     tracker.track({k * 50'000'000LL, static_cast<std::uint64_t>(k), warp(img, H)});
+    if (total) {
+      total->template_refined += tracker.lastStats().template_refined;
+      total->template_refused += tracker.lastStats().template_refused;
+      total->template_retaken += tracker.lastStats().template_retaken;
+    }
   }
   double sum = 0.0;
   int n = 0;
@@ -169,6 +194,29 @@ TEST(FrontEndKlt, SubpixelRefinementReducesDriftOnAnApproachingPlane) {
   AnmsRedistributorOptions bad;
   bad.subpixel_refine_half_px = 40;
   EXPECT_NE(bad.validate().message().find("subpixel_refine_half_px"), std::string::npos);
+}
+
+// The rest of the drift: LK tracks frame to frame, so every frame's small
+// error stays. Aligning each feature to its first appearance under an affine
+// warp (Shi & Tomasi) removes it: the error no longer grows with the track.
+TEST(FrontEndKlt, AffineTemplatesStopDriftOnAnApproachingPlane) {
+  KltTrackStats stats;
+  const double lk = meanDriftWhileApproaching(10, 16, false);
+  const double tmpl = meanDriftWhileApproaching(10, 16, true, &stats);
+  std::printf("mean drift after 16 frames of 2 %% zoom: %.3f px LK only, %.3f px with affine templates "
+              "(%d accepted, %d refused, %d retaken)\n",
+              lk, tmpl, stats.template_refined, stats.template_refused, stats.template_retaken);
+  EXPECT_LT(tmpl, 0.5 * lk);
+  EXPECT_LT(tmpl, 0.15);
+  EXPECT_GT(stats.template_refined, 10 * stats.template_refused);
+  // 16 frames of 2 % is a 1.37x zoom: inside [min_scale, max_scale], so no retake.
+  EXPECT_EQ(stats.template_retaken, 0);
+  KltFeatureTrackerOptions bad;
+  bad.template_half_px = 1;
+  EXPECT_NE(bad.validate().message().find("template_half_px"), std::string::npos);
+  bad = {};
+  bad.template_min_scale = 0.0;
+  EXPECT_NE(bad.validate().message().find("template_min_scale"), std::string::npos);
 }
 
 TEST(FrontEndKlt, RotationPredictionRecoversMotionBeyondThePyramid) {
