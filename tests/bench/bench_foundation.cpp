@@ -9,8 +9,11 @@ namespace {
 
 const cv::Size kSize(752, 480);
 
+// Arg: affine template refinement off (0) / on (1, the default).
 void BM_KltFeatureTracker_Track150(benchmark::State& state) {
-  frontend::KltFeatureTracker tracker({}, makeCamera(CameraOptions{}));
+  frontend::KltFeatureTrackerOptions options;
+  options.template_refinement = state.range(0) != 0;
+  frontend::KltFeatureTracker tracker(options, makeCamera(CameraOptions{}));
   frontend::VinsRedistributor red;
   const cv::Mat a = test::texturedImage(kSize, 1), b = test::shifted(a, 3, 1);
   Timestamp t = 0;
@@ -24,7 +27,7 @@ void BM_KltFeatureTracker_Track150(benchmark::State& state) {
     if (tracker.features().size() < 100) tracker.add(red.propose((seq % 2) ? b : a, cv::Mat(), tracker.features()));
   }
 }
-BENCHMARK(BM_KltFeatureTracker_Track150)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_KltFeatureTracker_Track150)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 void BM_VinsRedistributor_Refill(benchmark::State& state) {
   frontend::VinsRedistributor red;
