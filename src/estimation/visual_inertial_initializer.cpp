@@ -8,6 +8,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <cstdio>
+#include <cstdlib>
 #include <sstream>
 
 #include "internal/validation.hpp"
@@ -28,6 +30,10 @@ Status VisualInertialInitializerOptions::validate() const {
                         closed_form_outlier_px);
   STAGVIO_REQUIRE_FIELD(closed_form_min_features >= 6, kOwner, "closed_form_min_features", ">= 6",
                         closed_form_min_features);
+  STAGVIO_REQUIRE_FIELD(closed_form_confirmations >= 1, kOwner, "closed_form_confirmations", ">= 1",
+                        closed_form_confirmations);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(closed_form_max_scale_change), kOwner, "closed_form_max_scale_change",
+                        "> 0", closed_form_max_scale_change);
   return Status::Ok();
 }
 
@@ -214,6 +220,42 @@ struct CfReprojection {
   double f_;
 };
 
+/// As CfReprojection with the full accelerometer-bias correction `ba`
+/// (3-D, not only along gravity): for the covariance of the whole
+/// maximum-likelihood problem (honestScaleStd).
+struct CfFullReprojection {
+  CfFullReprojection(const Matrix3d& R_b0_bk, const Matrix3d& R_bc, const Vector3d& rhs, const Matrix3d& jp,
+                     const Matrix3d& jpg, const Matrix3d& jr, double T, const Eigen::Vector2d& m, double f)
+      : Rkt_(R_b0_bk.transpose()), Rcbt_(R_bc.transpose()), rhs_(rhs), jp_(jp), jpg_(jpg), jr_(jr), T_(T), m_(m),
+        f_(f) {}
+  template <typename S>
+  bool operator()(const S* v0, const S* g, const S* ba, const S* bg, const S* p, S* r) const {
+    using V3 = Eigen::Matrix<S, 3, 1>;
+    const Eigen::Map<const V3> dbg(bg), dba(ba);
+    const V3 off = jpg_.cast<S>() * dbg + jp_.cast<S>() * dba;
+    V3 d;
+    for (int i = 0; i < 3; ++i) d[i] = p[i] - (S(T_) * v0[i] + S(0.5 * T_ * T_) * g[i] + S(rhs_[i]) + off[i]);
+    const V3 xb0 = Rkt_.cast<S>() * d;
+    const V3 aa = -(jr_.cast<S>() * dbg);
+    V3 xb;
+    ceres::AngleAxisRotatePoint(aa.data(), xb0.data(), xb.data());
+    const V3 x = Rcbt_.cast<S>() * xb;
+    if (x.z() < S(1e-6)) {
+      r[0] = r[1] = S(0);
+      return true;
+    }
+    r[0] = S(f_) * (x.x() / x.z() - S(m_.x()));
+    r[1] = S(f_) * (x.y() / x.z() - S(m_.y()));
+    return true;
+  }
+  Matrix3d Rkt_, Rcbt_;
+  Vector3d rhs_;
+  Matrix3d jp_, jpg_, jr_;
+  double T_;
+  Eigen::Vector2d m_;
+  double f_;
+};
+
 /// Prior on the gyro-bias correction: dbg / sigma.
 struct CfGyroPrior {
   explicit CfGyroPrior(double sigma) : w_(1.0 / sigma) {}
@@ -279,8 +321,16 @@ class ClosedForm {
     if (Status s = countFeatures(); !s.ok()) return s;
     const Vector3d dba = c * model.u_body;
     // 3. The scale's std (see the header).
-    const double rel_std = relativeScaleStd(model, v0, g, g_norm, c);
+    double model_std = 0.0, sandwich_std = 0.0;
+    const double rel_std = honestScaleStd(v0, g, dba, &model_std, &sandwich_std);
     result->relative_scale_std = rel_std;
+    if (std::getenv("STAGVIO_CF_DEBUG") != nullptr) {
+      const auto kl = static_cast<std::size_t>(n - 1);
+      const Vector3d vn = v0 + chain_.T[kl] * g + chain_.V[kl] + chain_.JV[kl] * dba;
+      std::fprintf(stderr, "CFDBG t0 %.3f t1 %.3f nf %zu old 0 model %.4f sandwich %.4f v0 %.3f vn %.3f\n",
+                   frames_.front().stamp * 1e-9, frames_.back().stamp * 1e-9, features_.size(), model_std,
+                   sandwich_std, v0.norm(), vn.norm());
+    }
     if (!(rel_std <= o_.alignment.max_relative_scale_std)) {
       std::ostringstream os;
       os << "scale is not observable yet: std " << rel_std << " of it > max_relative_scale_std "
@@ -505,9 +555,6 @@ class ClosedForm {
     model->u_body = u.normalized();
   }
 
-  /// Std of the oldest -> newest displacement along itself, relative: the
-  /// weighted rows' variance factor (floored at 0.5 px) and the full bias
-  /// with its prior as a considered parameter.
   /// The state vector y of `model` (tangent gravity at g: w = 0).
   static Eigen::VectorXd stateOf(const CfModel& model, const Vector3d& v0, double c) {
     Eigen::VectorXd y = Eigen::VectorXd::Zero(model.cols());
@@ -556,7 +603,7 @@ class ClosedForm {
     }
     if (on_sphere) {
       problem.SetManifold(pg, &sphere);
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<CfGyroPrior, 3, 3>(new CfGyroPrior(0.02)), nullptr, pb);
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<CfGyroPrior, 3, 3>(new CfGyroPrior(kGyroBiasSigma)), nullptr, pb);
     } else {
       problem.SetParameterBlockConstant(pc);
       problem.SetParameterBlockConstant(pb);
@@ -578,46 +625,96 @@ class ClosedForm {
   }
 
   /// Std of the oldest -> newest displacement along itself, relative, from
-  /// the bearing rows (weights 1/distance at the estimate, i.e. angles) with
-  /// the features eliminated: variance factor from the residuals (floored at
-  /// 0.5 px), the full accelerometer bias a considered parameter with prior
-  /// accel_bias_sigma.
-  double relativeScaleStd(CfModel model, const Vector3d& v0, const Vector3d& g, double g_norm, double c) {
-    CfModel m1 = model;
-    setTangentModel(g, g_norm, 1, &m1);
-    const Eigen::VectorXd y1 = stateOf(m1, v0, c);
-    reweight(m1, y1, /*remove_outliers=*/false);
+  /// the whole maximum-likelihood problem linearized at the estimate: the
+  /// reprojection Jacobians (Huber weights) of v0, gravity (tangent), the
+  /// full accelerometer-bias correction (prior accel_bias_sigma) and the
+  /// gyro-bias correction (prior kGyroBiasSigma), the points eliminated per
+  /// feature. Two covariances, the larger std wins: the model's (variance
+  /// factor from the residuals, floored at 0.5 px) and the sandwich one
+  /// clustered by feature track (errors correlated along a track, e.g. a
+  /// tracker's drift or a point on a moving object, count once per track,
+  /// not once per observation).
+  double honestScaleStd(const Vector3d& v0, const Vector3d& g, const Vector3d& dba, double* model_std,
+                        double* sandwich_std) const {
+    constexpr int kY = 11;  // v0 3, gravity tangent 2, accel bias 3, gyro bias 3
+    using MatY = Eigen::Matrix<double, kY, kY>;
+    using VecY = Eigen::Matrix<double, kY, 1>;
+    const Eigen::Matrix<double, 3, 2> G = orthogonalBasis(g.normalized());
+    const double f = o_.sfm.focal_length_px;
+    double pv[3] = {v0.x(), v0.y(), v0.z()}, pg[3] = {g.x(), g.y(), g.z()}, pa[3] = {dba.x(), dba.y(), dba.z()};
+    double pb[3] = {dbg_.x(), dbg_.y(), dbg_.z()};
+    MatY S = MatY::Zero();
+    std::vector<VecY> scores;
     double sq = 0.0;
     int nrows = 0;
     for (const CfFeature& ft : features_) {
+      double pf[3] = {ft.p.x(), ft.p.y(), ft.p.z()};
+      MatY Hyy = MatY::Zero();
+      Eigen::Matrix<double, kY, 3> Hyf = Eigen::Matrix<double, kY, 3>::Zero();
+      Matrix3d Hff = Matrix3d::Zero();
+      VecY by = VecY::Zero();
+      Vector3d bf = Vector3d::Zero();
       for (const CfObservation& o : ft.obs) {
-        Eigen::Matrix<double, 2, 3> Af;
-        Eigen::MatrixXd Ay;
-        Eigen::Vector2d b;
-        rows(m1, o, &Af, &Ay, &b);
-        sq += (Af * ft.p + Ay * y1 - b).squaredNorm();
+        const auto k = static_cast<std::size_t>(o.k);
+        const Matrix3d R_b0_c = chain_.R[k] * R_bc_;
+        const Vector3d m_obs = R_b0_c.transpose() * o.d;
+        const ceres::AutoDiffCostFunction<CfFullReprojection, 2, 3, 3, 3, 3, 3> cost(new CfFullReprojection(
+            chain_.R[k], R_bc_, Vector3d(chain_.P[k] + chain_.R[k] * p_bc_), chain_.JP[k], chain_.JPg[k],
+            chain_.JR[k], chain_.T[k], Eigen::Vector2d(m_obs.x() / m_obs.z(), m_obs.y() / m_obs.z()), f));
+        const double* params[5] = {pv, pg, pa, pb, pf};
+        double r[2];
+        Eigen::Matrix<double, 2, 3, Eigen::RowMajor> J[5];
+        double* jac[5] = {J[0].data(), J[1].data(), J[2].data(), J[3].data(), J[4].data()};
+        if (!cost.Evaluate(params, r, jac)) continue;
+        const Eigen::Vector2d rv(r[0], r[1]);
+        const double rn = rv.norm();
+        const double w = rn > 1.0 ? 1.0 / rn : 1.0;  // Huber 1 px, as the solve
+        Eigen::Matrix<double, 2, kY> Jy;
+        Jy << J[0], J[1] * G, J[2], J[3];
+        const Eigen::Matrix<double, 2, 3> Jf = J[4];
+        Hyy += w * Jy.transpose() * Jy;
+        Hyf += w * Jy.transpose() * Jf;
+        Hff += w * Jf.transpose() * Jf;
+        by += w * Jy.transpose() * rv;
+        bf += w * Jf.transpose() * rv;
+        sq += w * rn * rn;
         nrows += 2;
       }
+      const Eigen::LDLT<Matrix3d> ldlt(Hff);
+      if (ldlt.info() != Eigen::Success || !(ldlt.rcond() > 1e-12)) continue;
+      const Eigen::Matrix<double, 3, kY> X = ldlt.solve(Hyf.transpose());
+      S += Hyy - Hyf * X;
+      scores.push_back(by - X.transpose() * bf);
     }
-    const int dof = std::max(1, nrows - 3 * static_cast<int>(features_.size()) - m1.cols());
-    const double floor_rad = 0.5 / o_.sfm.focal_length_px;
-    const double sigma2 = std::max(floor_rad * floor_rad, sq / dof);
-    setTangentModel(g, g_norm, 3, &model);
-    const CfSystem sys = reduced(model);
-    Eigen::MatrixXd info = sys.S / sigma2;
-    const int bias0 = 3 + model.g_cols;
-    const double sb = o_.alignment.accel_bias_sigma;
-    for (int j = 0; j < 3; ++j) info(bias0 + j, bias0 + j) += 1.0 / (sb * sb);
-    const Eigen::LDLT<Eigen::MatrixXd> ldlt(info);
-    Eigen::MatrixXd M;
-    Vector3d m;
-    model.positionMap(chain_, static_cast<int>(frames_.size()) - 1, &M, &m);
-    const Vector3d disp = M * stateOf(model, v0, c) + m;
-    if (!(disp.norm() > 1e-3) || ldlt.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
-    const Eigen::RowVectorXd J = disp.normalized().transpose() * M;
-    const double var = J * ldlt.solve(Eigen::VectorXd(J.transpose()));
-    return std::sqrt(std::max(0.0, var)) / disp.norm();
+    const int dof = std::max(1, nrows - 3 * static_cast<int>(scores.size()) - kY);
+    const double sigma2 = std::max(0.25, sq / dof);  // px^2, floor 0.5 px
+    MatY prior = MatY::Zero();
+    const double sa = o_.alignment.accel_bias_sigma;
+    for (int j = 0; j < 3; ++j) {
+      prior(5 + j, 5 + j) = 1.0 / (sa * sa);
+      prior(8 + j, 8 + j) = 1.0 / (kGyroBiasSigma * kGyroBiasSigma);
+    }
+    const MatY info = S / sigma2 + prior;
+    MatY meat = prior;
+    for (const VecY& sc : scores) meat += sc * sc.transpose() / (sigma2 * sigma2);
+    const Eigen::LDLT<MatY> ldlt(info);
+    const int last = static_cast<int>(frames_.size()) - 1;
+    const auto kl = static_cast<std::size_t>(last);
+    const double T = chain_.T[kl];
+    const Vector3d disp = T * v0 + 0.5 * T * T * g + chain_.P[kl] + chain_.JP[kl] * dba + chain_.JPg[kl] * dbg_;
+    const double inf = std::numeric_limits<double>::infinity();
+    *model_std = *sandwich_std = inf;
+    if (ldlt.info() != Eigen::Success || !(disp.norm() > 1e-3)) return inf;
+    Eigen::Matrix<double, 3, kY> D;
+    D << T * Matrix3d::Identity(), 0.5 * T * T * G, chain_.JP[kl], chain_.JPg[kl];
+    const VecY Jt = (disp.normalized().transpose() * D).transpose();
+    const VecY a = ldlt.solve(Jt);
+    *model_std = std::sqrt(std::max(0.0, Jt.dot(a))) / disp.norm();
+    *sandwich_std = std::sqrt(std::max(0.0, a.dot(meat * a))) / disp.norm();
+    return std::max(*model_std, *sandwich_std);
   }
+
+  static constexpr double kGyroBiasSigma = 0.02;  ///< rad/s: the refinement's gyro-bias prior
 
   const std::vector<InitializerFrame>& frames_;
   const VisualInertialInitializerOptions& o_;

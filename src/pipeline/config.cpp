@@ -104,6 +104,8 @@ void readSlidingWindowOptions(OptionsReader& o, estimation::SlidingWindowEstimat
     in.readBool("closed_form", &io->visual_inertial.closed_form);
     in.readDouble("closed_form_outlier_px", &io->visual_inertial.closed_form_outlier_px);
     in.readInt("closed_form_min_features", &io->visual_inertial.closed_form_min_features);
+    in.readInt("closed_form_confirmations", &io->visual_inertial.closed_form_confirmations);
+    in.readDouble("closed_form_max_scale_change", &io->visual_inertial.closed_form_max_scale_change);
     in.finish();
   }
   o.readDouble("initial_position_sigma_m", &w->initial_position_sigma_m);

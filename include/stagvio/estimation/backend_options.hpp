@@ -129,6 +129,15 @@ struct STAGVIO_EXPORT VisualInertialInitializerOptions {
   double closed_form_outlier_px = 8.0;
   /// Closed form: the fewest features with a solved position, >= 6.
   int closed_form_min_features = 20;
+  /// Closed form: accepted only once this many consecutive closed-form
+  /// attempts (each passing the std gate, on the growing buffer) agree in
+  /// scale, >= 1 (1: no consistency gate). A scale that is not yet fixed by
+  /// the data moves from one attempt to the next.
+  int closed_form_confirmations = 3;
+  /// Closed form: largest relative change of the scale between consecutive
+  /// attempts that still counts as agreement (the speeds at their common
+  /// frames), > 0.
+  double closed_form_max_scale_change = 0.05;
   Status validate() const;
 };
 

@@ -157,6 +157,35 @@ bool initialStateAt(const std::optional<NavState>& pending, const ImuPropagator&
   return false;
 }
 
+bool closedFormConfirmed(Window& w, const InitializerResult& r, const VisualInertialInitializerOptions& vio,
+                         std::string* message) {
+  std::vector<std::pair<Timestamp, double>> cand;
+  for (const NavState& s : r.states) cand.emplace_back(s.stamp, s.v_world.norm());
+  // The speed ratio to the previous candidate over their common frames.
+  double sum = 0.0;
+  int n = 0;
+  for (const auto& [t, v] : cand) {
+    for (const auto& [tp, vp] : w.vi_candidate) {
+      if (tp == t && vp > 1e-3) {
+        sum += v / vp;
+        ++n;
+      }
+    }
+  }
+  const double ratio = n > 0 ? sum / n : 0.0;
+  const bool agrees = n > 0 && std::abs(ratio - 1.0) <= vio.closed_form_max_scale_change;
+  w.vi_agreeing = agrees ? w.vi_agreeing + 1 : 1;
+  w.vi_candidate = std::move(cand);
+  if (w.vi_agreeing >= vio.closed_form_confirmations) return true;
+  std::ostringstream os;
+  os << "visual-inertial refused: closed form: scale not confirmed yet: " << w.vi_agreeing << " of "
+     << vio.closed_form_confirmations << " consecutive attempts agree within closed_form_max_scale_change "
+     << vio.closed_form_max_scale_change;
+  if (n > 0) os << " (speed ratio to the previous attempt " << ratio << ")";
+  *message = os.str();
+  return false;
+}
+
 bool tryVisualInertial(Window& w, const SlidingWindowEstimatorOptions& opt, double g_norm,
                        InitializationReport* init_report, std::string* message) {
   auto& window = w.frames;
@@ -191,9 +220,12 @@ bool tryVisualInertial(Window& w, const SlidingWindowEstimatorOptions& opt, doub
   // about the scale, and the span must keep growing.
   if (r.relative_scale_std > vio.alignment.max_relative_scale_std) w.vi_needs_span = true;
   if (!st.ok()) {
+    w.vi_agreeing = 0;  // consecutive closed-form candidates only
+    w.vi_candidate.clear();
     *message = "visual-inertial refused: " + st.message();
     return false;
   }
+  if (r.sfm_reference_frame < 0 && !closedFormConfirmed(w, r, vio, message)) return false;
   for (std::size_t k = 0; k < window.size(); ++k) window[k]->setState(r.states[k]);
   for (std::size_t k = 1; k < window.size(); ++k) window[k]->imu_factor->refreshInformation();
   for (auto& [id, l] : landmarks) {

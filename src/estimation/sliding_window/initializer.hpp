@@ -16,6 +16,7 @@
 #include "estimation/sliding_window/calibration.hpp"
 #include "estimation/sliding_window/imu_propagator.hpp"
 #include "estimation/sliding_window/window.hpp"
+#include "estimation/visual_inertial_initializer.hpp"
 #include "stagvio/estimation/sliding_window_estimator.hpp"
 
 #include "stagvio/export.hpp"
@@ -62,6 +63,14 @@ struct STAGVIO_EXPORT StillStart {
 /// with the IMU when needed, or false with `*message` set.
 STAGVIO_EXPORT bool initialStateAt(const std::optional<NavState>& pending, const ImuPropagator& imu, Timestamp stamp,
                                    NavState* state, std::string* message);
+
+/// The consistency gate of a closed-form candidate `r` (scale std already
+/// gated): true once closed_form_confirmations consecutive candidates agree
+/// in scale (speeds at their common frames within
+/// closed_form_max_scale_change); keeps the candidate in `w`. False with
+/// `*message` set.
+STAGVIO_EXPORT bool closedFormConfirmed(Window& w, const InitializerResult& r,
+                                        const VisualInertialInitializerOptions& vio, std::string* message);
 
 /// Visual-inertial initialization over the buffered window; on success the
 /// window's states and landmark depths are set and `init_report`'s

@@ -11,6 +11,7 @@
 #include <deque>
 #include <map>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "estimation/imu_factor.hpp"
@@ -85,6 +86,11 @@ struct STAGVIO_EXPORT Window {
   /// the scale not observable yet, so the buffer grows in span
   /// (InitializationOptions::max_span_s). Cleared with the window.
   bool vi_needs_span = false;
+  /// Before initialization: the last closed-form candidate (speed per frame
+  /// stamp) and how many consecutive attempts agreed with it
+  /// (VisualInertialInitializerOptions::closed_form_confirmations).
+  std::vector<std::pair<Timestamp, double>> vi_candidate;
+  int vi_agreeing = 0;
   std::int64_t next_frame_id = 0;
   double extrinsic[7];
   double td[1] = {0.0};  ///< camera-IMU time offset estimate, s
@@ -101,6 +107,8 @@ struct STAGVIO_EXPORT Window {
     frames.clear();
     landmarks.clear();
     vi_needs_span = false;
+    vi_candidate.clear();
+    vi_agreeing = 0;
   }
 
   /// A new frame with the next id at `stamp` (td_capture: the current td)
