@@ -95,7 +95,10 @@ refusal = ""
 if t is None:
     for line in open(run + ".log"):
         if "not initialized:" in line:
-            refusal = line.split("not initialized:", 1)[1].strip()[:140].replace("|", "/")
+            refusal = line.split("not initialized:", 1)[1].strip()
+            # The visual-inertial part names why a moving start waits.
+            refusal = refusal[refusal.find("visual-inertial"):] if "visual-inertial" in refusal else refusal
+            refusal = refusal[:160].replace("|", "/")
 print("| %s | %s | %s | %s | %s | %s | %s | %s | %s | %.3f | %.3f | %.1f | %s |" % (
     env, level, start, seed, init_t, mode, spd, ratio, ge, se3, sim3, path, refusal), flush=True)
 ok = t is not None and (t - launch) <= 3.0

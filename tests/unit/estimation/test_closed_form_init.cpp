@@ -7,6 +7,7 @@
 #include <cstdio>
 
 #include "estimation/imu_preintegration.hpp"
+#include "estimation/sliding_window/initializer.hpp"
 #include "estimation/visual_inertial_initializer.hpp"
 #include "stagvio/estimation/sliding_window_estimator.hpp"
 #include "support/backend_noise.hpp"
@@ -138,10 +139,10 @@ TEST(ClosedFormInit, RecoversSpeedAndGravityFromShortTracksOnALivelyDrive) {
   std::printf("closed form: speed error %.4f, tilt error %.3f deg, scale std %.4f, %zu points\n", speedError(r, fx),
               tiltErrorDeg(r.states.back(), fx.truth(fx.frames.size() - 1)), r.relative_scale_std,
               r.points_world.size());
-  // Measured 3.8 % and 1.4-1.6 deg with 0.5 px noise on 0.4 s tracks (an
-  // ideal IMU with noisy pixels gives the same): the reported std (2.2 %)
-  // is a little optimistic but within 3x.
-  EXPECT_LT(speedError(r, fx), 3.0 * r.relative_scale_std);
+  // Measured 3.7 % and 1.5 deg with 0.5 px noise on 0.4 s tracks (an
+  // ideal IMU with noisy pixels gives the same); the std of the whole
+  // maximum-likelihood problem is 3.0 % (the old residual-row one, 2.2 %).
+  EXPECT_LT(speedError(r, fx), 2.0 * r.relative_scale_std);
   EXPECT_LT(speedError(r, fx), 0.06);
   EXPECT_LT(tiltErrorDeg(r.states.front(), fx.truth(0)), 2.5);
   EXPECT_LT(tiltErrorDeg(r.states.back(), fx.truth(fx.frames.size() - 1)), 2.5);
@@ -157,6 +158,82 @@ TEST(ClosedFormInit, RecoversSpeedAndGravityFromShortTracksOnALivelyDrive) {
   const Status st2 = initializeVisualInertial(fx.frames, fx.seq.T_body_cam, fx.noise.g_norm, o, &fb);
   ASSERT_TRUE(st2.ok()) << st2.message();
   EXPECT_EQ(fb.sfm_reference_frame, -1);
+}
+
+TEST(ClosedFormInit, RefusesAConstantVelocityStraightDrive) {
+  // 4 m/s nearly straight ahead (a 500 m-radius circle: 0.03 m/s^2
+  // centripetal, less than the accelerometer bias),
+  // level, no wiggle: the IMU reads gravity only, so nothing fixes the
+  // scale, whatever the features. With the simulator's IMU noise and 0.5 px
+  // the closed form must refuse for observability, not start with some scale.
+  sim::TrajectoryOptions straight;
+  straight.semi_axis_x_m = straight.semi_axis_y_m = 500.0;  // the test scene's landmarks line the road
+  straight.lap_time_s = 2.0 * kPi * 500.0 / 4.0;
+  straight.speed_modulation = 0.0;
+  straight.height_amplitude_m = 0.0;
+  straight.yaw_wiggle_rad = straight.pitch_amplitude_rad = straight.roll_amplitude_rad = 0.0;
+  ShortTrackFixture fx(straight, 3.0, 4, 8);
+  VisualInertialInitializerOptions o;
+  InitializerResult r;
+  const Status st = initializeClosedForm(fx.frames, fx.seq.T_body_cam, fx.noise.g_norm, o, &r);
+  std::printf("straight, constant velocity: %s (std %.3f)\n", st.ok() ? "accepted" : st.message().c_str(),
+              r.relative_scale_std);
+  ASSERT_FALSE(st.ok()) << "speed error " << speedError(r, fx);
+  EXPECT_NE(st.message().find("not observable"), std::string::npos) << st.message();
+  EXPECT_GT(r.relative_scale_std, 3.0 * o.alignment.max_relative_scale_std);
+}
+
+TEST(ClosedFormInit, TheScaleStdIsHonestOnTheSimulatorsDrive) {
+  // The simulator's default drive (4.1 m/s, 0.83 m/s^2 centripetal, speed
+  // nearly constant), 2 s, with its IMU noise and biases and 0.5 px: the
+  // scale is barely observable (a wrong scale's centripetal mismatch goes
+  // into a gravity tilt and the horizontal bias), a Fisher analysis on
+  // ideal camera positions gives a std of 0.35-0.5. The old std from the
+  // 1/distance bearing rows reported 0.03-0.09 on such buffers and accepted
+  // speeds 0.3-2.7x the truth; the whole-problem std must not be fooled.
+  ShortTrackFixture fx(sim::TrajectoryOptions{}, 2.0, 4, 6);
+  VisualInertialInitializerOptions o;
+  InitializerResult r;
+  const Status st = initializeClosedForm(fx.frames, fx.seq.T_body_cam, fx.noise.g_norm, o, &r);
+  std::printf("default drive, 2 s: %s (std %.3f)\n", st.ok() ? "accepted" : st.message().c_str(),
+              r.relative_scale_std);
+  ASSERT_FALSE(st.ok());
+  EXPECT_GT(r.relative_scale_std, 0.2);
+}
+
+/// A closed-form candidate: states at stamps 1..n s, speed `v` each.
+InitializerResult candidate(int first, int n, double v) {
+  InitializerResult r;
+  r.sfm_reference_frame = -1;
+  for (int k = first; k < first + n; ++k) {
+    NavState s;
+    s.stamp = fromSeconds(static_cast<double>(k));
+    s.v_world = Vector3d(v, 0.0, 0.0);
+    r.states.push_back(s);
+  }
+  return r;
+}
+
+TEST(ClosedFormInit, ConsistencyGateNeedsConsecutiveAgreeingAttempts) {
+  sw::Window w(0.1, 100.0);
+  VisualInertialInitializerOptions o;  // 3 confirmations within 5 %
+  std::string msg;
+  EXPECT_FALSE(sw::closedFormConfirmed(w, candidate(0, 5, 4.0), o, &msg));
+  EXPECT_NE(msg.find("1 of 3"), std::string::npos) << msg;
+  EXPECT_FALSE(sw::closedFormConfirmed(w, candidate(1, 5, 4.1), o, &msg));  // +2.5 %: agrees
+  EXPECT_NE(msg.find("2 of 3"), std::string::npos) << msg;
+  EXPECT_FALSE(sw::closedFormConfirmed(w, candidate(2, 5, 4.6), o, &msg));  // +12 %: starts over
+  EXPECT_NE(msg.find("1 of 3"), std::string::npos) << msg;
+  EXPECT_FALSE(sw::closedFormConfirmed(w, candidate(3, 5, 4.5), o, &msg));
+  EXPECT_TRUE(sw::closedFormConfirmed(w, candidate(4, 5, 4.45), o, &msg));
+  // No common frame with the previous candidate: no evidence of agreement.
+  EXPECT_FALSE(sw::closedFormConfirmed(w, candidate(20, 5, 4.45), o, &msg));
+  EXPECT_NE(msg.find("1 of 3"), std::string::npos) << msg;
+  // Clearing the window forgets the candidates; one confirmation disables the gate.
+  w.clear();
+  EXPECT_EQ(w.vi_agreeing, 0);
+  o.closed_form_confirmations = 1;
+  EXPECT_TRUE(sw::closedFormConfirmed(w, candidate(0, 5, 1.0), o, &msg));
 }
 
 }  // namespace
