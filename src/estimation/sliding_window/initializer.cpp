@@ -307,7 +307,11 @@ void slideBuffer(Window& w, const Calibration& calib, const SlidingWindowEstimat
     thinBuffer(w);
     return;
   }
-  if (keyframe) {
+  // Never beyond max_span_s: without keyframes (few static features) the
+  // second-newest is dropped each time and the oldest stayed for good (a
+  // 20 s buffer whose long pre-integrations no attempt could align).
+  const bool too_long = toSeconds(window.back()->stamp - window.front()->stamp) > opt.initialization.max_span_s;
+  if (keyframe || (too_long && keeps_span)) {
     w.removeObservationsOf(window.front()->id);
     window.pop_front();
     window.front()->preintegration.reset();
