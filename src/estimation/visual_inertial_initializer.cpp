@@ -8,8 +8,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <cstdio>
-#include <cstdlib>
 #include <sstream>
 
 #include "internal/validation.hpp"
@@ -324,17 +322,10 @@ class ClosedForm {
     double model_std = 0.0, sandwich_std = 0.0;
     const double rel_std = honestScaleStd(v0, g, dba, &model_std, &sandwich_std);
     result->relative_scale_std = rel_std;
-    if (std::getenv("STAGVIO_CF_DEBUG") != nullptr) {
-      const auto kl = static_cast<std::size_t>(n - 1);
-      const Vector3d vn = v0 + chain_.T[kl] * g + chain_.V[kl] + chain_.JV[kl] * dba;
-      std::fprintf(stderr, "CFDBG t0 %.3f t1 %.3f nf %zu old 0 model %.4f sandwich %.4f v0 %.3f vn %.3f\n",
-                   frames_.front().stamp * 1e-9, frames_.back().stamp * 1e-9, features_.size(), model_std,
-                   sandwich_std, v0.norm(), vn.norm());
-    }
     if (!(rel_std <= o_.alignment.max_relative_scale_std)) {
       std::ostringstream os;
-      os << "scale is not observable yet: std " << rel_std << " of it > max_relative_scale_std "
-         << o_.alignment.max_relative_scale_std;
+      os << "scale is not observable yet: std " << rel_std << " of it (model " << model_std << ", clustered by track "
+         << sandwich_std << ") > max_relative_scale_std " << o_.alignment.max_relative_scale_std;
       return refuseCf(os.str());
     }
     // 4. States in the gravity-aligned world frame (z up, origin and zero yaw

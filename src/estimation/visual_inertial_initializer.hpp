@@ -60,10 +60,15 @@ STAGVIO_EXPORT Status initializeVisualInertial(const std::vector<InitializerFram
 /// accelerometer bias along gravity, as alignVisualInertial. A feature needs
 /// only two observations with rays >= sfm.min_triangulation_angle_rad
 /// apart, so short tracks suffice. The scale's std is that of the
-/// displacement oldest -> newest along itself (residual variance factor, the
-/// full accelerometer bias a considered parameter with prior
-/// alignment.accel_bias_sigma); refused above alignment.max_relative_scale_std
-/// ("closed form: scale ... not observable yet"), like the alignment.
+/// displacement oldest -> newest along itself from the whole
+/// maximum-likelihood problem linearized at the estimate (reprojection
+/// Jacobians of v0, gravity, the full accelerometer bias with prior
+/// alignment.accel_bias_sigma and the gyro bias with prior 0.02 rad/s, the
+/// points eliminated), the larger of the model's (variance factor from the
+/// residuals, floored at 0.5 px) and the sandwich covariance clustered by
+/// feature track; refused above alignment.max_relative_scale_std ("closed
+/// form: scale ... not observable yet"), like the alignment. (The estimator
+/// then also wants closed_form_confirmations agreeing attempts.)
 /// `result->scale` is 1 (metric), `sfm_reference_frame` -1.
 STAGVIO_EXPORT Status initializeClosedForm(const std::vector<InitializerFrame>& frames, const Pose3& T_body_cam,
                                            double g_norm, const VisualInertialInitializerOptions& options,

@@ -118,10 +118,12 @@ struct STAGVIO_EXPORT VisualInertialInitializerOptions {
   /// from the gyro, positions from the pre-integrated accelerometer, so a
   /// feature needs only >= 2 observations in the buffer, not a track from
   /// the SfM reference frame (a car's features live 1-2 s). Same gates:
-  /// alignment.max_relative_scale_std, max_gravity_error. Off by default:
-  /// on `stagvio sim` drives it initializes at 2 s but its scale std is
-  /// overconfident there (std 0.03-0.05 reported, speed 12-85 % wrong;
-  /// docs/initialization.md), so it would accept wrong scales.
+  /// alignment.max_relative_scale_std (its std from the whole
+  /// maximum-likelihood problem), max_gravity_error, then
+  /// closed_form_confirmations. Off by default: on `stagvio sim` drives
+  /// moving from t = 0 the scale is not observable within 3 s (std
+  /// 0.25-0.45 at 2-3 s), so it initializes in few of them within 20 s
+  /// (docs/initialization.md, "Measured").
   bool closed_form = false;
   /// Closed form: an observation whose ray misses its point by more than
   /// this (px at sfm.focal_length_px) removes the feature, > 0. Looser than
