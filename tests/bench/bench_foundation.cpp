@@ -9,7 +9,7 @@ namespace {
 
 const cv::Size kSize(752, 480);
 
-// Arg: affine template refinement off (0) / on (1, the default).
+// Arg: affine template refinement off (0, the default) / on (1).
 void BM_KltFeatureTracker_Track150(benchmark::State& state) {
   frontend::KltFeatureTrackerOptions options;
   options.template_refinement = state.range(0) != 0;

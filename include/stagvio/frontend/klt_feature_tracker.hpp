@@ -64,7 +64,7 @@ struct STAGVIO_EXPORT KltFeatureTrackerOptions {
   /// template is also retaken when the warp's singular values leave
   /// [template_min_scale, template_max_scale] (its pixels would under- or
   /// over-sample the image).
-  bool template_refinement = true;
+  bool template_refinement = false;  ///< opt-in: see docs/frontend.md for where it helps and where not
   int template_half_px = 7;             ///< template side 2 h + 1, px; h in [2, 25]
   int template_max_iterations = 10;     ///< Gauss-Newton iterations per feature and frame, >= 1
   double template_epsilon_px = 0.01;    ///< convergence: centre step below this, px, > 0
