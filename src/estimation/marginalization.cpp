@@ -92,98 +92,185 @@ void Marginalizer::addTerm(const Factor* factor, std::vector<double*> blocks, Ro
   terms_.push_back({factor, std::move(blocks), loss});
 }
 
+namespace {
+
+/// Pseudo-inverse of a symmetric block: eigenvalues at or below `threshold` count as 0.
+Eigen::MatrixXd pseudoInverse(const Eigen::MatrixXd& A, double threshold) {
+  if (A.rows() == 1) {
+    Eigen::MatrixXd inv(1, 1);
+    inv(0, 0) = A(0, 0) > threshold ? 1.0 / A(0, 0) : 0.0;
+    return inv;
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (A + A.transpose()));
+  const Eigen::VectorXd ev = es.eigenvalues();
+  Eigen::VectorXd inv(ev.size());
+  for (int i = 0; i < ev.size(); ++i) inv[i] = ev[i] > threshold ? 1.0 / ev[i] : 0.0;
+  return es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose();
+}
+
+/// Schur complement of the trailing H.rows() - nk block onto the leading nk.
+void schurOntoLeading(const Eigen::MatrixXd& H, const Eigen::VectorXd& g, int nk, double threshold,
+                      Eigen::MatrixXd* Hs, Eigen::VectorXd* gs) {
+  const int nm = static_cast<int>(H.rows()) - nk;
+  *Hs = H.topLeftCorner(nk, nk);
+  *gs = g.head(nk);
+  if (nm == 0) return;
+  const Eigen::MatrixXd Hmm_inv = pseudoInverse(H.bottomRightCorner(nm, nm), threshold);
+  const Eigen::MatrixXd Hkm = H.topRightCorner(nk, nm);
+  *Hs -= Hkm * Hmm_inv * Hkm.transpose();
+  *gs -= Hkm * Hmm_inv * g.tail(nm);
+}
+
+}  // namespace
+
 std::unique_ptr<PriorFactor> Marginalizer::build(Status* status) const {
   *status = Status::Ok();
+  // Per declared block: constant / marginalized flags and its column (-1: not
+  // used by any term yet), so that the loops below do no searches.
+  const std::size_t nd = declared_.size();
+  std::vector<char> is_constant(nd, 0), is_marginalized(nd, 0);
+  for (const double* p : constant_)
+    if (const auto it = index_.find(p); it != index_.end()) is_constant[static_cast<std::size_t>(it->second)] = 1;
+  for (const double* p : marginalized_)
+    if (const auto it = index_.find(p); it != index_.end()) is_marginalized[static_cast<std::size_t>(it->second)] = 1;
   // Order: kept blocks (first appearance in the terms), then marginalized.
-  std::vector<const ParameterBlockInfo*> kept, marg;
-  auto seen = [&](const double* p) {
-    for (const auto* b : kept)
-      if (b->data == p) return true;
-    for (const auto* b : marg)
-      if (b->data == p) return true;
-    return false;
-  };
-  for (const Term& t : terms_) {
-    if (static_cast<int>(t.blocks.size()) != static_cast<int>(t.factor->parameterSizes().size())) {
+  std::vector<int> kept, marg;  // declared indices
+  std::vector<char> seen(nd, 0);
+  std::vector<std::vector<int>> term_blocks(terms_.size());  // declared index per block of each term
+  for (std::size_t t = 0; t < terms_.size(); ++t) {
+    const Term& term = terms_[t];
+    if (static_cast<int>(term.blocks.size()) != static_cast<int>(term.factor->parameterSizes().size())) {
       *status = Status::InvalidArgument("Marginalizer: a term's block count differs from its factor's");
       return nullptr;
     }
-    for (double* p : t.blocks) {
+    for (double* p : term.blocks) {
       const auto it = index_.find(p);
       if (it == index_.end()) {
         *status = Status::InvalidArgument("Marginalizer: a term uses an undeclared parameter block");
         return nullptr;
       }
-      if (contains(constant_, p) || seen(p)) continue;
-      (contains(marginalized_, p) ? marg : kept).push_back(&declared_[static_cast<std::size_t>(it->second)]);
+      const int d = it->second;
+      term_blocks[t].push_back(d);
+      const auto du = static_cast<std::size_t>(d);
+      if (is_constant[du] || seen[du]) continue;
+      seen[du] = 1;
+      (is_marginalized[du] ? marg : kept).push_back(d);
     }
   }
   if (kept.empty()) {
     *status = Status::FailedPrecondition("Marginalizer: no block is left after marginalization");
     return nullptr;
   }
-  std::unordered_map<const double*, int> col;
-  int n = 0, nk = 0;
-  for (const auto* b : kept) {
-    col[b->data] = n;
-    n += b->tangentSize();
+  std::vector<int> col(nd, -1);
+  int n = 0;
+  for (int d : kept) {
+    col[static_cast<std::size_t>(d)] = n;
+    n += declared_[static_cast<std::size_t>(d)].tangentSize();
   }
-  nk = n;
-  for (const auto* b : marg) {
-    col[b->data] = n;
-    n += b->tangentSize();
+  const int nk = n;
+  for (int d : marg) {
+    col[static_cast<std::size_t>(d)] = n;
+    n += declared_[static_cast<std::size_t>(d)].tangentSize();
   }
   H_ = Eigen::MatrixXd::Zero(n, n);
   g_ = Eigen::VectorXd::Zero(n);
 
-  for (const Term& t : terms_) {
-    const int m = t.factor->residualSize();
-    const std::vector<int>& sizes = t.factor->parameterSizes();
-    Eigen::VectorXd r(m);
-    std::vector<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> J(sizes.size());
-    std::vector<double*> jac_ptrs(sizes.size());
-    for (std::size_t k = 0; k < sizes.size(); ++k) {
+  using RowMajorX = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  std::vector<RowMajorX> J, Jw;  // reused across terms (same shapes mostly: no reallocation)
+  std::vector<double*> jac_ptrs;
+  std::vector<const double*> params;
+  Eigen::VectorXd r;
+  for (std::size_t t = 0; t < terms_.size(); ++t) {
+    const Term& term = terms_[t];
+    const int m = term.factor->residualSize();
+    const std::vector<int>& sizes = term.factor->parameterSizes();
+    const std::size_t nb = sizes.size();
+    if (J.size() < nb) {
+      J.resize(nb);
+      Jw.resize(nb);
+    }
+    jac_ptrs.resize(nb);
+    r.resize(m);
+    for (std::size_t k = 0; k < nb; ++k) {
       J[k].resize(m, sizes[k]);
       jac_ptrs[k] = J[k].data();
     }
-    std::vector<const double*> params(t.blocks.begin(), t.blocks.end());
-    if (!t.factor->evaluate(params.data(), r.data(), jac_ptrs.data()) || !r.allFinite()) {
+    params.assign(term.blocks.begin(), term.blocks.end());
+    if (!term.factor->evaluate(params.data(), r.data(), jac_ptrs.data()) || !r.allFinite()) {
       *status = Status::FailedPrecondition("Marginalizer: a residual could not be evaluated");
       return nullptr;
     }
     double rho = 0.0, drho = 1.0;
-    t.loss.evaluate(r.squaredNorm(), &rho, &drho);
+    term.loss.evaluate(r.squaredNorm(), &rho, &drho);
     const double w = std::sqrt(std::max(drho, 0.0));
     r *= w;
-    for (std::size_t a = 0; a < sizes.size(); ++a) {
-      if (contains(constant_, t.blocks[a])) continue;
-      const ParameterBlockInfo& ba = declared_[static_cast<std::size_t>(index_.at(t.blocks[a]))];
-      const Eigen::MatrixXd Ja = w * J[a].leftCols(ba.tangentSize());
-      const int ca = col.at(t.blocks[a]);
-      g_.segment(ca, ba.tangentSize()) += Ja.transpose() * r;
-      for (std::size_t c = 0; c < sizes.size(); ++c) {
-        if (contains(constant_, t.blocks[c])) continue;
-        const ParameterBlockInfo& bc = declared_[static_cast<std::size_t>(index_.at(t.blocks[c]))];
-        const int cc = col.at(t.blocks[c]);
-        H_.block(ca, cc, ba.tangentSize(), bc.tangentSize()) += Ja.transpose() * (w * J[c].leftCols(bc.tangentSize()));
+    const std::vector<int>& tb = term_blocks[t];
+    for (std::size_t a = 0; a < nb; ++a) {
+      const auto da = static_cast<std::size_t>(tb[a]);
+      if (is_constant[da]) continue;
+      Jw[a] = w * J[a].leftCols(declared_[da].tangentSize());
+    }
+    for (std::size_t a = 0; a < nb; ++a) {
+      const auto da = static_cast<std::size_t>(tb[a]);
+      if (is_constant[da]) continue;
+      const int ta = declared_[da].tangentSize();
+      const int ca = col[da];
+      g_.segment(ca, ta).noalias() += Jw[a].transpose() * r;
+      for (std::size_t c = 0; c < nb; ++c) {
+        const auto dc = static_cast<std::size_t>(tb[c]);
+        if (is_constant[dc]) continue;
+        H_.block(ca, col[dc], ta, declared_[dc].tangentSize()).noalias() += Jw[a].transpose() * Jw[c];
       }
     }
   }
 
-  // Schur complement onto the kept blocks.
-  const int nm = n - nk;
-  Eigen::MatrixXd Hs = H_.topLeftCorner(nk, nk);
-  Eigen::VectorXd gs = g_.head(nk);
-  if (nm > 0) {
-    const Eigen::MatrixXd Hmm = 0.5 * (H_.bottomRightCorner(nm, nm) + H_.bottomRightCorner(nm, nm).transpose());
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Hmm);
-    const Eigen::VectorXd ev = es.eigenvalues();
-    Eigen::VectorXd inv(nm);
-    for (int i = 0; i < nm; ++i) inv[i] = ev[i] > eigen_threshold_ ? 1.0 / ev[i] : 0.0;
-    const Eigen::MatrixXd Hmm_inv = es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose();
-    const Eigen::MatrixXd Hkm = H_.topRightCorner(nk, nm);
-    Hs -= Hkm * Hmm_inv * Hkm.transpose();
-    gs -= Hkm * Hmm_inv * g_.tail(nm);
+  // Schur complement onto the kept blocks. Marginalized blocks that share no
+  // Hessian entry with another marginalized block (the inverse depths
+  // anchored in a dropped frame: H_mm is diagonal there) are eliminated
+  // first, each with its own small pseudo-inverse; the rest (the frame's
+  // pose and speed/bias) then with the eigen-decomposed pseudo-inverse of
+  // what is left. The same complement as one pseudo-inverse of the whole
+  // H_mm whenever H_mm is well-conditioned, without its O(n_m^3)
+  // eigen-decomposition.
+  struct Span {
+    int off, size;
+  };
+  std::vector<Span> isolated, rest;
+  for (int d : marg) {
+    const Span s{col[static_cast<std::size_t>(d)], declared_[static_cast<std::size_t>(d)].tangentSize()};
+    const bool alone = H_.block(s.off, nk, s.size, s.off - nk).isZero(0.0) &&
+                       H_.block(s.off, s.off + s.size, s.size, n - s.off - s.size).isZero(0.0);
+    (alone ? isolated : rest).push_back(s);
+  }
+  Eigen::MatrixXd Hs;
+  Eigen::VectorXd gs;
+  if (isolated.empty()) {
+    schurOntoLeading(H_, g_, nk, eigen_threshold_, &Hs, &gs);
+  } else {
+    std::vector<int> other;  // kept, then the non-isolated marginalized
+    for (int i = 0; i < nk; ++i) other.push_back(i);
+    for (const Span& s : rest)
+      for (int i = 0; i < s.size; ++i) other.push_back(s.off + i);
+    const int no = static_cast<int>(other.size());
+    int ni = 0;
+    for (const Span& s : isolated) ni += s.size;
+    Eigen::MatrixXd H1(no, no), B(no, ni), BD(no, ni);
+    Eigen::VectorXd g1(no), gi(ni);
+    for (int a = 0; a < no; ++a) {
+      g1[a] = g_[other[static_cast<std::size_t>(a)]];
+      for (int c = 0; c < no; ++c) H1(a, c) = H_(other[static_cast<std::size_t>(a)], other[static_cast<std::size_t>(c)]);
+    }
+    int off = 0;
+    for (const Span& s : isolated) {
+      for (int a = 0; a < no; ++a) B.row(a).segment(off, s.size) = H_.row(other[static_cast<std::size_t>(a)]).segment(s.off, s.size);
+      gi.segment(off, s.size) = g_.segment(s.off, s.size);
+      BD.middleCols(off, s.size) =
+          B.middleCols(off, s.size) * pseudoInverse(H_.block(s.off, s.off, s.size, s.size), eigen_threshold_);
+      off += s.size;
+    }
+    H1.noalias() -= BD * B.transpose();
+    g1.noalias() -= BD * gi;
+    schurOntoLeading(H1, g1, nk, eigen_threshold_, &Hs, &gs);
   }
   Hs = 0.5 * (Hs + Hs.transpose());
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Hs);
@@ -205,9 +292,10 @@ std::unique_ptr<PriorFactor> Marginalizer::build(Status* status) const {
   }
   std::vector<ParameterBlockInfo> blocks;
   std::vector<double> x_lin;
-  for (const auto* b : kept) {
-    blocks.push_back(*b);
-    x_lin.insert(x_lin.end(), b->data, b->data + b->size);
+  for (int d : kept) {
+    const ParameterBlockInfo& b = declared_[static_cast<std::size_t>(d)];
+    blocks.push_back(b);
+    x_lin.insert(x_lin.end(), b.data, b.data + b.size);
   }
   return std::make_unique<PriorFactor>(std::move(blocks), std::move(x_lin), std::move(J0), std::move(r0));
 }

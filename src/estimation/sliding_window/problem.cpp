@@ -1,6 +1,7 @@
 #include "estimation/sliding_window/problem.hpp"
 
 #include <algorithm>
+#include <memory>
 #include <string>
 
 namespace stagvio::estimation::sw {
@@ -78,6 +79,21 @@ void solve(Window& w, const Calibration& calib, PriorFactor* prior, const Slidin
   }
 
   ceres::Solver::Options so;
+  // Schur ordering: the inverse depths are eliminated, everything else is
+  // the reduced camera system. Left to itself Ceres picks an independent set
+  // that also takes speed/bias blocks (lower degree than most landmarks):
+  // mixed e-block sizes force its generic <dynamic> Schur eliminator, while
+  // landmarks alone (rows of 2) get the <2, dynamic, dynamic> one.
+  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+  for (auto& [id, l] : w.landmarks)
+    if (w.usable(l)) ordering->AddElementToGroup(&l.inv_depth, 0);
+  for (auto& f : w.frames) {
+    ordering->AddElementToGroup(f->pose, 1);
+    ordering->AddElementToGroup(f->speed_bias, 1);
+  }
+  ordering->AddElementToGroup(extrinsic, 1);
+  if (opt.estimate_td) ordering->AddElementToGroup(td, 1);
+  if (opt.solver.linear_solver == BackendSolverOptions::LinearSolver::kDenseSchur) so.linear_solver_ordering = ordering;
   so.linear_solver_type = opt.solver.linear_solver == BackendSolverOptions::LinearSolver::kDenseSchur
                               ? ceres::DENSE_SCHUR
                               : ceres::SPARSE_NORMAL_CHOLESKY;
