@@ -30,6 +30,8 @@ Status BackendSolverOptions::validate() const {
   STAGVIO_REQUIRE_FIELD(std::isfinite(max_solver_time_s) && max_solver_time_s >= 0.0, kOwner, "max_solver_time_s",
                         ">= 0 s (0: no wall-clock budget)", max_solver_time_s);
   STAGVIO_REQUIRE_FIELD(num_threads >= 1, kOwner, "num_threads", ">= 1", num_threads);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(function_tolerance) && function_tolerance > 0.0 && function_tolerance < 1.0,
+                        kOwner, "function_tolerance", "in (0, 1)", function_tolerance);
   return Status::Ok();
 }
 

@@ -143,6 +143,7 @@ void readSlidingWindowOptions(OptionsReader& o, estimation::SlidingWindowEstimat
   so.readInt("max_iterations", &w->solver.max_iterations);
   so.readDouble("max_solver_time_s", &w->solver.max_solver_time_s);
   so.readInt("num_threads", &w->solver.num_threads);
+  so.readDouble("function_tolerance", &w->solver.function_tolerance);
   so.finish();
   o.finish();
 }

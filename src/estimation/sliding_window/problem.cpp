@@ -70,12 +70,23 @@ void solve(Window& w, const Calibration& calib, PriorFactor* prior, const Slidin
     if (!w.usable(l)) continue;
     Frame& a = w.frameOf(l.obs[0].frame_id);
     ++n_landmarks;
+    // The valid depth range bounds the inverse depth (a point outside it is
+    // an outlier after the solve anyway). Without the bound, a far point's
+    // Gauss-Newton step can take its inverse depth through 0: the point goes
+    // behind the cameras, the whole candidate is invalid, and dogleg retries
+    // the same step with a smaller radius until max_iterations is spent,
+    // leaving the frame unoptimized (40 % of the frames of stagvio_bench's
+    // 150-feature sequence did that).
+    const double rho_min = 1.0 / opt.max_depth_m, rho_max = 1.0 / opt.min_depth_m;
+    l.inv_depth = std::clamp(l.inv_depth, rho_min, rho_max);
     for (std::size_t k = 1; k < l.obs.size(); ++k) {
       Frame& b = w.frameOf(l.obs[k].frame_id);
       factors.push_back(visualFactor(opt, l, l.obs[k]));
       problem.AddResidualBlock(new CeresFactor(factors.back().get()), loss.get(),
                                visualBlocks(w, a, b, l, opt.estimate_td));
     }
+    problem.SetParameterLowerBound(&l.inv_depth, 0, rho_min);
+    problem.SetParameterUpperBound(&l.inv_depth, 0, rho_max);
   }
 
   ceres::Solver::Options so;
@@ -101,6 +112,7 @@ void solve(Window& w, const Calibration& calib, PriorFactor* prior, const Slidin
                                       ? ceres::DOGLEG
                                       : ceres::LEVENBERG_MARQUARDT;
   so.max_num_iterations = opt.solver.max_iterations;
+  so.function_tolerance = opt.solver.function_tolerance;
   // No wall-clock budget unless one is configured (determinism, see the option).
   if (opt.solver.max_solver_time_s > 0.0) so.max_solver_time_in_seconds = opt.solver.max_solver_time_s;
   so.num_threads = opt.solver.num_threads;
