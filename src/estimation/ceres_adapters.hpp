@@ -5,6 +5,8 @@
 #include <ceres/ceres.h>
 #include <ceres/manifold.h>
 
+#include <cmath>
+
 #include "estimation/factor.hpp"
 #include "estimation/pose_parameterization.hpp"
 
@@ -35,6 +37,40 @@ class PoseManifold final : public ceres::Manifold {
     Eigen::Map<Eigen::Matrix<double, 6, 7, Eigen::RowMajor>> J(jacobian);
     J.setZero();
     J.leftCols<6>().setIdentity();
+    return true;
+  }
+};
+
+/// Inverse depth rho > 0 updated multiplicatively: rho (+) d = rho exp(d / rho).
+/// PlusJacobian at d = 0 is 1, so the linearized problem (and the
+/// Gauss-Newton step) is that of the plain 1-dim block, but no step can take
+/// rho through 0: a far point's overshooting step leaves it farther away,
+/// in front of the cameras, instead of making the whole candidate invalid
+/// (point behind a camera), which dogleg would retry until max_iterations.
+/// Ceres bounds would do the same but turn on its projected line search for
+/// every step of every solve.
+class InverseDepthManifold final : public ceres::Manifold {
+ public:
+  int AmbientSize() const override { return 1; }
+  int TangentSize() const override { return 1; }
+  bool Plus(const double* x, const double* delta, double* x_plus_delta) const override {
+    if (!(x[0] > 0.0)) return false;
+    x_plus_delta[0] = x[0] * std::exp(delta[0] / x[0]);
+    return true;
+  }
+  bool PlusJacobian(const double* x, double* jacobian) const override {
+    (void)x;
+    jacobian[0] = 1.0;
+    return true;
+  }
+  bool Minus(const double* y, const double* x, double* y_minus_x) const override {
+    if (!(x[0] > 0.0) || !(y[0] > 0.0)) return false;
+    y_minus_x[0] = x[0] * std::log(y[0] / x[0]);
+    return true;
+  }
+  bool MinusJacobian(const double* x, double* jacobian) const override {
+    (void)x;
+    jacobian[0] = 1.0;
     return true;
   }
 };

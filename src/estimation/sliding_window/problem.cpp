@@ -30,6 +30,7 @@ void solve(Window& w, const Calibration& calib, PriorFactor* prior, const Slidin
   po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  InverseDepthManifold inv_depth_manifold;  // outlives the problem (declared before it)
   ceres::Problem problem(po);
   std::unique_ptr<ceres::LossFunction> loss(makeCeresLoss(robustLoss(opt)));
 
@@ -70,23 +71,19 @@ void solve(Window& w, const Calibration& calib, PriorFactor* prior, const Slidin
     if (!w.usable(l)) continue;
     Frame& a = w.frameOf(l.obs[0].frame_id);
     ++n_landmarks;
-    // The valid depth range bounds the inverse depth (a point outside it is
-    // an outlier after the solve anyway). Without the bound, a far point's
-    // Gauss-Newton step can take its inverse depth through 0: the point goes
-    // behind the cameras, the whole candidate is invalid, and dogleg retries
-    // the same step with a smaller radius until max_iterations is spent,
-    // leaving the frame unoptimized (40 % of the frames of stagvio_bench's
-    // 150-feature sequence did that).
-    const double rho_min = 1.0 / opt.max_depth_m, rho_max = 1.0 / opt.min_depth_m;
-    l.inv_depth = std::clamp(l.inv_depth, rho_min, rho_max);
+    // rho > 0 through every step (InverseDepthManifold: without it, 40 % of
+    // the frames of stagvio_bench's 150-feature sequence spent all their
+    // iterations retrying one far point's invalid step); the solve starts
+    // inside the valid depth range (a point outside it is an outlier
+    // after the solve anyway).
+    l.inv_depth = std::clamp(l.inv_depth, 1.0 / opt.max_depth_m, 1.0 / opt.min_depth_m);
+    problem.AddParameterBlock(&l.inv_depth, 1, &inv_depth_manifold);
     for (std::size_t k = 1; k < l.obs.size(); ++k) {
       Frame& b = w.frameOf(l.obs[k].frame_id);
       factors.push_back(visualFactor(opt, l, l.obs[k]));
       problem.AddResidualBlock(new CeresFactor(factors.back().get()), loss.get(),
                                visualBlocks(w, a, b, l, opt.estimate_td));
     }
-    problem.SetParameterLowerBound(&l.inv_depth, 0, rho_min);
-    problem.SetParameterUpperBound(&l.inv_depth, 0, rho_max);
   }
 
   ceres::Solver::Options so;
