@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <memory>
 #include <string>
+#include <unordered_map>
+#include <utility>
 
 namespace stagvio::estimation::sw {
 
@@ -22,21 +24,80 @@ std::vector<double*> visualBlocks(Window& w, Frame& a, Frame& b, Landmark& l, bo
   return v;
 }
 
+namespace {
+
+/// Copies of the window's parameter blocks, contiguous and in the window's
+/// order (frames, extrinsic, td, landmarks in id order). Ceres orders the
+/// blocks inside an elimination group by address, and the summation order
+/// of the Schur complement follows: solving on these copies makes the
+/// result independent of where the heap put the frames and landmarks (two
+/// estimators in one process, or an asynchronous pipeline's other
+/// allocations, give byte-identical results).
+class BlockCopies {
+ public:
+  explicit BlockCopies(std::size_t total) { data_.reserve(total); }  // no reallocation: pointers stay valid
+  void add(double* original, int size) {
+    const std::size_t off = data_.size();
+    data_.insert(data_.end(), original, original + size);
+    blocks_.push_back({original, size});
+    copy_of_[original] = data_.data() + off;
+  }
+  double* operator()(double* original) const { return copy_of_.at(original); }
+  std::vector<double*> operator()(const std::vector<double*>& originals) const {
+    std::vector<double*> v;
+    for (double* p : originals) v.push_back((*this)(p));
+    return v;
+  }
+  void writeBack() const {
+    const double* src = data_.data();
+    for (const auto& [original, size] : blocks_) {
+      std::copy(src, src + size, original);
+      src += size;
+    }
+  }
+
+ private:
+  std::vector<double> data_;
+  std::vector<std::pair<double*, int>> blocks_;
+  std::unordered_map<const double*, double*> copy_of_;
+};
+
+}  // namespace
+
 void solve(Window& w, const Calibration& calib, PriorFactor* prior, const SlidingWindowEstimatorOptions& opt,
            PoseManifold* pose_manifold, BackendSolverReport* report, BackendRecoveryStats* rstats) {
-  double* extrinsic = w.extrinsic;
-  double* td = w.td;
+  const double rho_min = 1.0 / opt.max_depth_m, rho_max = 1.0 / opt.min_depth_m;
+  std::size_t n_usable = 0;
+  for (auto& [id, l] : w.landmarks) n_usable += w.usable(l);
+  BlockCopies x(16 * w.frames.size() + 8 + n_usable);
+  for (auto& f : w.frames) {
+    x.add(f->pose, 7);
+    x.add(f->speed_bias, 9);
+  }
+  x.add(w.extrinsic, 7);
+  x.add(w.td, 1);
+  for (auto& [id, l] : w.landmarks) {
+    if (!w.usable(l)) continue;
+    // rho stays in the valid depth range through every step
+    // (InverseDepthManifold: without it, 40 % of the frames of
+    // stagvio_bench's 150-feature sequence spent all their iterations
+    // retrying one far point's invalid step), and starts in it.
+    l.inv_depth = std::clamp(l.inv_depth, rho_min, rho_max);
+    x.add(&l.inv_depth, 1);
+  }
+  double* extrinsic = x(w.extrinsic);
+  double* td = x(w.td);
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  InverseDepthManifold inv_depth_manifold;  // outlives the problem (declared before it)
+  InverseDepthManifold inv_depth_manifold(rho_min, rho_max);  // outlives the problem (declared before it)
   ceres::Problem problem(po);
   std::unique_ptr<ceres::LossFunction> loss(makeCeresLoss(robustLoss(opt)));
 
   for (auto& f : w.frames) {
-    problem.AddParameterBlock(f->pose, 7, pose_manifold);
-    problem.AddParameterBlock(f->speed_bias, 9);
+    problem.AddParameterBlock(x(f->pose), 7, pose_manifold);
+    problem.AddParameterBlock(x(f->speed_bias), 9);
   }
   problem.AddParameterBlock(extrinsic, 7, pose_manifold);
   if (calib.extrinsic_active) {
@@ -55,15 +116,15 @@ void solve(Window& w, const Calibration& calib, PriorFactor* prior, const Slidin
     }
   }
   if (prior) {
-    problem.AddResidualBlock(new CeresFactor(prior), nullptr, prior->blockPointers());
+    problem.AddResidualBlock(new CeresFactor(prior), nullptr, x(prior->blockPointers()));
   } else {
-    problem.SetParameterBlockConstant(w.frames.front()->pose);  // gauge
+    problem.SetParameterBlockConstant(x(w.frames.front()->pose));  // gauge
   }
   for (std::size_t k = 1; k < w.frames.size(); ++k) {
     Frame& a = *w.frames[k - 1];
     Frame& b = *w.frames[k];
-    problem.AddResidualBlock(new CeresFactor(b.imu_factor.get()), nullptr, a.pose, a.speed_bias, b.pose,
-                             b.speed_bias);
+    problem.AddResidualBlock(new CeresFactor(b.imu_factor.get()), nullptr, x(a.pose), x(a.speed_bias), x(b.pose),
+                             x(b.speed_bias));
   }
   std::vector<std::unique_ptr<ReprojectionFactor>> factors;
   int n_landmarks = 0;
@@ -71,18 +132,12 @@ void solve(Window& w, const Calibration& calib, PriorFactor* prior, const Slidin
     if (!w.usable(l)) continue;
     Frame& a = w.frameOf(l.obs[0].frame_id);
     ++n_landmarks;
-    // rho > 0 through every step (InverseDepthManifold: without it, 40 % of
-    // the frames of stagvio_bench's 150-feature sequence spent all their
-    // iterations retrying one far point's invalid step); the solve starts
-    // inside the valid depth range (a point outside it is an outlier
-    // after the solve anyway).
-    l.inv_depth = std::clamp(l.inv_depth, 1.0 / opt.max_depth_m, 1.0 / opt.min_depth_m);
-    problem.AddParameterBlock(&l.inv_depth, 1, &inv_depth_manifold);
+    problem.AddParameterBlock(x(&l.inv_depth), 1, &inv_depth_manifold);
     for (std::size_t k = 1; k < l.obs.size(); ++k) {
       Frame& b = w.frameOf(l.obs[k].frame_id);
       factors.push_back(visualFactor(opt, l, l.obs[k]));
       problem.AddResidualBlock(new CeresFactor(factors.back().get()), loss.get(),
-                               visualBlocks(w, a, b, l, opt.estimate_td));
+                               x(visualBlocks(w, a, b, l, opt.estimate_td)));
     }
   }
 
@@ -94,10 +149,10 @@ void solve(Window& w, const Calibration& calib, PriorFactor* prior, const Slidin
   // landmarks alone (rows of 2) get the <2, dynamic, dynamic> one.
   auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
   for (auto& [id, l] : w.landmarks)
-    if (w.usable(l)) ordering->AddElementToGroup(&l.inv_depth, 0);
+    if (w.usable(l)) ordering->AddElementToGroup(x(&l.inv_depth), 0);
   for (auto& f : w.frames) {
-    ordering->AddElementToGroup(f->pose, 1);
-    ordering->AddElementToGroup(f->speed_bias, 1);
+    ordering->AddElementToGroup(x(f->pose), 1);
+    ordering->AddElementToGroup(x(f->speed_bias), 1);
   }
   ordering->AddElementToGroup(extrinsic, 1);
   if (opt.estimate_td) ordering->AddElementToGroup(td, 1);
@@ -117,6 +172,7 @@ void solve(Window& w, const Calibration& calib, PriorFactor* prior, const Slidin
   so.minimizer_progress_to_stdout = false;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
+  x.writeBack();
 
   report->solved = true;
   report->iterations = static_cast<int>(summary.iterations.size()) - 1;
@@ -132,7 +188,7 @@ void solve(Window& w, const Calibration& calib, PriorFactor* prior, const Slidin
   report->frames = static_cast<int>(w.frames.size());
   report->landmarks = n_landmarks;
   report->visual_residuals = static_cast<int>(factors.size());
-  td[0] = std::clamp(td[0], -opt.max_td_s, opt.max_td_s);  // the bounds hold it; defensive
+  w.td[0] = std::clamp(w.td[0], -opt.max_td_s, opt.max_td_s);  // the bounds hold it; defensive
   calib.fillReport(w, report);
 }
 

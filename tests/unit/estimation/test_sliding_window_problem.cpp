@@ -77,7 +77,8 @@ TEST(SwProblem, AFarPointWhoseStepCrossesInfinityDoesNotStallTheSolve) {
   // A point 150 m ahead whose later observations moved against the
   // parallax by twice its amount: the least-squares inverse depth is about
   // -1/150, so the Gauss-Newton step takes it through 0 (behind every
-  // camera: an invalid candidate). The inverse-depth manifold keeps it > 0.
+  // camera: an invalid candidate). The inverse-depth manifold keeps it in the
+  // depth range.
   const Pose3 T_w_c0 = s.w.worldTCam(*s.w.frames[0]);
   const Vector3d pw = T_w_c0 * Vector3d(0.5, -0.2, 150.0);
   // Parallax of the point between frame 0 and frame 1 (its projection
@@ -101,8 +102,8 @@ TEST(SwProblem, AFarPointWhoseStepCrossesInfinityDoesNotStallTheSolve) {
   EXPECT_GT(report.iterations, 0);
   // The frames were optimized (an all-invalid solve leaves the cost as it was).
   EXPECT_LT(report.final_cost, 0.5 * report.initial_cost);
-  EXPECT_GT(far.inv_depth, 0.0);
-  EXPECT_LT(far.inv_depth, 1.0 / 150.0);  // moved away, as its observations ask
+  EXPECT_GE(far.inv_depth, 1.0 / s.opt.max_depth_m);  // at most at the far end of the range
+  EXPECT_LT(far.inv_depth, 1.0 / 150.0);               // moved away, as its observations ask
   // The well-conditioned landmarks stay near the truth (2 %: the bad point
   // still pulls a little through its robust loss).
   for (int i = 0; i < 12; ++i) {
