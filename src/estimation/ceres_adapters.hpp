@@ -5,9 +5,6 @@
 #include <ceres/ceres.h>
 #include <ceres/manifold.h>
 
-#include <algorithm>
-#include <cmath>
-
 #include "estimation/factor.hpp"
 #include "estimation/pose_parameterization.hpp"
 
@@ -40,43 +37,6 @@ class PoseManifold final : public ceres::Manifold {
     J.leftCols<6>().setIdentity();
     return true;
   }
-};
-
-/// Inverse depth rho updated multiplicatively and kept in [rho_min, rho_max]
-/// (the valid depth range): rho (+) d = clamp(rho exp(d / rho)).
-/// PlusJacobian at d = 0 is 1, so the linearized problem (and the
-/// Gauss-Newton step) is that of the plain 1-dim block, but no step takes
-/// rho through 0: a far point's overshooting step leaves it at the far end
-/// of the range, in front of the cameras, instead of making the whole
-/// candidate invalid (a point behind a camera), which dogleg would retry
-/// until max_iterations. Ceres' own bounds would clamp too, but they turn
-/// on a projected line search in every step of every solve.
-class InverseDepthManifold final : public ceres::Manifold {
- public:
-  InverseDepthManifold(double rho_min, double rho_max) : rho_min_(rho_min), rho_max_(rho_max) {}
-  int AmbientSize() const override { return 1; }
-  int TangentSize() const override { return 1; }
-  bool Plus(const double* x, const double* delta, double* x_plus_delta) const override {
-    if (!(x[0] > 0.0)) return false;
-    x_plus_delta[0] = std::clamp(x[0] * std::exp(delta[0] / x[0]), rho_min_, rho_max_);
-    return true;
-  }
-  bool PlusJacobian(const double* /*x*/, double* jacobian) const override {
-    jacobian[0] = 1.0;
-    return true;
-  }
-  bool Minus(const double* y, const double* x, double* y_minus_x) const override {
-    if (!(x[0] > 0.0) || !(y[0] > 0.0)) return false;
-    y_minus_x[0] = x[0] * std::log(y[0] / x[0]);
-    return true;
-  }
-  bool MinusJacobian(const double* /*x*/, double* jacobian) const override {
-    jacobian[0] = 1.0;
-    return true;
-  }
-
- private:
-  double rho_min_, rho_max_;
 };
 
 /// A ceres::CostFunction forwarding to a Factor it does not own.

@@ -99,7 +99,8 @@ void BM_Backend_SlidingWindowFrame(benchmark::State& state) {
   const Reference ref_before = referenceWorkload();
   for (auto _ : state) {
     estimation::SlidingWindowEstimatorOptions options;
-    // Second argument k > 0: solver.function_tolerance 10^-k instead of the default.
+    // Second argument k > 0: solver.function_tolerance 10^-k instead of the
+    // default (k = 6: Ceres' default, the estimator's before 1e-4 was measured).
     if (state.range(1) > 0) options.solver.function_tolerance = std::pow(10.0, -static_cast<double>(state.range(1)));
     estimation::SlidingWindowEstimator est(options, noise, seq.T_body_cam);
     (void)est.setInitialState(seq.frames.front().truth);
@@ -149,8 +150,6 @@ BENCHMARK(BM_Backend_SlidingWindowFrame)
     ->Args({150, 0})
     ->Args({60, 0})
     ->Args({150, 6})
-    ->Args({150, 5})
-    ->Args({150, 4})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
 
