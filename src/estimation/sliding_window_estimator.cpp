@@ -135,6 +135,8 @@ Status InitializationOptions::validate() const {
   STAGVIO_REQUIRE_FIELD(std::isfinite(min_span_s) && min_span_s >= 0.0, kOwner, "min_span_s", ">= 0 s", min_span_s);
   STAGVIO_REQUIRE_FIELD(std::isfinite(max_span_s) && max_span_s >= min_span_s, kOwner, "max_span_s", ">= min_span_s s",
                         max_span_s);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(vi_retry_interval_s) && vi_retry_interval_s >= 0.0, kOwner,
+                        "vi_retry_interval_s", ">= 0 s", vi_retry_interval_s);
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(vi_prior_tilt_sigma_rad), kOwner, "vi_prior_tilt_sigma_rad", "> 0 rad",
                         vi_prior_tilt_sigma_rad);
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(vi_prior_velocity_sigma_mps), kOwner, "vi_prior_velocity_sigma_mps",
@@ -307,9 +309,10 @@ struct SlidingWindowEstimator::Impl {
     // A new segment: after a loss a still start is aligned to the lost one;
     // an explicit setInitialState is taken as given.
     const NavState s = rec.beginSegment(initial, /*explicit_state=*/pending_initial.has_value(), imu, opt, &rstats);
-    const int attempts = init_report.attempts;
+    const int attempts = init_report.attempts, vi_alignments = init_report.vi_alignments;
     clearWindow();
     init_report.attempts = attempts;
+    init_report.vi_alignments = vi_alignments;
     startWindowAt(stamp, s, features, [&](Frame& f) { return sw::framePrior(f, opt, 1.0, false); });
     pending_initial.reset();
     initialized = true;

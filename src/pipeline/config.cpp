@@ -78,6 +78,7 @@ void readSlidingWindowOptions(OptionsReader& o, estimation::SlidingWindowEstimat
     in.readInt("min_frames", &io->min_frames);
     in.readDouble("min_span_s", &io->min_span_s);
     in.readDouble("max_span_s", &io->max_span_s);
+    in.readDouble("vi_retry_interval_s", &io->vi_retry_interval_s);
     in.readDouble("vi_prior_tilt_sigma_rad", &io->vi_prior_tilt_sigma_rad);
     in.readDouble("vi_prior_velocity_sigma_mps", &io->vi_prior_velocity_sigma_mps);
     in.readInt("vi_refine_iterations", &io->vi_refine_iterations);

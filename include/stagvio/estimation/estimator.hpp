@@ -70,6 +70,10 @@ struct InitializationReport {
   /// Frames on which an initialization was attempted since the last
   /// (re)start of the initialization (reset, setInitialState, a loss).
   int attempts = 0;
+  /// Of them, visual-inertial attempts that ran the SfM / alignment (the
+  /// others were refused before it, or waited for
+  /// InitializationOptions::vi_retry_interval_s after a refusal).
+  int vi_alignments = 0;
   /// The last refusal, "" after a success.
   std::string last_refusal;
   Timestamp stamp = 0;  ///< frame at which it succeeded

@@ -167,6 +167,14 @@ struct STAGVIO_EXPORT InitializationOptions {
   /// (thinned to window_size + 1 frames): on a constant-speed turn the
   /// scale needs 4-6 s of driving (unit test ScaleOnAConstantSpeedTurn).
   double max_span_s = 6.0;
+  /// After a refused visual-inertial attempt (one that ran the SfM and the
+  /// alignment), the next is tried only once the newest frame is this much
+  /// later, s, >= 0 (0: every frame). An attempt costs an SfM and a bundle
+  /// adjustment over the buffer (tens of ms; hundreds on a long buffer),
+  /// while what it lacks (span, parallax, excitation) grows with time, not
+  /// per frame: without the wait a platform switched on while moving spends
+  /// its whole frame budget on refusals.
+  double vi_retry_interval_s = 0.25;
   /// After a visual-inertial initialization the first frame's prior fixes
   /// the gauge (position and yaw: initial_position_sigma_m,
   /// initial_rotation_sigma_rad) but only weakly weighs what the alignment

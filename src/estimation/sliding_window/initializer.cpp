@@ -186,24 +186,14 @@ bool closedFormConfirmed(Window& w, const InitializerResult& r, const VisualIner
   return false;
 }
 
-bool tryVisualInertial(Window& w, const SlidingWindowEstimatorOptions& opt, double g_norm,
-                       InitializationReport* init_report, std::string* message) {
+namespace {
+
+/// The SfM / alignment over the buffered window (tryVisualInertial's
+/// expensive part).
+bool alignWindow(Window& w, const SlidingWindowEstimatorOptions& opt, double g_norm,
+                 InitializationReport* init_report, std::string* message) {
   auto& window = w.frames;
   auto& landmarks = w.landmarks;
-  const int needed = std::min(opt.initialization.min_frames, opt.window_size + 1);
-  if (static_cast<int>(window.size()) < needed) {
-    std::ostringstream os;
-    os << "visual-inertial: " << window.size() << " of " << needed << " frames buffered";
-    *message = os.str();
-    return false;
-  }
-  const double span = toSeconds(window.back()->stamp - window.front()->stamp);
-  if (span < opt.initialization.min_span_s) {
-    std::ostringstream os;
-    os << "visual-inertial: buffered frames span " << span << " s < min_span_s " << opt.initialization.min_span_s;
-    *message = os.str();
-    return false;
-  }
   std::vector<InitializerFrame> frames(window.size());
   for (std::size_t k = 0; k < window.size(); ++k) {
     frames[k].stamp = window[k]->stamp;
@@ -246,6 +236,43 @@ bool tryVisualInertial(Window& w, const SlidingWindowEstimatorOptions& opt, doub
   init_report->bias_accel = r.bias_accel;
   init_report->relative_scale_std = r.relative_scale_std;
   return true;
+}
+
+}  // namespace
+
+bool tryVisualInertial(Window& w, const SlidingWindowEstimatorOptions& opt, double g_norm,
+                       InitializationReport* init_report, std::string* message) {
+  auto& window = w.frames;
+  const int needed = std::min(opt.initialization.min_frames, opt.window_size + 1);
+  if (static_cast<int>(window.size()) < needed) {
+    std::ostringstream os;
+    os << "visual-inertial: " << window.size() << " of " << needed << " frames buffered";
+    *message = os.str();
+    return false;
+  }
+  const double span = toSeconds(window.back()->stamp - window.front()->stamp);
+  if (span < opt.initialization.min_span_s) {
+    std::ostringstream os;
+    os << "visual-inertial: buffered frames span " << span << " s < min_span_s " << opt.initialization.min_span_s;
+    *message = os.str();
+    return false;
+  }
+  // A refused attempt costs an SfM and a bundle adjustment over the buffer,
+  // and its evidence (span, parallax, excitation) grows with time, not per
+  // frame: retry only vi_retry_interval_s after the last one.
+  if (w.vi_last_attempt >= 0 &&
+      toSeconds(window.back()->stamp - w.vi_last_attempt) < opt.initialization.vi_retry_interval_s) {
+    std::ostringstream os;
+    os << w.vi_last_refusal << " (retried vi_retry_interval_s " << opt.initialization.vi_retry_interval_s
+       << " s after it)";
+    *message = os.str();
+    return false;
+  }
+  w.vi_last_attempt = window.back()->stamp;
+  ++init_report->vi_alignments;
+  if (alignWindow(w, opt, g_norm, init_report, message)) return true;
+  w.vi_last_refusal = *message;
+  return false;
 }
 
 void bufferFrame(Window& w, const ImuPropagator& imu, Timestamp stamp, const Features& features, double* gap_run_s,

@@ -11,6 +11,7 @@
 #include <deque>
 #include <map>
 #include <memory>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -91,6 +92,12 @@ struct STAGVIO_EXPORT Window {
   /// (VisualInertialInitializerOptions::closed_form_confirmations).
   std::vector<std::pair<Timestamp, double>> vi_candidate;
   int vi_agreeing = 0;
+  /// Before initialization: the newest frame's stamp at the last
+  /// visual-inertial attempt that ran the SfM / alignment (-1: none since
+  /// the window was cleared) and its refusal
+  /// (InitializationOptions::vi_retry_interval_s).
+  Timestamp vi_last_attempt = -1;
+  std::string vi_last_refusal;
   std::int64_t next_frame_id = 0;
   double extrinsic[7];
   double td[1] = {0.0};  ///< camera-IMU time offset estimate, s
@@ -109,6 +116,8 @@ struct STAGVIO_EXPORT Window {
     vi_needs_span = false;
     vi_candidate.clear();
     vi_agreeing = 0;
+    vi_last_attempt = -1;
+    vi_last_refusal.clear();
   }
 
   /// A new frame with the next id at `stamp` (td_capture: the current td)

@@ -495,6 +495,51 @@ TEST(VisualInertialInitialization, RefusesWithTheReason) {
   EXPECT_EQ(est.lastInitializationReport().method, "external");
 }
 
+TEST(VisualInertialInitialization, RefusedAttemptsWaitTheRetryInterval) {
+  // A stationary camera, visual-inertial only: every attempt is refused (no
+  // parallax). Once the buffer spans min_span_s, each attempt runs an SfM;
+  // after a refusal the next waits vi_retry_interval_s, and the frames in
+  // between still report the reason.
+  estimation_test::SceneOptions so;
+  so.duration_s = 5.0;
+  so.camera_rate_hz = 20.0;
+  so.stationary = true;
+  so.max_features = 60;
+  const estimation_test::Sequence seq = estimation_test::makeSequence(so);
+  auto run = [&](double interval_s, int* spanned_frames, int* waiting_frames) {
+    SlidingWindowEstimatorOptions opt;
+    opt.initialization.mode = InitializationOptions::Mode::kVisualInertial;
+    opt.initialization.vi_retry_interval_s = interval_s;
+    SlidingWindowEstimator est(opt, noiseFor(seq, false), seq.T_body_cam);
+    std::size_t k = 0;
+    *spanned_frames = 0;
+    *waiting_frames = 0;
+    for (const auto& f : seq.frames) {
+      while (k < seq.imu.size() && seq.imu[k].stamp <= f.stamp) EXPECT_TRUE(est.addImu(seq.imu[k++]).ok());
+      const EstimatorOutput out = est.addFrame(f.stamp, f.features);
+      EXPECT_EQ(out.status, EstimatorStatus::kInitializing);
+      if (out.message.find("min_span_s") != std::string::npos || out.message.find("buffered") != std::string::npos)
+        continue;
+      ++*spanned_frames;
+      EXPECT_NE(out.message.find("parallax"), std::string::npos) << out.message;
+      *waiting_frames += out.message.find("vi_retry_interval_s") != std::string::npos;
+    }
+    return est.lastInitializationReport();
+  };
+  int spanned0 = 0, spanned = 0, waiting0 = 0, waiting = 0;
+  const InitializationReport every = run(0.0, &spanned0, &waiting0);
+  const InitializationReport throttled = run(0.25, &spanned, &waiting);
+  ASSERT_GT(spanned0, 50);  // 3 s of frames at 20 Hz after the span is reached
+  EXPECT_EQ(every.vi_alignments, spanned0);
+  EXPECT_EQ(spanned, spanned0);
+  // One attempt every 5 frames (0.25 s at 20 Hz).
+  EXPECT_GE(throttled.vi_alignments, spanned / 5 - 1);
+  EXPECT_LE(throttled.vi_alignments, spanned / 5 + 2);
+  EXPECT_EQ(throttled.attempts, every.attempts);
+  EXPECT_EQ(waiting0, 0);
+  EXPECT_EQ(waiting, spanned - throttled.vi_alignments);
+}
+
 TEST(VisualInertialInitialization, ReentrantAfterReset) {
   estimation_test::SceneOptions so;
   so.duration_s = 3.5;
@@ -526,6 +571,9 @@ TEST(InitializationOptions, ValidateAndYaml) {
   o = {};
   o.initialization.visual_inertial.sfm.min_parallax_px = 0.0;
   EXPECT_NE(o.validate().message().find("min_parallax_px"), std::string::npos);
+  o = {};
+  o.initialization.vi_retry_interval_s = -0.1;
+  EXPECT_NE(o.validate().message().find("vi_retry_interval_s"), std::string::npos);
 
   const std::string dir = ::testing::TempDir();
   const auto load = [&](const std::string& body) {
@@ -536,9 +584,10 @@ TEST(InitializationOptions, ValidateAndYaml) {
     return loadConfig(path);
   };
   Config c = load("      initialization: { mode: visual_inertial, min_frames: 8, min_parallax_px: 25.0, "
-                  "max_gravity_error: 0.7 }\n");
+                  "max_gravity_error: 0.7, vi_retry_interval_s: 0.5 }\n");
   EXPECT_EQ(c.sliding_window_estimator.initialization.mode, InitializationOptions::Mode::kVisualInertial);
   EXPECT_EQ(c.sliding_window_estimator.initialization.min_frames, 8);
+  EXPECT_DOUBLE_EQ(c.sliding_window_estimator.initialization.vi_retry_interval_s, 0.5);
   EXPECT_DOUBLE_EQ(c.sliding_window_estimator.initialization.visual_inertial.sfm.min_parallax_px, 25.0);
   EXPECT_DOUBLE_EQ(c.sliding_window_estimator.initialization.visual_inertial.alignment.max_gravity_error, 0.7);
   // The older keys keep working.
