@@ -135,6 +135,8 @@ Status InitializationOptions::validate() const {
   STAGVIO_REQUIRE_FIELD(std::isfinite(min_span_s) && min_span_s >= 0.0, kOwner, "min_span_s", ">= 0 s", min_span_s);
   STAGVIO_REQUIRE_FIELD(std::isfinite(max_span_s) && max_span_s >= min_span_s, kOwner, "max_span_s", ">= min_span_s s",
                         max_span_s);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(full_span_max_relative_scale_std), kOwner,
+                        "full_span_max_relative_scale_std", "> 0", full_span_max_relative_scale_std);
   STAGVIO_REQUIRE_FIELD(std::isfinite(vi_retry_interval_s) && vi_retry_interval_s >= 0.0, kOwner,
                         "vi_retry_interval_s", ">= 0 s", vi_retry_interval_s);
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(vi_prior_tilt_sigma_rad), kOwner, "vi_prior_tilt_sigma_rad", "> 0 rad",

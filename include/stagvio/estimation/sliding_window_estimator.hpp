@@ -169,6 +169,15 @@ struct STAGVIO_EXPORT InitializationOptions {
   /// (thinned to window_size + 1 frames): on a constant-speed turn the
   /// scale needs 4-6 s of driving (unit test ScaleOnAConstantSpeedTurn).
   double max_span_s = 6.0;
+  /// Once that buffer has spanned max_span_s (it grows no further and slides:
+  /// waiting adds little), the alignment accepts a scale std up to this
+  /// fraction instead of alignment.max_relative_scale_std (> 0; a value
+  /// below it changes nothing) and the window refines the scale while
+  /// tracking. On the simulator's drive moving from t = 0 the SfM path's
+  /// std stayed at 0.2-1.0 for 60 s: at 0.1 no day drive initialized; at 0.3
+  /// they do after 4-6 s with the speed 8-18 % low, and the path-length
+  /// ratio over the rest of the drive is 0.93-0.97 (docs/initialization.md).
+  double full_span_max_relative_scale_std = 0.3;
   /// After a refused visual-inertial attempt (one that ran the SfM and the
   /// alignment), the next is tried only once the newest frame is this much
   /// later, s, >= 0 (0: every frame). An attempt costs an SfM and a bundle

@@ -212,6 +212,10 @@ bool alignWindow(Window& w, const SlidingWindowEstimatorOptions& opt, double g_n
   InitializerResult r;
   VisualInertialInitializerOptions vio = opt.initialization.visual_inertial;
   vio.sfm.focal_length_px = opt.focal_length_px;  // one virtual focal for every px threshold
+  if (w.vi_span_full) {
+    vio.alignment.max_relative_scale_std =
+        std::max(vio.alignment.max_relative_scale_std, opt.initialization.full_span_max_relative_scale_std);
+  }
   const Status st = initializeVisualInertial(frames, poseFromArray(w.extrinsic), g_norm, vio, &r);
   // Sticky until the window is cleared: a later SfM refusal says nothing
   // about the scale, and the span must keep growing.
@@ -337,6 +341,7 @@ void slideBuffer(Window& w, const Calibration& calib, const SlidingWindowEstimat
   // ... nor, while the scale is not observable yet, below max_span_s.
   const bool grow =
       w.vi_needs_span && toSeconds(window.back()->stamp - window.front()->stamp) < opt.initialization.max_span_s;
+  if (w.vi_needs_span && !grow) w.vi_span_full = true;
   if (keyframe && (!keeps_span || grow)) {
     thinBuffer(w);
     return;

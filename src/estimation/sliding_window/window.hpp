@@ -87,6 +87,9 @@ struct STAGVIO_EXPORT Window {
   /// the scale not observable yet, so the buffer grows in span
   /// (InitializationOptions::max_span_s). Cleared with the window.
   bool vi_needs_span = false;
+  /// ... and it has reached max_span_s since: waiting adds no information
+  /// (InitializationOptions::full_span_max_relative_scale_std).
+  bool vi_span_full = false;
   /// Before initialization: the last closed-form candidate (speed per frame
   /// stamp) and how many consecutive attempts agreed with it
   /// (VisualInertialInitializerOptions::closed_form_confirmations).
@@ -114,6 +117,7 @@ struct STAGVIO_EXPORT Window {
     frames.clear();
     landmarks.clear();
     vi_needs_span = false;
+    vi_span_full = false;
     vi_candidate.clear();
     vi_agreeing = 0;
     vi_last_attempt = -1;
