@@ -540,6 +540,40 @@ TEST(VisualInertialInitialization, RefusedAttemptsWaitTheRetryInterval) {
   EXPECT_EQ(waiting, spanned - throttled.vi_alignments);
 }
 
+TEST(VisualInertialInitialization, ConstantSpeedTurnInitializesOnceTheBufferIsFull) {
+  // The simulator's drive moving from t = 0: near-constant speed on an
+  // ellipse, the scale only weakly observable. While the buffer grows to
+  // max_span_s the strict gate refuses; once it is full the relaxed one
+  // (full_span_max_relative_scale_std) accepts, with an honest std.
+  estimation_test::SceneOptions so;
+  so.duration_s = 8.5;
+  so.max_features = 100;
+  so.pixel_noise_px = 0.5;
+  so.imu_noise = true;
+  so.trajectory = sim::TrajectoryOptions{};
+  const estimation_test::Sequence seq = estimation_test::makeSequence(so);
+  for (const double relaxed : {0.1, 0.3}) {
+    SlidingWindowEstimatorOptions opt;
+    opt.initialization.full_span_max_relative_scale_std = relaxed;
+    const InitRun r = runFromScratch(seq, opt, true);
+    std::printf("full_span_max_relative_scale_std %.1f: ", relaxed);
+    print("constant-speed turn", seq, r);
+    if (relaxed <= opt.initialization.visual_inertial.alignment.max_relative_scale_std) {
+      EXPECT_LT(r.init_frame, 0) << "the strict gate accepted";
+      EXPECT_NE(r.last_message.find("max_relative_scale_std"), std::string::npos) << r.last_message;
+      continue;
+    }
+    ASSERT_GE(r.init_frame, 0) << r.last_message;
+    EXPECT_EQ(r.report.method, "visual_inertial");
+    EXPECT_GE(r.init_time_s, opt.initialization.max_span_s - 0.2) << "accepted before the buffer was full";
+    EXPECT_GT(r.report.relative_scale_std, opt.initialization.visual_inertial.alignment.max_relative_scale_std);
+    EXPECT_LE(r.report.relative_scale_std, relaxed);
+    EXPECT_LT(r.scale_error, 2.0 * r.report.relative_scale_std) << "the std is not honest";
+    EXPECT_EQ(r.tracked, static_cast<int>(seq.frames.size()) - r.init_frame);
+    EXPECT_LT(r.ate_rmse, 0.02 * seq.path_length_m);
+  }
+}
+
 TEST(VisualInertialInitialization, ReentrantAfterReset) {
   estimation_test::SceneOptions so;
   so.duration_s = 3.5;
