@@ -47,6 +47,7 @@ add_library(stagvio
   tracking/hungarian.cpp
   tracking/passthrough_prompt_tracker.cpp
   tracking/prompt_quality.cpp
+  tracking/prompt_stability.cpp
   tracking/prompt_tracker.cpp
   segmentation/box_segmenter.cpp
   segmentation/encoder_schedule.cpp

@@ -38,6 +38,7 @@ add_executable(stagvio_tests
   unit/sim/test_sim.cpp
   unit/tracking/test_camera_motion.cpp
   unit/tracking/test_hungarian.cpp
+  unit/tracking/test_prompt_stability.cpp
   unit/tracking/test_prompt_tracker.cpp
 )
 stagvio_target_defaults(stagvio_tests)
@@ -147,7 +148,7 @@ if(STAGVIO_BUILD_CLI)
       ${PROJECT_SOURCE_DIR}/scripts/benchmarks/bench.py --suite quick --fresh --jobs 2
       --stagvio $<TARGET_FILE:stagvio_cli> --out ${CMAKE_CURRENT_BINARY_DIR}/bench_quick)
     set_tests_properties(bench.quick_suite_runs_and_reduces PROPERTIES TIMEOUT 300
-      PASS_REGULAR_EXPRESSION "bench: wrote .*benchmarks.md \\(4 rows, [1-4] with ATE\\)")
+      PASS_REGULAR_EXPRESSION "bench: wrote .*benchmarks.md \\([46] rows, [1-4] with ATE\\)")
   endif()
   add_test(NAME cli.run_sim_fixture COMMAND stagvio_cli sim --env day --level high --duration 1.5 --width 376
     --height 240 --seed 5 --quiet --out ${CMAKE_CURRENT_BINARY_DIR}/run_seq)
@@ -208,6 +209,18 @@ if(STAGVIO_BUILD_CLI)
     --out ${CMAKE_CURRENT_BINARY_DIR}/x.csv)
   set_tests_properties(cli.detect_needs_an_input PROPERTIES PASS_REGULAR_EXPRESSION
     "give exactly one of --video, --images, --dataset")
+  # `stagvio prompts` (Table 5): the tiny detector's three frames (everywhere), then vtest.avi (../shared).
+  add_test(NAME cli.prompts_images_writes_json COMMAND stagvio_cli prompts --config ${DETECT_DATA}/tiny_yolov8.yaml
+    --images ${DETECT_DATA}/images --json ${CMAKE_CURRENT_BINARY_DIR}/prompts_out/prompts.json --quiet)
+  set_tests_properties(cli.prompts_images_writes_json PROPERTIES PASS_REGULAR_EXPRESSION
+    "stagvio prompts: 3 frames, .*raw .*stabilized .*stabilized_image_hint ")
+  add_test(NAME cli.prompts_needs_an_input COMMAND stagvio_cli prompts --config ${DETECT_DATA}/tiny_yolov8.yaml)
+  set_tests_properties(cli.prompts_needs_an_input PROPERTIES PASS_REGULAR_EXPRESSION
+    "give exactly one of --video, --images, --dataset")
+  add_test(NAME cli.prompts_vtest_stabilized_is_steadier COMMAND ${CMAKE_COMMAND} -DSTAGVIO=$<TARGET_FILE:stagvio_cli>
+    -DSOURCE=${PROJECT_SOURCE_DIR} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/prompts_vtest
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_prompts_vtest.cmake)
+  set_tests_properties(cli.prompts_vtest_stabilized_is_steadier PROPERTIES TIMEOUT 120 SKIP_REGULAR_EXPRESSION "SKIPPED:")
   add_test(NAME cli.unknown_subcommand_fails COMMAND stagvio_cli frobnicate)
   set_tests_properties(cli.unknown_subcommand_fails PROPERTIES WILL_FAIL TRUE)
   # The bad-input catalogue (docs/failure_behaviour.md): exit code, message

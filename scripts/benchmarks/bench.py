@@ -27,6 +27,7 @@ import argparse
 import json
 import math
 import os
+import re
 import shlex
 import shutil
 import subprocess
@@ -38,6 +39,10 @@ REPO = os.path.dirname(os.path.dirname(HERE))
 SELF = os.path.abspath(__file__)
 
 MODES = ["stag", "no-stabilization", "no-mask", "baseline"]
+# ../shared (docs/benchmarks.md, Table 5): the real video and detector; jobs that need it are left out without it.
+SHARED = os.environ.get("STAGVIO_SHARED_DIR") or os.path.join(os.path.dirname(REPO), "shared")
+VTEST = os.path.join(SHARED, "data", "opencv-samples", "vtest.avi")
+YOLO_FASTEST = os.path.join(SHARED, "models", "yolo-fastest-1.1", "yolo-fastest-1.1.weights")
 
 
 # ---------------------------------------------------------------- suites
@@ -65,6 +70,25 @@ def job(table, seq, mode="stag", segmenter="box", n_max=None, d_min=None, k=None
     return j
 
 
+def t5_job(max_frames=0, high_score=None):
+    """Table 5: prompt stability on vtest.avi with Yolo-Fastest (`stagvio prompts`); high_score overrides the
+    adaptive Kalman tracker's track-birth score."""
+    j = {"table": "t5", "video": "vtest", "detector": "yolo-fastest-1.1", "max_frames": max_frames,
+         "high_score": high_score, "mode": "prompts", "segmenter": None}
+    j["name"] = "t5_vtest_yolo-fastest" + ("_f%d" % max_frames if max_frames else "") + (
+        "_hs%g" % high_score if high_score is not None else "")
+    return j
+
+
+def t5_jobs(max_frames=0):
+    if not (os.path.exists(VTEST) and os.path.exists(YOLO_FASTEST)):
+        print("bench: Table 5 left out: %s or the Yolo-Fastest weights not found (../shared or STAGVIO_SHARED_DIR)"
+              % VTEST, file=sys.stderr)
+        return []
+    # The tracker's defaults, and track births at the detector's own threshold (0.3, config/detect-yolo-fastest.yaml).
+    return [t5_job(max_frames), t5_job(max_frames, 0.3)]
+
+
 def suite_jobs(suite):
     jobs = []
     if suite == "quick":
@@ -72,7 +96,7 @@ def suite_jobs(suite):
         s = seq_spec("day", "high", 1, 6.0, width=376, height=240)
         for m in MODES:
             jobs.append(job("t1", s, m))
-        return jobs
+        return jobs + t5_jobs(max_frames=100)
     if suite == "reduced":
         # What fits on a shared 2-core machine, in priority order (a stopped campaign
         # keeps the first tables complete); docs/benchmarks.md says what was run.
@@ -105,6 +129,11 @@ def suite_jobs(suite):
                 s = seq_spec(env, "high", 3, 20.0, motion)
                 for m in MODES:
                     jobs.append(job("t1", s, m))
+        jobs += t5_jobs()
+        # Table 4's timing half: a MobileSAM-size ONNX encoder (random weights, make_models.py), one 10 s sequence.
+        s = seq_spec("day", "high", 1, 10.0)
+        for k in [1, 2, 3, 5, 10]:
+            jobs.append(job("t4t", s, "stag", "sam_onnx", k=k, encoder="mobilesam_size"))
         return jobs
     if suite == "full":
         for motion in ["drive", "flight"]:
@@ -127,8 +156,8 @@ def suite_jobs(suite):
                 s = seq_spec(env, "high", 1, 60.0, motion)
                 for k in [1, 2, 3, 5, 10]:
                     jobs.append(job("t4", s, "stag", "sam_like", k=k))
-                    jobs.append(job("t4", s, "stag", "sam_like", k=k, encoder="mobilesam_size"))
-        return jobs
+                    jobs.append(job("t4t", s, "stag", "sam_onnx", k=k, encoder="mobilesam_size"))
+        return jobs + t5_jobs()
     raise SystemExit("bench.py: --suite must be quick, reduced or full")
 
 
@@ -137,7 +166,46 @@ def q(x):
     return shlex.quote(str(x))
 
 
+def t5_line(j, out, stagvio):
+    """detect once (shared by the t5 jobs, under a lock), then `stagvio prompts` on the replayed detections."""
+    det_dir = os.path.join(out, "seq", "vtest-yolo-fastest" + ("-f%d" % j["max_frames"] if j["max_frames"] else ""))
+    dets = os.path.join(det_dir, "detections.csv")
+    run_dir = os.path.join(out, "runs", j["name"])
+    row = os.path.join(out, "rows", j["name"] + ".json")
+    frames = ["--max-frames", j["max_frames"]] if j["max_frames"] else []
+    mkcfg = lambda path, extra: " ".join(q(a) for a in ["/usr/bin/python3", SELF, "t5config", "--out", path] + extra)
+    det = [stagvio, "detect", "--config", os.path.join(det_dir, "detect.yaml"), "--video", VTEST, "--out", dets,
+           "--quiet"] + frames
+    det_cmd = "mkdir -p %s && flock %s sh -c %s" % (
+        q(det_dir), q(det_dir + ".lock"),
+        q("test -f %s/.done || { %s && %s > %s/detect.log 2>&1 && touch %s/.done; }" % (
+            q(det_dir), mkcfg(os.path.join(det_dir, "detect.yaml"), []), " ".join(q(a) for a in det), q(det_dir),
+            q(det_dir))))
+    cfg = os.path.join(run_dir, "config.yaml")
+    hs = ["--high-score", j["high_score"]] if j["high_score"] is not None else []
+    pr = [stagvio, "prompts", "--config", cfg, "--video", VTEST, "--detections", dets, "--class-id", "0", "--json",
+          os.path.join(run_dir, "prompts.json"), "--quiet"] + frames
+    rowc = ["/usr/bin/python3", SELF, "row", "--job", json.dumps(j, sort_keys=True), "--run", run_dir, "--out", row]
+    return "%s && mkdir -p %s && %s && %s > %s 2>&1; %s" % (
+        det_cmd, q(run_dir), mkcfg(cfg, hs), " ".join(q(a) for a in pr), q(os.path.join(run_dir, "prompts.log")),
+        " ".join(q(a) for a in rowc))
+
+
+def make_t5_config(a):
+    """The shipped detector config with the shared paths made absolute (and the tracker override)."""
+    with open(os.path.join(REPO, "config", "detect-yolo-fastest.yaml")) as f:
+        text = f.read().replace("../../shared/", os.path.abspath(SHARED) + "/")
+    if a.high_score is not None:
+        text = text.rstrip() + "\n  prompt_tracker:\n    type: adaptive_kalman\n    adaptive_kalman: { high_score: %g }\n" % (
+            a.high_score)
+    os.makedirs(os.path.dirname(os.path.abspath(a.out)), exist_ok=True)
+    with open(a.out, "w") as f:
+        f.write(text)
+
+
 def job_line(j, out, stagvio):
+    if j["table"] == "t5":
+        return t5_line(j, out, stagvio)
     s = j["seq"]
     seq_dir = os.path.join(out, "seq", seq_name(s))
     run_dir = os.path.join(out, "runs", j["name"])
@@ -151,6 +219,12 @@ def job_line(j, out, stagvio):
     sim_cmd = "mkdir -p %s && flock %s sh -c %s" % (
         q(os.path.join(out, "seq")), q(seq_dir + ".lock"),
         q("test -f %s/.done || { %s && touch %s/.done; }" % (q(seq_dir), " ".join(q(a) for a in sim), q(seq_dir))))
+    if j.get("encoder") == "mobilesam_size":
+        # The timing-only encoder is generated (python3-onnx), never downloaded; once per campaign, under a lock.
+        mdir = os.path.join(out, "models")
+        sim_cmd += " && mkdir -p %s && flock %s sh -c %s" % (q(mdir), q(mdir + ".lock"), q(
+            "test -f %s/mobilesam_size_encoder.onnx || /usr/bin/python3 %s %s > %s/make_models.log 2>&1" % (
+                q(mdir), q(os.path.join(HERE, "make_models.py")), q(mdir), q(mdir))))
     cfg = os.path.join(run_dir, "config.yaml")
     mk = ["/usr/bin/python3", SELF, "config", "--seq", seq_dir, "--out", cfg, "--segmenter", j["segmenter"]]
     for key in ["n_max", "d_min", "k", "encoder"]:
@@ -226,10 +300,48 @@ def load(path):
         return None
 
 
+def encoder_runs(run_dir):
+    """From diagnostics.csv: frames whose encoder ran and their mean encode time (the per-frame mean of
+    summary.json averages over every frame)."""
+    n, ms = 0, 0.0
+    try:
+        with open(os.path.join(run_dir, "diagnostics.csv")) as f:
+            head = f.readline().lstrip("#").strip().split(",")
+            ie, im = head.index("encoder_ran"), head.index("encode_ms")
+            for line in f:
+                v = line.split(",")
+                if len(v) > max(ie, im) and v[ie].strip() not in ("0", ""):
+                    n += 1
+                    ms += float(v[im])
+    except (OSError, ValueError):
+        return None
+    return {"runs": n, "ms_per_run": ms / n if n else 0.0}
+
+
 def make_row(a):
     j = json.loads(a.job)
     row = dict(j)
     row["commit"] = git_commit()
+    if j["table"] == "t5":
+        p = load(os.path.join(a.run, "prompts.json"))
+        row["status"] = "ok" if p else "run_failed"
+        if p:
+            row["prompts"] = p
+            # The detector ran in the shared detect step (prompts replays it): its time is in that log.
+            log = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(a.run))), "seq", "vtest-yolo-fastest" + (
+                "-f%d" % j["max_frames"] if j["max_frames"] else ""), "detect.log")
+            try:
+                with open(log) as f:
+                    m = re.search(r"mean_ms/frame=([0-9.]+)", f.read())
+                if m:
+                    p["detect_ms_per_frame"] = float(m.group(1))
+            except OSError:
+                pass
+        os.makedirs(os.path.dirname(os.path.abspath(a.out)), exist_ok=True)
+        with open(a.out + ".tmp", "w") as f:
+            json.dump(row, f, sort_keys=True)
+        os.replace(a.out + ".tmp", a.out)
+        return
     summ = load(os.path.join(a.run, "summary.json"))
     if summ is None:
         row["status"] = "run_failed"
@@ -247,6 +359,8 @@ def make_row(a):
             row["scale_" + align] = r["alignment"]["scale"]
     if row["status"] == "ok":
         row["per_frame_ate_se3"] = per_frame_ate(a.run, j)
+    if j["table"] in ("t4", "t4t"):
+        row["encoder_runs"] = encoder_runs(a.run)
     os.makedirs(os.path.dirname(os.path.abspath(a.out)), exist_ok=True)
     tmp = a.out + ".tmp"
     with open(tmp, "w") as f:
@@ -372,6 +486,9 @@ def main():
     c.add_argument("--d-min", dest="d_min", type=float)
     c.add_argument("--k", type=int)
     c.add_argument("--encoder")
+    t5 = sub.add_parser("t5config", help="(job step) write a Table 5 job's config")
+    t5.add_argument("--out", required=True)
+    t5.add_argument("--high-score", dest="high_score", type=float)
     r = sub.add_parser("row", help="(job step) write a job's JSON row")
     r.add_argument("--job", required=True)
     r.add_argument("--run", required=True)
@@ -386,9 +503,13 @@ def main():
     ap.add_argument("--doc", help="Markdown file to write (default: OUT/benchmarks.md)")
     ap.add_argument("--img", help="folder for the PNG plots (default: OUT/img)")
     ap.add_argument("--title", default=None, help="what was run, for the document's header")
+    ap.add_argument("--tables", help="only these tables' jobs (comma-separated: t1,t3,t4,t4t,t5); the reducer then "
+                    "writes them into their own marked section of --doc, leaving the suite's section alone")
     a = ap.parse_args()
     if a.cmd == "config":
         return make_config(a)
+    if a.cmd == "t5config":
+        return make_t5_config(a)
     if a.cmd == "row":
         return make_row(a)
     if not a.out:
@@ -397,6 +518,10 @@ def main():
     if a.fresh and os.path.isdir(out):
         shutil.rmtree(out)
     jobs = suite_jobs(a.suite)
+    section = None
+    if a.tables:
+        section = ",".join(sorted(set(a.tables.split(","))))
+        jobs = [j for j in jobs if j["table"] in section.split(",")]
     stagvio = os.path.abspath(a.stagvio)
     if a.emit_jobs:
         for j in jobs:
@@ -410,9 +535,10 @@ def main():
         rc = run_jobs(jobs, out, stagvio, a.jobs)
     sys.path.insert(0, HERE)
     import reduce as reducer
-    cmd = "scripts/benchmarks/bench.py --suite %s --out %s" % (a.suite, a.out)
+    cmd = "scripts/benchmarks/bench.py --suite %s%s --out %s" % (a.suite, " --tables " + section if section else "",
+                                                                 a.out)
     reducer.write(out, jobs, a.doc or os.path.join(out, "benchmarks.md"), a.img or os.path.join(out, "img"), cmd,
-                  a.suite, a.title)
+                  a.suite, a.title, section)
     return rc
 
 

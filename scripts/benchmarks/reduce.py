@@ -297,6 +297,87 @@ def table4(md, rows, cmd, img, plt):
     md.append("")
 
 
+def table4t(md, rows, cmd, img, plt):
+    t4 = [r for r in rows if r["table"] == "t4t"]
+    if not t4:
+        return
+    header(md, "Table 4 analog, timing half — encoder interval K with a MobileSAM-size ONNX encoder (%s)" % ", ".join(
+        sorted({"%s %s %s seed %d, %g s at %dx%d" % (r["seq"]["motion"], r["seq"]["env"], r["seq"]["level"],
+                                                   r["seq"]["seed"], r["seq"]["duration"], r["seq"]["width"],
+                                                   r["seq"]["height"]) for r in t4})), cmd, t4)
+    md.append("**Timing only**: the encoder (`scripts/benchmarks/make_models.py`: 5.9 M parameters, 29 G "
+              "multiply-adds per 1024×1024 input, a convolution stack of MobileSAM's size) has random weights and the "
+              "decoder is the tests' toy (`tests/models/tiny_sam_decoder.onnx`), so the masks are meaningless and the "
+              "ATE column is not an accuracy figure (accuracy: the `sam_like` K sweep above). `adaptive_reencode` off.")
+    md.append("")
+    md.append("| K | encoder runs / frames | encode ms per run | encode ms/frame | decode ms/frame | total ms/frame | "
+              "fps (end to end) | ATE SE(3) [m] (meaningless masks) |")
+    md.append("|---|---|---|---|---|---|---|---|")
+    for r in sorted(t4, key=lambda r: (r["k"], r["seq"]["seed"])):
+        sm = r.get("summary")
+        er = r.get("encoder_runs") or {}
+        if not sm:
+            md.append("| %d | run failed | — | — | — | — | — | — |" % r["k"])
+            continue
+        md.append("| %d | %s / %d | %s | %.1f | %.2f | %.1f | %.2f | %s |" % (
+            r["k"], er.get("runs", "—"), sm["frames"], "%.0f" % er["ms_per_run"] if er.get("runs") else "—",
+            sm["mean_ms"]["encode"], sm["mean_ms"]["decode"], sm["mean_ms"]["total"], sm["fps"],
+            "%.3f" % ate(r) if ate(r) is not None else "fail"))
+    md.append("")
+    md.append("Timing columns depend on the machine's load (measured under `nice -n 10` on a shared 2-core machine).")
+    md.append("")
+
+
+T5_VARIANTS = [("raw", "raw detections (pass-through)"), ("stabilized", "adaptive Kalman"),
+               ("stabilized_image_hint", "adaptive Kalman + image-motion hint")]
+
+
+def table5(md, rows, cmd, img, plt):
+    t5 = [r for r in rows if r["table"] == "t5" and "prompts" in r]
+    if not t5:
+        return
+    commits = sorted({r.get("commit", "?") for r in t5})
+    p0 = t5[0]["prompts"]
+    ref = p0["reference"]
+    md.append("### Table 5 analog — prompt stability on real detections (vtest.avi, Yolo-Fastest 1.1, persons)")
+    md.append("")
+    md.append("Regenerate: `%s` (then `--reduce-only`); measured on commit %s; %d runs of `stagvio prompts`." % (
+        cmd, ", ".join("`%s`" % c for c in commits), len(t5)))
+    md.append("")
+    md.append("%d frames (%d×%d, %g fps, static camera), %.2f person detections per frame (confidence ≥ 0.3, "
+              "%.1f ms/frame of detection). Reference (no ground truth): %d detection links (IoU ≥ %g, gaps ≤ %d "
+              "frames, ≥ %d detections), %d detected + %d gap object-frames." % (
+                  p0["frames"], p0["image_width"], p0["image_height"], p0["fps"], p0["detections_per_frame"],
+                  p0["detect_ms_per_frame"], ref["links"], ref["link_min_iou"], ref["link_max_gap"],
+                  ref["link_min_detections"], ref["detected_object_frames"], ref["gap_object_frames"]))
+    md.append("")
+    md.append("| prompts | track births | centre jitter [px] | centre jitter [× box h] | size jitter [%] | samples | "
+              "tracks | mean track length [frames] | tracks per link | coverage [%] | gap coverage [%] | "
+              "off-reference prompts [%] |")
+    md.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    raw_done = False
+    for r in sorted(t5, key=lambda r: (r.get("high_score") is not None, r.get("high_score") or 0)):
+        for key, label in T5_VARIANTS:
+            v = r["prompts"]["variants"].get(key)
+            if v is None or (key == "raw" and raw_done):
+                continue  # raw detections do not depend on the tracker's options
+            raw_done = raw_done or key == "raw"
+            births = "—" if key == "raw" else ("score ≥ %g" % r["high_score"] if r.get("high_score") is not None
+                                                else "score ≥ 0.5 (default)")
+            md.append("| %s | %s | %.2f | %.3f | %.1f | %d | %d | %.1f | %.2f | %.1f | %.1f | %.1f |" % (
+                label, births, v["center_jitter_px"], v["center_jitter_rel"], v["size_jitter_pct"],
+                v["jitter_samples"], v["tracks"], v["mean_track_length"], v["tracks_per_link"], 100 * v["coverage"],
+                100 * v["gap_coverage"], 100 * v["off_reference_prompt_rate"]))
+    md.append("")
+    md.append("Jitters: RMS second difference along a track over three consecutive frames with a counted prompt "
+              "(raw detections chained frame to frame at IoU ≥ %g, a miss ends the chain; tracker prompts by track "
+              "id, tentative ones not counted, coasting ones counted). Coverage: share of the reference object-frames "
+              "matched one-to-one by a prompt at IoU ≥ %g; gap coverage: the same over the gap frames only. "
+              "Definitions: `include/stagvio/tracking/prompt_stability.hpp`." % (
+                  p0["chain_min_iou"], ref["cover_min_iou"]))
+    md.append("")
+
+
 def table6(md, rows, cmd, img, plt):
     t1 = [r for r in rows if r["table"] == "t1" and "summary" in r and r["segmenter"] == "box"]
     if not t1:
@@ -318,22 +399,26 @@ def table6(md, rows, cmd, img, plt):
     md.append("")
 
 
-def write(out, jobs, doc, img, cmd, suite, title):
+def write(out, jobs, doc, img, cmd, suite, title, section=None):
+    """section (bench.py --tables): the tables' own markers, so that the suite's section is left alone."""
     rows = rows_of(out, jobs)
     plt = try_plots()
-    md = [BEGIN, "", "<!-- generated by scripts/benchmarks/bench.py; edit outside the markers -->", ""]
-    md.append("Suite `%s`: %d of %d jobs have a row%s." % (suite, len(rows), len(jobs),
-                                                           "" if plt else " (matplotlib absent: no plots)"))
+    begin, end = (BEGIN, END) if not section else ("<!-- bench:begin:%s -->" % section, "<!-- bench:end:%s -->" % section)
+    md = [begin, "", "<!-- generated by scripts/benchmarks/bench.py; edit outside the markers -->", ""]
+    md.append("Suite `%s`%s: %d of %d jobs have a row%s." % (suite, ", tables " + section if section else "", len(rows),
+                                                             len(jobs), "" if plt else " (matplotlib absent: no plots)"))
     md.append("")
-    for f in (table1, table2, table3, table4, table6):
+    for f in (table1, table2, table3, table4, table4t, table5, table6):
         f(md, rows, cmd, img, plt)
-    md.append(END)
+    md.append(end)
     text = "\n".join(md) + "\n"
     if os.path.exists(doc):
         with open(doc) as f:
             old = f.read()
-        if BEGIN in old and END in old:
-            text = old.split(BEGIN)[0] + text.rstrip("\n") + old.split(END, 1)[1]
+        if begin in old and end in old:
+            text = old.split(begin)[0] + text.rstrip("\n") + old.split(end, 1)[1]
+        elif section:
+            text = old.rstrip("\n") + "\n\n" + text  # a new section: appended
     else:
         text = "# Benchmarks (%s)\n\n%s" % (title or suite, text)
     os.makedirs(os.path.dirname(os.path.abspath(doc)), exist_ok=True)

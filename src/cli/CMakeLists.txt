@@ -6,6 +6,8 @@ add_executable(stagvio_cli
   sim_command.cpp
   eval_command.cpp
   detect_command.cpp
+  frame_source.cpp
+  prompts_command.cpp
   run_command.cpp
 )
 set_target_properties(stagvio_cli PROPERTIES OUTPUT_NAME stagvio RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}")

@@ -21,4 +21,7 @@ void registerRunCommand(CLI::App& app, int* exit_code);
 /// `stagvio detect`: the configured detector over a sequence -> detection-replay CSV.
 void registerDetectCommand(CLI::App& app, int* exit_code);
 
+/// `stagvio prompts`: prompt stability on real video (raw detections vs the prompt tracker).
+void registerPromptsCommand(CLI::App& app, int* exit_code);
+
 }  // namespace stagvio::cli

@@ -17,6 +17,7 @@
 
 #include "cli_util.hpp"
 #include "commands.hpp"
+#include "frame_source.hpp"
 #include "stagvio/pipeline/config.hpp"
 #include "stagvio/pipeline/stage_factory.hpp"
 
@@ -32,74 +33,6 @@ struct DetectArgs {
   int max_frames = 0;
   bool gray = false, quiet = false;
 };
-
-// One input frame: a stamp and where to get the image.
-struct Source {
-  std::vector<std::pair<Timestamp, fs::path>> files;  // images / dataset
-  cv::VideoCapture video;
-  int video_frames = 0;
-  double fps = 10.0;
-};
-
-bool allDigits(const std::string& s) {
-  return !s.empty() && std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isdigit(c) != 0; });
-}
-
-Timestamp indexStamp(std::size_t i, double fps) { return static_cast<Timestamp>(std::llround(i * 1e9 / fps)); }
-
-void openSource(const DetectArgs& a, Source* s) {
-  if (!a.video.empty()) {
-    if (!s->video.open(a.video)) throw IoError("--video: cannot open '" + a.video + "'");
-    s->video_frames = static_cast<int>(s->video.get(cv::CAP_PROP_FRAME_COUNT));
-    const double f = s->video.get(cv::CAP_PROP_FPS);
-    s->fps = a.fps > 0.0 ? a.fps : (f > 0.0 ? f : 10.0);
-    return;
-  }
-  s->fps = a.fps > 0.0 ? a.fps : 10.0;
-  if (!a.images.empty()) {
-    if (!fs::is_directory(a.images)) throw IoError("--images: '" + a.images + "' is not a directory");
-    std::vector<fs::path> paths;
-    for (const auto& e : fs::directory_iterator(a.images)) {
-      std::string ext = e.path().extension().string();
-      std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-      if (e.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp")) {
-        paths.push_back(e.path());
-      }
-    }
-    std::sort(paths.begin(), paths.end());
-    // EuRoC-style names (<stamp ns>.png) give the stamps; otherwise index / fps.
-    const bool stamped = std::all_of(paths.begin(), paths.end(), [](const fs::path& p) { return allDigits(p.stem().string()); });
-    for (std::size_t i = 0; i < paths.size(); ++i) {
-      s->files.emplace_back(stamped ? std::stoll(paths[i].stem().string()) : indexStamp(i, s->fps), paths[i]);
-    }
-    if (stamped) {
-      std::sort(s->files.begin(), s->files.end());
-    }
-    if (s->files.empty()) throw IoError("--images: no .png/.jpg/.bmp files in '" + a.images + "'");
-    return;
-  }
-  // EuRoC / ASL layout: DIR[/mav0]/cam0/data.csv lists "timestamp [ns],filename".
-  fs::path cam = fs::path(a.dataset) / "mav0" / "cam0";
-  if (!fs::is_directory(cam)) cam = fs::path(a.dataset) / "cam0";
-  const fs::path csv = cam / "data.csv";
-  std::ifstream in(csv);
-  if (!in) throw IoError("--dataset: cannot read '" + csv.string() + "' (expected the EuRoC layout DIR/mav0/cam0/data.csv)");
-  std::string line;
-  int n = 0;
-  while (std::getline(in, line)) {
-    ++n;
-    if (line.empty() || line[0] == '#') continue;
-    const auto comma = line.find(',');
-    std::string stamp = line.substr(0, comma), name = comma == std::string::npos ? "" : line.substr(comma + 1);
-    while (!name.empty() && (name.back() == '\r' || name.back() == ' ')) name.pop_back();
-    while (!name.empty() && name.front() == ' ') name.erase(name.begin());
-    if (!allDigits(stamp) || name.empty()) {
-      throw IoError(csv.string() + ":" + std::to_string(n) + ": expected 'timestamp [ns],filename'");
-    }
-    s->files.emplace_back(std::stoll(stamp), cam / "data" / name);
-  }
-  if (s->files.empty()) throw IoError(csv.string() + ": no frames");
-}
 
 std::string fmt(double v, int digits) {
   std::ostringstream os;
@@ -131,9 +64,9 @@ int runDetect(const DetectArgs& a) {
     throw ConfigError(a.config + ": key 'stagvio.detector.type': is 'none'; configure a detector to run");
   }
   std::unique_ptr<detection::IDetector> detector = makeDetector(config);
-  Source src;
-  openSource(a, &src);
-  int total = src.video.isOpened() ? src.video_frames : static_cast<int>(src.files.size());
+  FrameSource src;
+  openFrameSource(FrameSourceArgs{a.video, a.images, a.dataset, a.fps}, &src);
+  int total = src.total();
   if (a.max_frames > 0 && (total <= 0 || a.max_frames < total)) total = a.max_frames;
 
   const fs::path out_path(a.out);
@@ -151,21 +84,7 @@ int runDetect(const DetectArgs& a) {
   for (std::size_t i = 0;; ++i) {
     if (a.max_frames > 0 && frames >= a.max_frames) break;
     ImageFrame f;
-    f.seq = i;
-    cv::Mat img;
-    if (src.video.isOpened()) {
-      if (!src.video.read(img)) break;
-      f.stamp = indexStamp(i, src.fps);
-    } else {
-      if (i >= src.files.size()) break;
-      f.stamp = src.files[i].first;
-      img = cv::imread(src.files[i].second.string(), cv::IMREAD_UNCHANGED);
-      if (img.empty()) throw IoError("cannot read image '" + src.files[i].second.string() + "'");
-    }
-    if (img.depth() != CV_8U) throw IoError("frame " + std::to_string(i) + ": only 8-bit images are supported");
-    if (img.channels() == 4) cv::cvtColor(img, img, cv::COLOR_BGRA2BGR);
-    if (a.gray && img.channels() == 3) cv::cvtColor(img, img, cv::COLOR_BGR2GRAY);
-    f.image = img;
+    if (!readFrame(src, i, a.gray, &f)) break;
     const auto t0 = std::chrono::steady_clock::now();
     const Detections dets = detector->detect(f);
     total_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

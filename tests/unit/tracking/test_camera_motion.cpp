@@ -28,6 +28,7 @@
 #include "stagvio/tracking/camera_motion.hpp"
 #include "stagvio/tracking/passthrough_prompt_tracker.hpp"
 #include "stagvio/tracking/prompt_quality.hpp"
+#include "stagvio/tracking/prompt_stability.hpp"
 #include "support/test_util.hpp"
 
 namespace stagvio::tracking {
@@ -878,6 +879,7 @@ TEST(PromptTrackerQuality, SimSequencesVariantsAndMissCauses) {
 namespace stagvio::tracking {
 namespace {
 
+// The stability figures of tracking/prompt_stability.hpp (`stagvio prompts`).
 struct RealStats {
   double jitter = 0.0;
   int samples = 0;
@@ -886,52 +888,8 @@ struct RealStats {
 };
 
 RealStats chainJitter(const std::vector<Prompts>& frames, bool chain_by_iou) {
-  std::map<int, std::vector<std::pair<int, Eigen::Vector2d>>> paths;  // id -> (frame, centre)
-  std::vector<int> prev_ids;
-  Prompts prev;
-  int next = 0;
-  for (std::size_t f = 0; f < frames.size(); ++f) {
-    std::vector<int> ids(frames[f].size(), -1);
-    if (chain_by_iou) {
-      // Greedy by IoU, one-to-one.
-      std::vector<char> taken(prev.size(), 0);
-      for (std::size_t i = 0; i < frames[f].size(); ++i) {
-        double best = 0.5;
-        int arg = -1;
-        for (std::size_t k = 0; k < prev.size(); ++k) {
-          const double o = iou(frames[f][i].box, prev[k].box);
-          if (!taken[k] && o >= best) best = o, arg = static_cast<int>(k);
-        }
-        if (arg >= 0) {
-          taken[static_cast<std::size_t>(arg)] = 1;
-          ids[i] = prev_ids[static_cast<std::size_t>(arg)];
-        } else {
-          ids[i] = next++;
-        }
-      }
-    } else {
-      for (std::size_t i = 0; i < frames[f].size(); ++i) ids[i] = frames[f][i].track_id;
-    }
-    for (std::size_t i = 0; i < frames[f].size(); ++i)
-      paths[ids[i]].emplace_back(static_cast<int>(f), Eigen::Vector2d(frames[f][i].box.cx, frames[f][i].box.cy));
-    prev = frames[f];
-    prev_ids = ids;
-  }
-  RealStats s;
-  double sq = 0.0;
-  int length = 0;
-  for (const auto& [id, p] : paths) {
-    ++s.tracks;
-    length += static_cast<int>(p.size());
-    for (std::size_t i = 2; i < p.size(); ++i) {
-      if (p[i].first != p[i - 1].first + 1 || p[i - 1].first != p[i - 2].first + 1) continue;
-      sq += (p[i].second - 2.0 * p[i - 1].second + p[i - 2].second).squaredNorm();
-      ++s.samples;
-    }
-  }
-  if (s.samples > 0) s.jitter = std::sqrt(sq / s.samples);
-  if (s.tracks > 0) s.mean_length = static_cast<double>(length) / s.tracks;
-  return s;
+  const PromptStability m = measurePromptStability(frames, chain_by_iou);
+  return RealStats{m.center_jitter_px, m.samples, m.tracks, m.mean_track_length};
 }
 
 TEST(PromptTrackerQuality, YoloFastestOnVtestStabilizedJitterAndFragmentation) {
