@@ -307,11 +307,12 @@ def table4t(md, rows, cmd, img, plt):
                                                    r["seq"]["height"]) for r in t4})), cmd, t4)
     md.append("**Timing only**: the encoder (`scripts/benchmarks/make_models.py`: 5.9 M parameters, 29 G "
               "multiply-adds per 1024×1024 input, a convolution stack of MobileSAM's size) has random weights and the "
-              "decoder is the tests' toy (`tests/models/tiny_sam_decoder.onnx`), so the masks are meaningless and the "
-              "ATE column is not an accuracy figure (accuracy: the `sam_like` K sweep above). `adaptive_reencode` off.")
+              "decoder is the tests' toy (`tests/models/tiny_sam_decoder.onnx`, so the decode column is not MobileSAM's "
+              "decoder either): the masks are meaningless and no accuracy is reported here (accuracy: the `sam_like` K "
+              "sweep above). `adaptive_reencode` off.")
     md.append("")
     md.append("| K | encoder runs / frames | encode ms per run | encode ms/frame | decode ms/frame | total ms/frame | "
-              "fps (end to end) | ATE SE(3) [m] (meaningless masks) |")
+              "fps (end to end) | trajectory |")
     md.append("|---|---|---|---|---|---|---|---|")
     for r in sorted(t4, key=lambda r: (r["k"], r["seq"]["seed"])):
         sm = r.get("summary")
@@ -322,7 +323,7 @@ def table4t(md, rows, cmd, img, plt):
         md.append("| %d | %s / %d | %s | %.1f | %.2f | %.1f | %.2f | %s |" % (
             r["k"], er.get("runs", "—"), sm["frames"], "%.0f" % er["ms_per_run"] if er.get("runs") else "—",
             sm["mean_ms"]["encode"], sm["mean_ms"]["decode"], sm["mean_ms"]["total"], sm["fps"],
-            "%.3f" % ate(r) if ate(r) is not None else "fail"))
+            "ok" if ate(r) is not None else "none"))
     md.append("")
     md.append("Timing columns depend on the machine's load (measured under `nice -n 10` on a shared 2-core machine).")
     md.append("")
@@ -352,7 +353,7 @@ def table5(md, rows, cmd, img, plt):
                   ref["link_min_detections"], ref["detected_object_frames"], ref["gap_object_frames"]))
     md.append("")
     md.append("| prompts | track births | centre jitter [px] | centre jitter [× box h] | size jitter [%] | samples | "
-              "tracks | mean track length [frames] | tracks per link | coverage [%] | gap coverage [%] | "
+              "tracks | mean track length [frames] | tracks per reference link | coverage [%] | gap coverage [%] | "
               "off-reference prompts [%] |")
     md.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
     raw_done = False
@@ -372,7 +373,9 @@ def table5(md, rows, cmd, img, plt):
     md.append("Jitters: RMS second difference along a track over three consecutive frames with a counted prompt "
               "(raw detections chained frame to frame at IoU ≥ %g, a miss ends the chain; tracker prompts by track "
               "id, tentative ones not counted, coasting ones counted). Coverage: share of the reference object-frames "
-              "matched one-to-one by a prompt at IoU ≥ %g; gap coverage: the same over the gap frames only. "
+              "matched one-to-one by a prompt at IoU ≥ %g; gap coverage: the same over the gap frames only "
+              "(raw detections: 0 by construction). Tracks per reference link below 1: tracks outlive the links "
+              "(they coast through longer gaps and crossings). Off-reference prompts: on no reference box. "
               "Definitions: `include/stagvio/tracking/prompt_stability.hpp`." % (
                   p0["chain_min_iou"], ref["cover_min_iou"]))
     md.append("")
