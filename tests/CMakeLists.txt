@@ -214,6 +214,9 @@ if(STAGVIO_BUILD_CLI)
     --images ${DETECT_DATA}/images --json ${CMAKE_CURRENT_BINARY_DIR}/prompts_out/prompts.json --quiet)
   set_tests_properties(cli.prompts_images_writes_json PROPERTIES PASS_REGULAR_EXPRESSION
     "stagvio prompts: 3 frames, .*raw .*stabilized .*stabilized_image_hint ")
+  add_test(NAME cli.prompts_replay_with_other_stamps_is_an_error COMMAND stagvio_cli prompts
+    --config ${DETECT_DATA}/tiny_yolov8.yaml --images ${DETECT_DATA}/images --detections ${DETECT_DATA}/other_stamps.csv)
+  set_tests_properties(cli.prompts_replay_with_other_stamps_is_an_error PROPERTIES PASS_REGULAR_EXPRESSION "--detections: no frame stamp of the input matches")
   add_test(NAME cli.prompts_needs_an_input COMMAND stagvio_cli prompts --config ${DETECT_DATA}/tiny_yolov8.yaml)
   set_tests_properties(cli.prompts_needs_an_input PROPERTIES PASS_REGULAR_EXPRESSION
     "give exactly one of --video, --images, --dataset")

@@ -102,7 +102,7 @@ int runPrompts(const PromptsArgs& a) {
 
   std::vector<Detections> dets;
   double detect_ms = 0.0, motion_ms = 0.0;
-  int hints = 0, width = 0, height = 0;
+  int hints = 0, width = 0, height = 0, frames_with_detections = 0;
   const int total = a.max_frames > 0 && (src.total() <= 0 || a.max_frames < src.total()) ? a.max_frames : src.total();
   for (std::size_t i = 0;; ++i) {
     if (a.max_frames > 0 && static_cast<int>(i) >= a.max_frames) break;
@@ -113,7 +113,9 @@ int runPrompts(const PromptsArgs& a) {
     height = size.height;
     auto t0 = Clock::now();
     Detections d;
-    for (const Detection& x : detector->detect(f))
+    const Detections all = detector->detect(f);
+    frames_with_detections += all.empty() ? 0 : 1;
+    for (const Detection& x : all)
       if (a.class_id < 0 || x.class_id == a.class_id) d.push_back(x);
     detect_ms += msSince(t0);
     dets.push_back(d);
@@ -146,6 +148,13 @@ int runPrompts(const PromptsArgs& a) {
   if (!a.quiet) std::cerr << '\n';
   const int n = static_cast<int>(dets.size());
   if (n == 0) throw IoError("no frame could be read from the input");
+  // A replay matches frames by exact stamp: another --fps or input than `stagvio detect`'s would
+  // silently give no detections at all.
+  const auto* replay = dynamic_cast<const detection::ReplayDetector*>(detector.get());
+  if (replay != nullptr && replay->framesInFile() > 0 && frames_with_detections == 0) {
+    throw InvalidArgumentError("--detections: no frame stamp of the input matches '" + a.detections +
+                               "' (give the same input and --fps as `stagvio detect`)");
+  }
 
   const tracking::DetectionLinks ref = tracking::linkDetections(dets, a.link);
   long n_dets = 0;
