@@ -475,7 +475,13 @@ int runDataset(const RunArgs& a) {
       os << "initialized (" << (r.method.empty() ? "?" : r.method) << ") " << t_init << " s after the first frame";
       init_json << std::fixed << std::setprecision(4) << ", \"init_method\": \"" << r.method
                 << "\", \"init_time_s\": " << t_init;
-      if (r.method == "visual_inertial") os << ", SfM scale " << r.scale << ", |g| free " << r.free_gravity_norm;
+      if (r.method == "visual_inertial") {
+        // The std says how far to trust the scale until the window has refined it.
+        os << ", SfM scale " << r.scale << " (std " << r.relative_scale_std << " of it), |g| free "
+           << r.free_gravity_norm;
+        init_json << ", \"init_relative_scale_std\": " << r.relative_scale_std;
+      }
+      init_json << ", \"init_attempts\": " << r.attempts << ", \"init_vi_alignments\": " << r.vi_alignments;
       if (ds->hasGroundTruth()) {
         try {
           // Tilt error: gravity seen from the body, estimate vs ground truth.
