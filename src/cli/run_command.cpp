@@ -454,7 +454,8 @@ int runDataset(const RunArgs& a) {
     health_json << ", \"warm_restarts\": " << r.warm_restarts << ", \"cold_restarts\": " << r.cold_restarts
                 << ", \"time_imu_only_s\": " << r.time_imu_only_s << ", \"imu_gap_frames\": " << r.imu_gap_frames
                 << ", \"max_imu_gap_s\": " << r.max_imu_gap_s << ", \"estimator_imu_rejected\": " << r.imu_rejected
-                << ", \"solves_time_limited\": " << r.solves_time_limited << ", \"last_failure\": \""
+                << ", \"solves_time_limited\": " << r.solves_time_limited << ", \"solves\": " << r.solves
+                << ", \"solves_stalled\": " << r.solves_stalled << ", \"last_failure\": \""
                 << estimation::toString(r.last_failure) << "\"";
     std::ostringstream os;
     os << std::fixed << std::setprecision(2) << ", " << r.warm_restarts << " warm / " << r.cold_restarts

@@ -95,6 +95,7 @@ void BM_Backend_SlidingWindowFrame(benchmark::State& state) {
   const estimation_test::Sequence& seq = sequence(static_cast<int>(state.range(0)));
   const ImuNoiseOptions noise = estimation_test::noiseFor(seq);
   std::vector<double> frame_ms, frame_cpu_ms, solve_ms, iterations;
+  int stalled = 0;  // solves that rejected every step (BackendSolverReport::stalled)
   // The reference before and after the frames (the load may change).
   const Reference ref_before = referenceWorkload();
   for (auto _ : state) {
@@ -118,6 +119,7 @@ void BM_Backend_SlidingWindowFrame(benchmark::State& state) {
         frame_cpu_ms.push_back(c1 - c0);
         solve_ms.push_back(1e3 * est.lastSolverReport().solve_time_s);
         iterations.push_back(est.lastSolverReport().iterations);
+        stalled += est.lastSolverReport().stalled;
       }
     }
   }
@@ -138,6 +140,7 @@ void BM_Backend_SlidingWindowFrame(benchmark::State& state) {
   state.counters["frames"] = static_cast<double>(seq.frames.size());
   state.counters["frame_cpu_ms_mean"] = mean(frame_cpu_ms);
   state.counters["iterations_mean"] = mean(iterations);
+  state.counters["stalled_share"] = iterations.empty() ? 0.0 : stalled / static_cast<double>(iterations.size());
   const Reference ref_after = referenceWorkload();
   const double ref_ms = 0.5 * (ref_before.wall_ms + ref_after.wall_ms);
   const double ref_cpu_ms = 0.5 * (ref_before.cpu_ms + ref_after.cpu_ms);
@@ -150,6 +153,7 @@ BENCHMARK(BM_Backend_SlidingWindowFrame)
     ->Args({150, 0})
     ->Args({60, 0})
     ->Args({150, 6})
+    ->Args({150, 4})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
 

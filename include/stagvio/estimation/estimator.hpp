@@ -102,6 +102,9 @@ struct BackendRecoveryStats {
   /// Solves cut by the wall-clock budget (BackendSolverOptions::max_solver_time_s
   /// > 0 only); every cut one makes the run depend on the machine's load.
   int solves_time_limited = 0;
+  int solves = 0;  ///< sliding-window solves (Ceres runs)
+  /// Solves that iterated but had every step rejected (BackendSolverReport::stalled).
+  int solves_stalled = 0;
   double time_initializing_s = 0.0;  ///< before the first initialization, s
   double time_tracking_s = 0.0;      ///< IMU-only frames included, s
   double time_imu_only_s = 0.0;      ///< part of time_tracking_s, s

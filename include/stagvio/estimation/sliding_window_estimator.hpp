@@ -323,6 +323,11 @@ struct BackendSolverReport {
   std::string termination;
   /// The wall-clock budget (max_solver_time_s > 0) stopped the solve.
   bool time_limited = false;
+  /// Iterations whose step Ceres accepted (the cost went down).
+  int successful_steps = 0;
+  /// Iterated but every step was rejected: the window was left as it was
+  /// (BackendRecoveryStats::solves_stalled; docs/estimator.md).
+  bool stalled = false;
   int frames = 0;
   int landmarks = 0;           ///< inverse depths optimized
   int visual_residuals = 0;

@@ -177,6 +177,13 @@ void solve(Window& w, const Calibration& calib, PriorFactor* prior, const Slidin
   report->time_limited =
       opt.solver.max_solver_time_s > 0.0 && summary.message.find("Maximum solver time") != std::string::npos;
   rstats->solves_time_limited += report->time_limited;
+  // Iteration 0 is the start, not a step.
+  report->successful_steps = 0;
+  for (std::size_t i = 1; i < summary.iterations.size(); ++i)
+    report->successful_steps += summary.iterations[i].step_is_successful;
+  report->stalled = report->iterations > 0 && report->successful_steps == 0;
+  ++rstats->solves;
+  rstats->solves_stalled += report->stalled;
   report->frames = static_cast<int>(w.frames.size());
   report->landmarks = n_landmarks;
   report->visual_residuals = static_cast<int>(factors.size());
