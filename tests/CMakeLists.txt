@@ -20,6 +20,7 @@ add_executable(stagvio_tests
   unit/estimation/test_preintegration.cpp
   unit/estimation/test_recovery.cpp
   unit/estimation/test_sliding_window_components.cpp
+  unit/estimation/test_sliding_window_problem.cpp
   unit/estimation/test_sliding_window_estimator.cpp
   unit/eval/test_association.cpp
   unit/eval/test_metrics.cpp

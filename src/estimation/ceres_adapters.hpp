@@ -5,6 +5,9 @@
 #include <ceres/ceres.h>
 #include <ceres/manifold.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include "estimation/factor.hpp"
 #include "estimation/pose_parameterization.hpp"
 
@@ -37,6 +40,44 @@ class PoseManifold final : public ceres::Manifold {
     J.leftCols<6>().setIdentity();
     return true;
   }
+};
+
+/// Inverse depth rho, updated multiplicatively and kept in the valid depth
+/// range [rho_min, rho_max]: rho (+) d = clamp(rho exp(d / rho)).
+/// PlusJacobian at d = 0 is 1, so the linearized problem and the
+/// Gauss-Newton step are those of the plain 1-dim block; but no step takes
+/// rho through 0. With the plain block, a far point whose step overshoots
+/// 0 lands behind the cameras, the whole candidate is invalid, and dogleg
+/// retries with a smaller radius until max_iterations: the frame is not
+/// optimized at all (issue 15). Here it lands farther away, in front of the
+/// cameras. Ceres' own parameter bounds would also hold it, but they switch
+/// on a projected line search in every step of every solve (1.7x slower).
+class InverseDepthManifold final : public ceres::Manifold {
+ public:
+  InverseDepthManifold(double rho_min, double rho_max) : rho_min_(rho_min), rho_max_(rho_max) {}
+  int AmbientSize() const override { return 1; }
+  int TangentSize() const override { return 1; }
+  bool Plus(const double* x, const double* delta, double* x_plus_delta) const override {
+    if (!(x[0] > 0.0)) return false;
+    x_plus_delta[0] = std::clamp(x[0] * std::exp(delta[0] / x[0]), rho_min_, rho_max_);
+    return true;
+  }
+  bool PlusJacobian(const double* /*x*/, double* jacobian) const override {
+    jacobian[0] = 1.0;
+    return true;
+  }
+  bool Minus(const double* y, const double* x, double* y_minus_x) const override {
+    if (!(x[0] > 0.0) || !(y[0] > 0.0)) return false;
+    y_minus_x[0] = x[0] * std::log(y[0] / x[0]);
+    return true;
+  }
+  bool MinusJacobian(const double* /*x*/, double* jacobian) const override {
+    jacobian[0] = 1.0;
+    return true;
+  }
+
+ private:
+  double rho_min_, rho_max_;
 };
 
 /// A ceres::CostFunction forwarding to a Factor it does not own.

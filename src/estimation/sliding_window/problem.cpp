@@ -66,6 +66,7 @@ class BlockCopies {
 
 void solve(Window& w, const Calibration& calib, PriorFactor* prior, const SlidingWindowEstimatorOptions& opt,
            PoseManifold* pose_manifold, BackendSolverReport* report, BackendRecoveryStats* rstats) {
+  const double rho_min = 1.0 / opt.max_depth_m, rho_max = 1.0 / opt.min_depth_m;
   std::size_t n_usable = 0;
   for (auto& [id, l] : w.landmarks) n_usable += w.usable(l);
   BlockCopies x(16 * w.frames.size() + 8 + n_usable);
@@ -77,6 +78,9 @@ void solve(Window& w, const Calibration& calib, PriorFactor* prior, const Slidin
   x.add(w.td, 1);
   for (auto& [id, l] : w.landmarks) {
     if (!w.usable(l)) continue;
+    // The solve starts in the valid depth range and InverseDepthManifold
+    // keeps it there (a point outside it is an outlier after the solve anyway).
+    l.inv_depth = std::clamp(l.inv_depth, rho_min, rho_max);
     x.add(&l.inv_depth, 1);
   }
   double* extrinsic = x(w.extrinsic);
@@ -85,6 +89,7 @@ void solve(Window& w, const Calibration& calib, PriorFactor* prior, const Slidin
   po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  InverseDepthManifold inv_depth_manifold(rho_min, rho_max);  // outlives the problem (declared before it)
   ceres::Problem problem(po);
   std::unique_ptr<ceres::LossFunction> loss(makeCeresLoss(robustLoss(opt)));
 
@@ -125,6 +130,7 @@ void solve(Window& w, const Calibration& calib, PriorFactor* prior, const Slidin
     if (!w.usable(l)) continue;
     Frame& a = w.frameOf(l.obs[0].frame_id);
     ++n_landmarks;
+    problem.AddParameterBlock(x(&l.inv_depth), 1, &inv_depth_manifold);
     for (std::size_t k = 1; k < l.obs.size(); ++k) {
       Frame& b = w.frameOf(l.obs[k].frame_id);
       factors.push_back(visualFactor(opt, l, l.obs[k]));

@@ -1,0 +1,165 @@
+// Unit tests of the sliding window's problem (src/estimation/sliding_window/problem.*):
+// the solve on a small window of three frames on the simulator's trajectory,
+// and the inverse-depth manifold (src/estimation/ceres_adapters.hpp).
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "estimation/ceres_adapters.hpp"
+#include "estimation/sliding_window/calibration.hpp"
+#include "estimation/sliding_window/problem.hpp"
+#include "estimation/sliding_window/triangulation.hpp"
+#include "estimation/sliding_window/window.hpp"
+#include "stagvio/sim/imu_simulator.hpp"
+#include "stagvio/sim/trajectory.hpp"
+
+namespace stagvio::estimation::sw {
+namespace {
+
+using Eigen::Vector2d;
+using Eigen::Vector3d;
+
+constexpr double kT0 = 6.0, kDt = 0.1;
+
+/// Three frames 0.1 s apart on the simulator's trajectory (ideal IMU,
+/// camera = body), frames 1 and 2 moved off the truth by a few cm so that
+/// the solve has something to do; well-conditioned landmarks 4-9 m ahead of
+/// frame 0, triangulated at the true poses.
+struct SmallWindow {
+  sim::Trajectory traj;
+  ImuNoiseOptions noise;
+  Window w{0.1, 200.0};
+  SlidingWindowEstimatorOptions opt;
+
+  SmallWindow() {
+    noise.g_norm = 9.81;
+    for (int k = 0; k < 3; ++k) {
+      const double t = kT0 + kDt * k;
+      const sim::KinematicState s = traj.at(t);
+      NavState n;
+      n.stamp = fromSeconds(t);
+      n.T_world_body = s.T_world_body();
+      n.v_world = s.v_world;
+      auto f = w.makeFrame(n.stamp, n);
+      if (k > 0) {
+        const double ta = t - kDt;
+        f->preintegration = std::make_unique<ImuPreintegration>(
+            noise, sim::ImuSimulator::ideal(traj.at(ta), fromSeconds(ta), 9.81), Vector3d::Zero(), Vector3d::Zero());
+        for (int i = 1; i <= 20; ++i) {
+          const double ti = ta + kDt * i / 20.0;
+          (void)f->preintegration->integrate(sim::ImuSimulator::ideal(traj.at(ti), fromSeconds(ti), 9.81));
+        }
+        f->imu_factor = std::make_unique<ImuFactor>(f->preintegration.get());
+      }
+      w.frames.push_back(std::move(f));
+    }
+    for (int i = 0; i < 12; ++i) {
+      const Vector3d pc(-1.5 + 0.27 * i, 0.9 * std::sin(1.7 * i), 4.0 + 0.4 * i);
+      addLandmark(100 + i, w.worldTCam(*w.frames[0]) * pc, Vector2d::Zero());
+    }
+    triangulate(w);
+    for (int k = 1; k < 3; ++k) w.frames[static_cast<std::size_t>(k)]->pose[k - 1] += 0.03;
+  }
+
+  /// Observations of world point `pw` in every frame, frames 1, 2 moved by `shift` (normalized).
+  void addLandmark(FeatureId id, const Vector3d& pw, const Vector2d& shift) {
+    for (std::size_t k = 0; k < w.frames.size(); ++k) {
+      const Vector3d pc = w.worldTCam(*w.frames[k]).inverse() * pw;
+      Feature ft;
+      ft.id = id;
+      ft.normalized = pc.head<2>() / pc.z() + (k == 0 ? Vector2d::Zero() : Vector2d(shift * static_cast<double>(k)));
+      w.addObservations(*w.frames[k], {ft});
+    }
+  }
+};
+
+TEST(SwProblem, AFarPointWhoseStepCrossesInfinityDoesNotStallTheSolve) {
+  SmallWindow s;
+  // A point 150 m ahead whose later observations moved against the
+  // parallax by twice its amount: the least-squares inverse depth is about
+  // -1/150, so the Gauss-Newton step takes it through 0 (behind every
+  // camera: an invalid candidate). The inverse-depth manifold keeps it in the
+  // depth range.
+  const Pose3 T_w_c0 = s.w.worldTCam(*s.w.frames[0]);
+  const Vector3d pw = T_w_c0 * Vector3d(0.5, -0.2, 150.0);
+  // Parallax of the point between frame 0 and frame 1 (its projection
+  // minus that of the same ray at infinity), per frame step.
+  const Pose3 T_c1_c0 = s.w.worldTCam(*s.w.frames[1]).inverse() * T_w_c0;
+  const Vector3d at_150 = T_c1_c0 * Vector3d(0.5, -0.2, 150.0);
+  const Vector3d at_inf = T_c1_c0.rotation() * Vector3d(0.5, -0.2, 150.0);
+  const Vector2d parallax = at_150.head<2>() / at_150.z() - at_inf.head<2>() / at_inf.z();
+  ASSERT_GT(parallax.norm() * 460.0, 0.5);  // px: enough for the step to be large
+  s.addLandmark(7, pw, -2.0 * parallax);
+  Landmark& far = s.w.landmarks.at(7);
+  far.inv_depth = 1.0 / 150.0;
+  far.has_depth = true;
+
+  Calibration calib;
+  PoseManifold manifold;
+  BackendSolverReport report;
+  BackendRecoveryStats rstats;
+  solve(s.w, calib, nullptr, s.opt, &manifold, &report, &rstats);
+  ASSERT_TRUE(report.usable);
+  EXPECT_GT(report.iterations, 0);
+  // Without InverseDepthManifold every step of this solve is rejected (the
+  // candidate has the far point behind the cameras): 0 accepted steps,
+  // stalled, and the cost as it was.
+  EXPECT_GT(report.successful_steps, 0);
+  EXPECT_FALSE(report.stalled);
+  EXPECT_EQ(rstats.solves, 1);
+  EXPECT_EQ(rstats.solves_stalled, 0);
+  EXPECT_LT(report.final_cost, 0.5 * report.initial_cost);
+  EXPECT_GE(far.inv_depth, 1.0 / s.opt.max_depth_m);  // at most at the far end of the range
+  EXPECT_LT(far.inv_depth, 1.0 / 150.0);               // moved away, as its observations ask
+  // The well-conditioned landmarks stay near the truth (2 %: the bad point
+  // still pulls a little through its robust loss).
+  for (int i = 0; i < 12; ++i) {
+    const double depth = 4.0 + 0.4 * i;
+    EXPECT_NEAR(1.0 / s.w.landmarks.at(100 + i).inv_depth, depth, 0.02 * depth) << i;
+  }
+}
+
+TEST(SwProblem, InverseDepthManifoldIsThePlainBlockToFirstOrderAndStaysInRange) {
+  const InverseDepthManifold m(1.0 / 200.0, 10.0);
+  const double rho = 0.05;
+  double J = 0.0;
+  ASSERT_TRUE(m.PlusJacobian(&rho, &J));
+  const double h = 1e-7;
+  double xp = 0.0, xm = 0.0;
+  ASSERT_TRUE(m.Plus(&rho, &h, &xp));
+  const double mh = -h;
+  ASSERT_TRUE(m.Plus(&rho, &mh, &xm));
+  EXPECT_NEAR((xp - xm) / (2.0 * h), J, 1e-6);  // d(rho (+) d)/dd at 0
+  EXPECT_DOUBLE_EQ(J, 1.0);
+  // A step that would take rho through 0 (or past the near bound) stays in the range.
+  for (double d : {-0.06, -1.0, -1e3, 0.5, 1e3}) {
+    double y = 0.0;
+    ASSERT_TRUE(m.Plus(&rho, &d, &y));
+    EXPECT_GE(y, 1.0 / 200.0) << d;
+    EXPECT_LE(y, 10.0) << d;
+  }
+  // Minus inverts Plus inside the range.
+  const double d = -0.03;
+  double y = 0.0, back = 0.0;
+  ASSERT_TRUE(m.Plus(&rho, &d, &y));
+  ASSERT_TRUE(m.Minus(&y, &rho, &back));
+  EXPECT_NEAR(back, d, 1e-12);
+  const double bad = -0.01;
+  EXPECT_FALSE(m.Plus(&bad, &d, &y));  // not an inverse depth
+}
+
+TEST(SwProblem, AnInverseDepthOutsideTheDepthRangeStartsOnItsBound) {
+  SmallWindow s;
+  s.w.landmarks.at(100).inv_depth = 50.0;  // 2 cm: closer than min_depth_m
+  Calibration calib;
+  PoseManifold manifold;
+  BackendSolverReport report;
+  BackendRecoveryStats rstats;
+  solve(s.w, calib, nullptr, s.opt, &manifold, &report, &rstats);
+  ASSERT_TRUE(report.usable);  // Ceres refuses an infeasible start
+  EXPECT_LE(s.w.landmarks.at(100).inv_depth, 1.0 / s.opt.min_depth_m);
+}
+
+}  // namespace
+}  // namespace stagvio::estimation::sw
