@@ -42,33 +42,42 @@ class PoseManifold final : public ceres::Manifold {
   }
 };
 
-/// Inverse depth rho, updated multiplicatively and kept in the valid depth
-/// range [rho_min, rho_max]: rho (+) d = clamp(rho exp(d / rho)).
+/// Inverse depth rho > 0, updated in log-depth with a bounded step and kept
+/// in the valid depth range [rho_min, rho_max]:
+///   rho (+) d = clamp(rho exp(L tanh(d / (L rho)))),  L = ln(max_ratio).
 /// PlusJacobian at d = 0 is 1, so the linearized problem and the
-/// Gauss-Newton step are those of the plain 1-dim block; but no step takes
-/// rho through 0. With the plain block, a far point whose step overshoots
-/// 0 lands behind the cameras, the whole candidate is invalid, and dogleg
-/// retries with a smaller radius until max_iterations: the frame is not
-/// optimized at all (issue 15). Here it lands farther away, in front of the
-/// cameras. Ceres' own parameter bounds would also hold it, but they switch
-/// on a projected line search in every step of every solve (1.7x slower).
+/// Gauss-Newton step are those of the plain 1-dim block, and a small step
+/// (|d| << rho) is applied as it is; but one step changes a point's depth by
+/// at most max_ratio either way. Why (issue 15): a poorly constrained
+/// point's Gauss-Newton step can be far larger than its inverse depth. With
+/// the plain block, a step through 0 puts the point behind the cameras, and
+/// a large positive one puts it a few cm ahead of its anchor, i.e. behind a
+/// later camera of a forward-moving window; either makes the whole
+/// candidate invalid, dogleg retries nearly the same step (its radius
+/// starts at 1e4 and halves) until max_iterations, and the frame is not
+/// optimized at all. Ceres' parameter bounds only cover the first case
+/// and switch on a projected line search in every step (1.7x slower).
 class InverseDepthManifold final : public ceres::Manifold {
  public:
-  InverseDepthManifold(double rho_min, double rho_max) : rho_min_(rho_min), rho_max_(rho_max) {}
+  InverseDepthManifold(double rho_min, double rho_max, double max_ratio = 2.0)
+      : rho_min_(rho_min), rho_max_(rho_max), L_(std::log(max_ratio)) {}
   int AmbientSize() const override { return 1; }
   int TangentSize() const override { return 1; }
   bool Plus(const double* x, const double* delta, double* x_plus_delta) const override {
     if (!(x[0] > 0.0)) return false;
-    x_plus_delta[0] = std::clamp(x[0] * std::exp(delta[0] / x[0]), rho_min_, rho_max_);
+    x_plus_delta[0] = std::clamp(x[0] * std::exp(L_ * std::tanh(delta[0] / (L_ * x[0]))), rho_min_, rho_max_);
     return true;
   }
   bool PlusJacobian(const double* /*x*/, double* jacobian) const override {
     jacobian[0] = 1.0;
     return true;
   }
+  /// The inverse of Plus where Plus reaches (a depth ratio below max_ratio).
   bool Minus(const double* y, const double* x, double* y_minus_x) const override {
     if (!(x[0] > 0.0) || !(y[0] > 0.0)) return false;
-    y_minus_x[0] = x[0] * std::log(y[0] / x[0]);
+    const double u = std::log(y[0] / x[0]) / L_;
+    if (!(std::abs(u) < 1.0)) return false;
+    y_minus_x[0] = L_ * x[0] * std::atanh(u);
     return true;
   }
   bool MinusJacobian(const double* /*x*/, double* jacobian) const override {
@@ -77,7 +86,7 @@ class InverseDepthManifold final : public ceres::Manifold {
   }
 
  private:
-  double rho_min_, rho_max_;
+  double rho_min_, rho_max_, L_;
 };
 
 /// A ceres::CostFunction forwarding to a Factor it does not own.

@@ -367,9 +367,16 @@ TEST(SlidingWindowRecovery, WarmRestartsThenColdAfterRepeatedFailures) {
       prev = &f;
     }
     EXPECT_EQ(warm, r.warm_restarts);
+    // The outcome below must come from the health checks, not from stalled
+    // solves: before the inverse depth's bounded step (issue 15) a dozen of
+    // the solves after 4 s here rejected every step, each leaving the state
+    // exactly at the IMU prediction (deviation 0, e.g. 5.5-5.7 s); with an
+    // unbounded exp step (rho exp(d/rho)) some still stalled and a third
+    // failure lost track.
+    EXPECT_EQ(r.solves_stalled, 0);
     // Measured: a rotation jump at 5.1 s (warm restart), then a deviation
-    // from the IMU prediction at 5.8 s (the spike's 1.2 rad yaw error is in
-    // the propagated state too).
+    // from the IMU prediction (the spike's 1.2 rad yaw error is in the
+    // propagated state too).
     if (max_warm == 2) {
       EXPECT_EQ(r.warm_restarts, 2);
       EXPECT_EQ(r.cold_restarts, 0);

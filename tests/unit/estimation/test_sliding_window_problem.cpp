@@ -132,13 +132,27 @@ TEST(SwProblem, InverseDepthManifoldIsThePlainBlockToFirstOrderAndStaysInRange) 
   ASSERT_TRUE(m.Plus(&rho, &mh, &xm));
   EXPECT_NEAR((xp - xm) / (2.0 * h), J, 1e-6);  // d(rho (+) d)/dd at 0
   EXPECT_DOUBLE_EQ(J, 1.0);
-  // A step that would take rho through 0 (or past the near bound) stays in the range.
+  // A step that would take rho through 0, or make the point 20 times nearer,
+  // changes its depth by at most a factor 2 (the default max_ratio).
   for (double d : {-0.06, -1.0, -1e3, 0.5, 1e3}) {
     double y = 0.0;
     ASSERT_TRUE(m.Plus(&rho, &d, &y));
-    EXPECT_GE(y, 1.0 / 200.0) << d;
-    EXPECT_LE(y, 10.0) << d;
+    EXPECT_GE(y, 0.5 * rho * (1.0 - 1e-12)) << d;
+    EXPECT_LE(y, 2.0 * rho * (1.0 + 1e-12)) << d;
   }
+  // ... and stays in the depth range.
+  const double near = 8.0, far = 0.006, up = 5.0, down = -0.005;
+  double y_near = 0.0, y_far = 0.0;
+  ASSERT_TRUE(m.Plus(&near, &up, &y_near));
+  ASSERT_TRUE(m.Plus(&far, &down, &y_far));
+  EXPECT_DOUBLE_EQ(y_near, 10.0);
+  EXPECT_DOUBLE_EQ(y_far, 1.0 / 200.0);
+  // A small step is applied as it is, to first order (|d| = 2 % of rho; the
+  // rest is exp's d^2 / (2 rho)).
+  const double small = 0.001;
+  double y_small = 0.0;
+  ASSERT_TRUE(m.Plus(&rho, &small, &y_small));
+  EXPECT_NEAR(y_small, rho + small, small * small / rho);
   // Minus inverts Plus inside the range.
   const double d = -0.03;
   double y = 0.0, back = 0.0;
