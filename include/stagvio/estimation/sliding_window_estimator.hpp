@@ -89,10 +89,9 @@ struct STAGVIO_EXPORT BackendSolverOptions {
   int max_iterations = 8;                                   ///< per frame, >= 1
   /// A solve also stops when an iteration lowers the cost by less than this
   /// fraction of it (Ceres' function_tolerance), in (0, 1). 1e-6 (Ceres'
-  /// default) almost never stops before max_iterations; 1e-4 measured ~30 %
-  /// less solve time (docs/estimator.md, "Solver time") but is not the
-  /// default until the recovery tests are checked with it.
-  double function_tolerance = 1e-6;
+  /// default) almost never stops before max_iterations; 1e-4 costs less
+  /// solve time at the same ATE (docs/estimator.md, "function_tolerance").
+  double function_tolerance = 1e-4;
   /// Wall-clock budget per solve, s, >= 0. 0 (the default): none, every
   /// solve is bounded by max_iterations only, so a run is a pure function of
   /// its input (offline runs, tests, benchmarks). > 0 is an explicit

@@ -339,10 +339,23 @@ TEST(SlidingWindowRecovery, ColdRestartAlignsTheNewSegmentToTheLostOne) {
 }
 
 TEST(SlidingWindowRecovery, WarmRestartsThenColdAfterRepeatedFailures) {
+  // Three gyro spikes 0.3 s apart (1.2 rad in 20 ms each): every one makes
+  // the solved rotation jump (~1.04 rad in 0.1 s, limit 0.87 rad), within
+  // the window_size frames that make failures count as "in a row". So at
+  // least three failures in a row, whatever the solver does in between:
+  // max_warm_restarts warm restarts, then a cold one.
+  // (Before issue 15's inverse-depth fix this used one spike and asserted
+  // that max_warm_restarts 2 kept tracking after two warm restarts, at a
+  // 7.5 m error. Whether that spike's transient gives a third deviation from
+  // the IMU prediction was knife-edge (0.053 rad vs the 0.05 rad limit with
+  // function_tolerance 1e-4) and passed only while many of its solves
+  // stalled, each holding the state exactly at the IMU prediction.)
   estimation_test::Sequence seq = noisySequence(7.0);
   for (auto& m : seq.imu) {
     const double t = toSeconds(m.stamp - seq.imu.front().stamp);
-    if (t >= 5.0 && t < 5.02) m.gyro.z() += 60.0;  // 1.2 rad in 20 ms
+    for (double t_spike : {5.0, 5.3, 5.6}) {
+      if (t >= t_spike && t < t_spike + 0.02) m.gyro.z() += 60.0;
+    }
   }
   for (int max_warm : {2, 1}) {
     SlidingWindowEstimatorOptions opt = movingOptions();
@@ -350,7 +363,7 @@ TEST(SlidingWindowRecovery, WarmRestartsThenColdAfterRepeatedFailures) {
     SlidingWindowEstimator est(opt, noiseFor(seq), seq.T_body_cam);
     ASSERT_TRUE(est.setInitialState(seq.frames.front().truth).ok());
     const RunLog log = feed(est, seq);
-    printLog(max_warm == 2 ? "gyro spike, max_warm_restarts 2" : "gyro spike, max_warm_restarts 1", log);
+    printLog(max_warm == 2 ? "gyro spikes, max_warm_restarts 2" : "gyro spikes, max_warm_restarts 1", log);
     const BackendRecoveryStats& r = est.recoveryStats();
     int warm = 0;
     const FrameLog* prev = nullptr;
@@ -367,26 +380,19 @@ TEST(SlidingWindowRecovery, WarmRestartsThenColdAfterRepeatedFailures) {
       prev = &f;
     }
     EXPECT_EQ(warm, r.warm_restarts);
-    // The outcome below must come from the health checks, not from stalled
-    // solves: before the inverse depth's bounded step (issue 15) a dozen of
-    // the solves after 4 s here rejected every step, each leaving the state
-    // exactly at the IMU prediction (deviation 0, e.g. 5.5-5.7 s); with an
-    // unbounded exp step (rho exp(d/rho)) some still stalled and a third
-    // failure lost track.
-    EXPECT_EQ(r.solves_stalled, 0);
-    // Measured: a rotation jump at 5.1 s (warm restart), then a deviation
-    // from the IMU prediction (the spike's 1.2 rad yaw error is in the
-    // propagated state too).
-    if (max_warm == 2) {
-      EXPECT_EQ(r.warm_restarts, 2);
-      EXPECT_EQ(r.cold_restarts, 0);
-      EXPECT_EQ(r.segments, 3);
-      EXPECT_EQ(log.count(EstimatorStatus::kTracking), static_cast<int>(log.frames.size()));
-    } else {
-      EXPECT_EQ(r.warm_restarts, 1);
-      EXPECT_EQ(r.cold_restarts, 1);
-      EXPECT_EQ(log.frames.back().out.status, EstimatorStatus::kLost);
-      EXPECT_NE(r.last_failure_message.find("warm restarts in a row"), std::string::npos) << r.last_failure_message;
+    EXPECT_EQ(r.warm_restarts, max_warm);
+    EXPECT_EQ(r.cold_restarts, 1);
+    EXPECT_EQ(r.segments, 1 + max_warm);
+    EXPECT_EQ(log.frames.back().out.status, EstimatorStatus::kLost);
+    EXPECT_NE(r.last_failure_message.find("warm restarts in a row"), std::string::npos) << r.last_failure_message;
+    // Tracked until the third spike at the latest (5.6 s + one frame).
+    for (const FrameLog& f : log.frames) {
+      const double t = toSeconds(f.stamp - log.frames.front().stamp);
+      if (t < 4.95) {
+        EXPECT_EQ(f.out.status, EstimatorStatus::kTracking) << t;
+      } else if (t > 5.75) {
+        EXPECT_EQ(f.out.status, EstimatorStatus::kLost) << t;
+      }
     }
   }
 }
