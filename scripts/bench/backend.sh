@@ -71,8 +71,8 @@ path = sum(math.dist(pts[i], pts[i + 1]) for i in range(len(pts) - 1))
 t = s.get("init_time_s")
 init_t = "never" if t is None else "%.2f" % (t - launch)
 mode = s.get("init_method", "none")
-spd = s.get("init_speed_truth_mps")
-spd = "-" if spd is None else "%.2f" % spd
+spd_est, spd = s.get("init_speed_mps"), s.get("init_speed_truth_mps")
+spd = "-" if spd is None else ("%.2f" % spd if spd_est is None else "%.2f (%.2f)" % (spd_est, spd))
 tr = 100.0 * s.get("tracked_fraction", 0.0)
 ratio = se3 / sim3 if sim3 and sim3 == sim3 and sim3 > 0 else float("nan")
 print("| %s | %s | %s | %s | %s | %s | %s | %.1f | %.3f | %.3f | %.1f | %.2f | %.2f |" % (
