@@ -122,9 +122,7 @@ struct STAGVIO_EXPORT InitializationOptions {
   /// co-moving ones): the still start also needs positive visual evidence.
   /// The oldest buffered frame must be at least as old as the IMU still
   /// interval, at least min_static_features (>= 1) features must be tracked
-  /// into the newest frame from the newest frame that covers the interval's
-  /// start (not from an older one: noisy tracks at night did not live
-  /// through the whole buffer at rest), being at least min_static_fraction
+  /// from it into the newest frame, being at least min_static_fraction
   /// (in [0, 1]) of the newest frame's features, and the
   /// stationary_parallax_quantile (in (0, 1]) of their image displacements
   /// must be <= max_stationary_parallax_px: at rest every static feature

@@ -86,14 +86,7 @@ bool StillStart::tryStationary(const std::deque<ImuSample>& imu_buffer, const Wi
     // The visual evidence must cover the IMU's still interval.
     os << "still start: the buffered frames do not yet cover the IMU still interval";
   } else {
-    // Over the still interval only, from the newest frame that covers its
-    // start: an older oldest frame (the buffer spans up to max_span_s) asks
-    // more of the tracks than the IMU does of the platform (at night, with
-    // noisy tracks, 40 % of the features lived through 2 s at rest).
-    const Frame* from = window.front().get();
-    for (const auto& f : window)
-      if (f->stamp <= s.front()->stamp) from = f.get();
-    const StaticEvidence e = staticEvidence(w, *from, *window.back(), opt);
+    const StaticEvidence e = staticEvidence(w, *window.front(), *window.back(), opt);
     if (e.common < io.min_static_features || e.common < io.min_static_fraction * static_cast<double>(e.newest)) {
       os << "still start refused: no visual evidence of rest (" << e.common << " of " << e.newest
          << " features tracked over the still interval; min_static_features " << io.min_static_features
