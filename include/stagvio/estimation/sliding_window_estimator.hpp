@@ -89,9 +89,11 @@ struct STAGVIO_EXPORT BackendSolverOptions {
   int max_iterations = 8;                                   ///< per frame, >= 1
   /// A solve also stops when an iteration lowers the cost by less than this
   /// fraction of it (Ceres' function_tolerance), in (0, 1). 1e-6 (Ceres'
-  /// default) almost never stops before max_iterations; 1e-4 costs less
-  /// solve time at the same ATE (docs/estimator.md, "function_tolerance").
-  double function_tolerance = 1e-4;
+  /// default) rarely stops before max_iterations; 1e-4 halves the solve
+  /// time but leaves a poorly initialized scale uncorrected longer (worse
+  /// ATE on 6 of 7 moving starts: docs/estimator.md, "function_tolerance"),
+  /// so it is a real-time choice, not the default.
+  double function_tolerance = 1e-6;
   /// Wall-clock budget per solve, s, >= 0. 0 (the default): none, every
   /// solve is bounded by max_iterations only, so a run is a pure function of
   /// its input (offline runs, tests, benchmarks). > 0 is an explicit
