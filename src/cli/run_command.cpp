@@ -261,9 +261,12 @@ int runDataset(const RunArgs& a) {
   }
   StagedFiles staged;
   std::ofstream traj_file(staged.add(out / "trajectory.tum")), diag_file(staged.add(out / "diagnostics.csv"));
+  // The whole navigation state, for velocity / bias / scale studies (trajectory.tum has the pose only).
+  std::ofstream states_file(staged.add(out / "states.csv"));
   const std::string summary_tmp = staged.add(out / "summary.json");
-  if (!traj_file || !diag_file) throw IoError("cannot write into " + a.out);
+  if (!traj_file || !diag_file || !states_file) throw IoError("cannot write into " + a.out);
   traj_file << "# stagvio " << a.mode << ": t[s] x y z qx qy qz qw (T_world_body)\n";
+  states_file << "stamp_ns,p_x,p_y,p_z,q_w,q_x,q_y,q_z,v_x,v_y,v_z,bg_x,bg_y,bg_z,ba_x,ba_y,ba_z,segment\n";
   diag_file << diagnosticsCsvHeader() << '\n';
   std::unique_ptr<Visualizer> vis;
   if (!a.visualize.empty()) vis = std::make_unique<Visualizer>(a.visualize);
@@ -321,6 +324,12 @@ int runDataset(const RunArgs& a) {
       traj_file << tumStamp(stamp) << std::setprecision(9) << ' ' << T.translation().x() << ' '
                 << T.translation().y() << ' ' << T.translation().z() << ' ' << q.x() << ' ' << q.y() << ' ' << q.z()
                 << ' ' << q.w() << '\n';
+      const NavState& x = o.estimate.state;
+      states_file << stamp << std::setprecision(9) << ',' << T.translation().x() << ',' << T.translation().y() << ','
+                  << T.translation().z() << ',' << q.w() << ',' << q.x() << ',' << q.y() << ',' << q.z() << ','
+                  << x.v_world.x() << ',' << x.v_world.y() << ',' << x.v_world.z() << ',' << x.bias_gyro.x() << ','
+                  << x.bias_gyro.y() << ',' << x.bias_gyro.z() << ',' << x.bias_accel.x() << ',' << x.bias_accel.y()
+                  << ',' << x.bias_accel.z() << ',' << o.estimate.segment << '\n';
       estimate.stamps.push_back(stamp);
       estimate.T_world_body.push_back(T);
       positions.push_back(T.translation());
@@ -553,9 +562,10 @@ int runDataset(const RunArgs& a) {
           << init_json.str() << threads_json.str() << pq_json.str() << ", \"rss_mib\": {\"start\": " << rss_start << ", \"at_10pct\": " << rss_p10
           << ", \"at_50pct\": " << rss_p50 << ", \"end\": " << rss_end << ", \"peak\": " << rss_peak << "}}\n";
   traj_file.close();
+  states_file.close();
   diag_file.close();
   summary.close();
-  if (!traj_file || !diag_file || !summary) throw IoError("write failed in " + a.out + " (disk full?)");
+  if (!traj_file || !diag_file || !states_file || !summary) throw IoError("write failed in " + a.out + " (disk full?)");
   if (vis) vis->commit();
   staged.commit({out / "summary.json"});
   std::cout << std::fixed << std::setprecision(2) << "stagvio run: " << frames << " frames (" << tracked
@@ -581,7 +591,7 @@ int runDataset(const RunArgs& a) {
   if (!pq_line.empty()) std::cout << "stagvio run: " << pq_line << '\n';
   std::cout << "stagvio run: memory (RSS) " << rss_start << " MiB at start, " << rss_p10 << " at 10 %, " << rss_p50
             << " at 50 %, " << rss_end << " at the end; peak " << rss_peak << " MiB\n";
-  std::cout << "stagvio run: wrote " << (out / "trajectory.tum").string() << ", diagnostics.csv, summary.json"
+  std::cout << "stagvio run: wrote " << (out / "trajectory.tum").string() << ", states.csv, diagnostics.csv, summary.json"
             << (replaces ? " (replacing the earlier results)" : "") << '\n';
   return 0;
 }
@@ -599,7 +609,7 @@ void registerRunCommand(CLI::App& app, int* exit_code) {
       ->check(CLI::ExistingPath);
   cmd->add_option("--config", a->config, "Config file (default: DATASET/config.yaml; required for a bag)")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--out", a->out, "Output folder: trajectory.tum, diagnostics.csv, summary.json. Results already in it are replaced, "
+  cmd->add_option("--out", a->out, "Output folder: trajectory.tum, states.csv, diagnostics.csv, summary.json. Results already in it are replaced, "
                   "but only when the run succeeds (a failing run leaves them untouched); must not be inside the "
                   "dataset")
       ->required();
