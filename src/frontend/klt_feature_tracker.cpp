@@ -9,6 +9,7 @@
 #include <sstream>
 #include <unordered_map>
 #include <unordered_set>
+#include <vector>
 
 #include "frontend/affine_template.hpp"
 #include "internal/rotation_check.hpp"
@@ -71,7 +72,48 @@ Status KltFeatureTrackerOptions::validate() const {
                         "in (0, 1]", template_min_scale);
   STAGVIO_REQUIRE_FIELD(std::isfinite(template_max_scale) && template_max_scale >= 1.0, kOwner,
                         "template_max_scale", ">= 1", template_max_scale);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(noise_reference_dn), kOwner, "noise_reference_dn", "> 0 DN",
+                        noise_reference_dn);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(noise_max_scale) && noise_max_scale >= 1.0, kOwner, "noise_max_scale", ">= 1",
+                        noise_max_scale);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(noise_smoothing_px) && noise_smoothing_px >= 0.0 && noise_smoothing_px <= 5.0,
+                        kOwner, "noise_smoothing_px", "in [0, 5] px", noise_smoothing_px);
   return Status::Ok();
+}
+
+double estimateImageNoiseDn(const cv::Mat& image) {
+  if (image.empty() || image.type() != CV_8UC1 || image.rows < 3 || image.cols < 3) {
+    throw InvalidArgumentError("estimateImageNoiseDn: image must be CV_8UC1 and at least 3x3");
+  }
+  // |response| <= 16 * 255: a histogram gives the median exactly.
+  constexpr int kMax = 16 * 255;
+  std::vector<long> hist(kMax + 1, 0);
+  long count = 0;
+  for (int v = 1; v + 1 < image.rows; v += 2) {
+    const unsigned char* a = image.ptr<unsigned char>(v - 1);
+    const unsigned char* b = image.ptr<unsigned char>(v);
+    const unsigned char* c = image.ptr<unsigned char>(v + 1);
+    for (int u = 1; u + 1 < image.cols; u += 2) {
+      const int r = (a[u - 1] + a[u + 1] + c[u - 1] + c[u + 1]) - 2 * (a[u] + c[u] + b[u - 1] + b[u + 1]) + 4 * b[u];
+      ++hist[static_cast<std::size_t>(std::abs(r))];
+      ++count;
+    }
+  }
+  const long half = (count + 1) / 2;
+  long seen = 0;
+  int median = 0;
+  for (; median <= kMax; ++median) {
+    seen += hist[static_cast<std::size_t>(median)];
+    if (seen >= half) break;
+  }
+  // An integer median of a continuous |N(0, 36 s^2)| is biased low by the
+  // rounding; take the bin's interpolated position instead.
+  const long below = seen - hist[static_cast<std::size_t>(median)];
+  const double within = hist[static_cast<std::size_t>(median)] > 0
+                            ? (static_cast<double>(half - below) / static_cast<double>(hist[static_cast<std::size_t>(median)]))
+                            : 0.5;
+  const double m = std::max(0.0, median - 0.5 + within);
+  return m / (0.6745 * 6.0);
 }
 
 KltFeatureTracker::KltFeatureTracker(const KltFeatureTrackerOptions& options,
@@ -140,12 +182,24 @@ const Features& KltFeatureTracker::track(const ImageFrame& frame) {
   const bool predict = has_prediction_ && options_.use_rotation_prediction;
   has_prediction_ = false;  // a hint is for one frame only
 
+  double noise_scale = 1.0;
+  if (options_.noise_adaptive) {
+    stats_.noise_sigma_dn = estimateImageNoiseDn(frame.image);
+    noise_scale = std::clamp(stats_.noise_sigma_dn / options_.noise_reference_dn, 1.0, options_.noise_max_scale);
+  }
+  stats_.threshold_scale = noise_scale;
+
   cv::Mat image = frame.image;
+  if (noise_scale > 1.0 && options_.noise_smoothing_px > 0.0) {
+    cv::Mat smoothed;
+    cv::GaussianBlur(image, smoothed, cv::Size(0, 0), options_.noise_smoothing_px);
+    image = smoothed;
+  }
   if (options_.clahe) {
     cv::Ptr<cv::CLAHE> clahe =
         cv::createCLAHE(options_.clahe_clip_limit, cv::Size(options_.clahe_tile_grid, options_.clahe_tile_grid));
     cv::Mat equalized;
-    clahe->apply(frame.image, equalized);
+    clahe->apply(image, equalized);
     image = equalized;
   }
   const cv::Size win(options_.window_size, options_.window_size);
@@ -219,7 +273,8 @@ const Features& KltFeatureTracker::track(const ImageFrame& frame) {
                                  predict ? options_.prediction_pyramid_level : options_.max_pyramid_level, criteria,
                                  cv::OPTFLOW_USE_INITIAL_FLOW);
       }
-      const double thr2 = options_.forward_backward_threshold_px * options_.forward_backward_threshold_px;
+      const double thr = noise_scale * options_.forward_backward_threshold_px;
+      const double thr2 = thr * thr;
       for (std::size_t k = 0; k < alive.size(); ++k) {
         const std::size_t i = alive[k];
         const cv::Point2f d = back_pts[k] - prev_pts[i];
@@ -263,7 +318,7 @@ const Features& KltFeatureTracker::track(const ImageFrame& frame) {
                        static_cast<float>(fv * survivors[i].normalized.y()) + cy);
       }
       std::vector<unsigned char> inlier;
-      const cv::Mat F = cv::findFundamentalMat(a, b, cv::FM_RANSAC, options_.ransac_threshold_px,
+      const cv::Mat F = cv::findFundamentalMat(a, b, cv::FM_RANSAC, noise_scale * options_.ransac_threshold_px,
                                                options_.ransac_confidence, inlier);
       // No model (e.g. all points static in place) means nothing to reject.
       if (!F.empty() && inlier.size() == survivors.size()) {

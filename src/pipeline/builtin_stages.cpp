@@ -319,6 +319,10 @@ void registerFeatureTrackers(StageRegistry& r) {
         o.readDouble("template_max_shift_px", &k->template_max_shift_px);
         o.readDouble("template_min_scale", &k->template_min_scale);
         o.readDouble("template_max_scale", &k->template_max_scale);
+        o.readBool("noise_adaptive", &k->noise_adaptive);
+        o.readDouble("noise_reference_dn", &k->noise_reference_dn);
+        o.readDouble("noise_max_scale", &k->noise_max_scale);
+        o.readDouble("noise_smoothing_px", &k->noise_smoothing_px);
       },
       [](const StageContext& x) -> std::unique_ptr<IFeatureTracker> {
         return std::make_unique<frontend::KltFeatureTracker>(

@@ -12,6 +12,7 @@
 /// "Track drift").
 
 #include <memory>
+#include <opencv2/core.hpp>
 
 #include "stagvio/core/camera.hpp"
 #include "stagvio/frontend/feature_tracker.hpp"
@@ -73,8 +74,34 @@ struct STAGVIO_EXPORT KltFeatureTrackerOptions {
   double template_min_scale = 0.6;      ///< in (0, 1]
   double template_max_scale = 2.0;      ///< >= 1
 
+  /// Noise-adaptive gates. The forward-backward and RANSAC thresholds above
+  /// are tuned on clean images (about 1 DN of noise): LK's own position
+  /// noise grows with the image noise over the patch's gradients, so on a
+  /// dark, noisy frame (night: 3 DN on a 6x weaker texture) most correct
+  /// tracks miss a 0.5 px round trip or a 1 px epipolar band and are thrown
+  /// away within a few frames (docs/frontend.md, "Night"). With this on,
+  /// each frame's noise sigma is estimated (`estimateImageNoiseDn`) and, when
+  /// it exceeds `noise_reference_dn`, both thresholds are multiplied by
+  /// sigma / noise_reference_dn (capped at `noise_max_scale`). At or below
+  /// the reference nothing changes, so clean (day) images track as before.
+  bool noise_adaptive = true;
+  double noise_reference_dn = 1.5;  ///< noise sigma up to which the thresholds are used as set, DN, > 0
+  double noise_max_scale = 4.0;     ///< largest threshold multiplier, >= 1
+  /// Gaussian sigma, px, smoothing the image before tracking when the noise
+  /// exceeds `noise_reference_dn` (0 = off), in [0, 5].
+  double noise_smoothing_px = 0.0;
+
   Status validate() const;
 };
+
+/// Robust estimate of the image's additive noise sigma, DN: the median
+/// absolute response to Immerkaer's (1996) Laplacian-difference mask
+/// [1 -2 1; -2 4 -2; 1 -2 1] (which cancels planes and first-order texture;
+/// its response to white noise has sigma 6 sigma_n), divided by
+/// 0.6745 * 6. The median keeps edges and texture, a minority of pixels,
+/// out of the estimate. Every second row and column is sampled. Throws
+/// InvalidArgumentError unless the image is CV_8UC1 and at least 3x3.
+STAGVIO_EXPORT double estimateImageNoiseDn(const cv::Mat& image);
 
 /// What the last `track()` did, for diagnostics, tests and benchmarks.
 struct KltTrackStats {
@@ -89,6 +116,8 @@ struct KltTrackStats {
   int template_refined = 0;      ///< survivors moved by the affine template alignment
   int template_refused = 0;      ///< alignments refused (LK's pixel kept, template retaken)
   int template_retaken = 0;      ///< templates retaken for scale after an accepted alignment
+  double noise_sigma_dn = 0.0;   ///< estimated image noise (0 when noise_adaptive is off), DN
+  double threshold_scale = 1.0;  ///< multiplier applied to the FB and RANSAC thresholds
 };
 
 class STAGVIO_EXPORT KltFeatureTracker final : public IFeatureTracker {
