@@ -89,7 +89,7 @@ struct STAGVIO_EXPORT KltFeatureTrackerOptions {
   double noise_max_scale = 4.0;     ///< largest threshold multiplier, >= 1
   /// Gaussian sigma, px, smoothing the image before tracking when the noise
   /// exceeds `noise_reference_dn` (0 = off), in [0, 5].
-  double noise_smoothing_px = 0.0;
+  double noise_smoothing_px = 0.8;
 
   Status validate() const;
 };

@@ -374,6 +374,105 @@ TEST(FrontEndKlt, ClaheStillTracksAndOptionsNameTheirField) {
   EXPECT_THROW(KltFeatureTracker(bad, camera320()), InvalidArgumentError);
 }
 
+// --- Noise-adaptive gates (docs/frontend.md, "Night") -------------------------
+
+/// Frame k of a dark, low-contrast plane drifting by (0.6, 0.35) px a frame
+/// with fresh sensor noise each frame: the simulator's night (a texture at
+/// ~20 % of day's contrast over a 8 DN floor, 3 DN of noise). `clean` holds
+/// the drift-free texture, rendered at sub-pixel offsets by warpAffine.
+cv::Mat darkNoisyFrame(const cv::Mat& clean, int k, double noise_dn) {
+  cv::Mat moved;
+  const cv::Mat A = (cv::Mat_<double>(2, 3) << 1, 0, 0.6 * k, 0, 1, 0.35 * k);
+  cv::warpAffine(clean, moved, A, clean.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT);
+  cv::Mat noise(clean.size(), CV_32F);
+  cv::RNG rng(1000 + static_cast<std::uint64_t>(k));
+  rng.fill(noise, cv::RNG::NORMAL, 0.0, noise_dn);
+  cv::Mat out;
+  cv::Mat(moved * 0.2 + 8.0 + noise).convertTo(out, CV_8U);  // rounds and saturates
+  return out;
+}
+
+struct NoisyRun {
+  int initial = 0, survivors = 0;
+  double median_error_px = 0.0;
+  KltTrackStats last;
+};
+
+NoisyRun trackDarkNoisy(bool adaptive, int frames, double noise_dn) {
+  cv::Mat clean;
+  smoothTexture({320, 240}, 41).convertTo(clean, CV_32F);
+  KltFeatureTrackerOptions ko;
+  ko.noise_adaptive = adaptive;
+  KltFeatureTracker t(ko, camera320());
+  const cv::Mat first = darkNoisyFrame(clean, 0, noise_dn);
+  t.track({0, 0, first});
+  t.add(gridPoints(16, 24, {320, 240}));
+  const auto start = byId(t.features());
+  NoisyRun r;
+  r.initial = static_cast<int>(start.size());
+  for (int k = 1; k < frames; ++k) t.track({50'000'000LL * k, static_cast<std::uint64_t>(k), darkNoisyFrame(clean, k, noise_dn)});
+  r.last = t.lastStats();
+  std::vector<double> err;
+  for (const Feature& f : t.features()) {
+    const Eigen::Vector2d truth = start.at(f.id) + Eigen::Vector2d(0.6, 0.35) * (frames - 1);
+    err.push_back((f.pixel - truth).norm());
+  }
+  r.survivors = static_cast<int>(err.size());
+  std::sort(err.begin(), err.end());
+  r.median_error_px = err.empty() ? 1e9 : err[err.size() / 2];
+  return r;
+}
+
+TEST(FrontEndKlt, NoiseEstimateRecoversTheSensorSigma) {
+  cv::Mat clean;
+  smoothTexture({320, 240}, 41).convertTo(clean, CV_32F);
+  for (const double sigma : {1.0, 3.0, 6.0}) {
+    const double est = estimateImageNoiseDn(darkNoisyFrame(clean, 0, sigma));
+    EXPECT_NEAR(est, sigma, 0.12 * sigma) << "sigma " << sigma;
+  }
+  // A textured image without noise: the texture alone must not read as noise.
+  EXPECT_LT(estimateImageNoiseDn(smoothTexture({320, 240}, 41)), 0.5);
+  EXPECT_THROW(estimateImageNoiseDn(cv::Mat(2, 2, CV_8UC1, cv::Scalar(0))), InvalidArgumentError);
+  EXPECT_THROW(estimateImageNoiseDn(cv::Mat(10, 10, CV_32F, cv::Scalar(0))), InvalidArgumentError);
+}
+
+TEST(FrontEndKlt, DarkNoisyTracksSurviveWithNoiseAdaptiveGates) {
+  // 20 frames (1 s at 20 Hz), no refill: the night failure was that only
+  // 1-10 of 150 tracks lasted a second.
+  const NoisyRun off = trackDarkNoisy(false, 20, 3.0);
+  const NoisyRun on = trackDarkNoisy(true, 20, 3.0);
+  ASSERT_GT(on.initial, 150);
+  EXPECT_NEAR(on.last.noise_sigma_dn, 3.0, 0.4);
+  EXPECT_NEAR(on.last.threshold_scale, 2.0, 0.3);
+  EXPECT_GT(on.survivors, on.initial * 6 / 10) << "fb " << on.last.lost_fb << " ransac " << on.last.lost_ransac;
+  EXPECT_LT(off.survivors, on.survivors / 2) << "the fixed gates are expected to lose most tracks here";
+  std::printf("dark noisy plane, 20 frames: %d of %d tracks survive with the adaptive gates, %d without\n", on.survivors, on.initial, off.survivors);
+  // The tracks kept are still the right ones: a random walk of LK's
+  // per-frame noise, not jumps.
+  EXPECT_LT(on.median_error_px, 1.0);
+}
+
+TEST(FrontEndKlt, NoiseAdaptiveGatesDoNotChangeCleanImages) {
+  // Below noise_reference_dn (1 DN, the simulator's day) the gates are the
+  // configured ones, so the tracks are identical to the non-adaptive tracker.
+  const NoisyRun off = trackDarkNoisy(false, 10, 1.0);
+  const NoisyRun on = trackDarkNoisy(true, 10, 1.0);
+  EXPECT_EQ(on.last.threshold_scale, 1.0);
+  EXPECT_EQ(on.survivors, off.survivors);
+  EXPECT_EQ(on.median_error_px, off.median_error_px);
+
+  auto message = [](KltFeatureTrackerOptions bad) { return bad.validate().message(); };
+  KltFeatureTrackerOptions bad;
+  bad.noise_reference_dn = 0.0;
+  EXPECT_NE(message(bad).find("KltFeatureTrackerOptions.noise_reference_dn"), std::string::npos);
+  bad = {};
+  bad.noise_max_scale = 0.5;
+  EXPECT_NE(message(bad).find("KltFeatureTrackerOptions.noise_max_scale"), std::string::npos);
+  bad = {};
+  bad.noise_smoothing_px = -1.0;
+  EXPECT_NE(message(bad).find("KltFeatureTrackerOptions.noise_smoothing_px"), std::string::npos);
+}
+
 // --- Mask gating over a sequence ------------------------------------------
 
 class GatingSequence : public ::testing::TestWithParam<std::string> {};
