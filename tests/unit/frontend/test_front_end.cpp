@@ -684,7 +684,7 @@ F_threshold: 1.5
 )";
   Config c = parseConfig(head + R"(stagvio:
   feature_tracker:
-    klt: { ransac_focal_px: 400, use_rotation_prediction: false, clahe_tile_grid: 4 }
+    klt: { ransac_focal_px: 400, use_rotation_prediction: false, clahe_tile_grid: 4, noise_adaptive: false, noise_smoothing_px: 0.5 }
   redistributor:
     type: anms
     anms: { min_distance_px: 20, fast_threshold: 15, max_candidates: 0 }
@@ -699,6 +699,8 @@ F_threshold: 1.5
   EXPECT_DOUBLE_EQ(c.klt_feature_tracker.ransac_focal_px, 400.0);
   EXPECT_FALSE(c.klt_feature_tracker.use_rotation_prediction);
   EXPECT_EQ(c.klt_feature_tracker.clahe_tile_grid, 4);
+  EXPECT_FALSE(c.klt_feature_tracker.noise_adaptive);
+  EXPECT_DOUBLE_EQ(c.klt_feature_tracker.noise_smoothing_px, 0.5);
   try {
     (void)parseConfig(head + "stagvio:\n  redistributor:\n    anms: { d_min: 3 }\n", "t.yaml");
     FAIL() << "expected ConfigError";
