@@ -7,13 +7,19 @@ accelerometer noise in P_k, gravity tilt (2) and the 3-D accelerometer bias
 under a prior as unknowns. Needs numpy (Debian: python3-numpy).
 
 Usage: init_observability.py SEQUENCE_DIR [T0_S]
+       init_observability.py SEQUENCE_DIR --along SPANS [BIAS_PRIOR]
+The second form walks the whole sequence in 2 s steps and prints, per start
+time, the std for each window span in SPANS (comma-separated seconds) with the
+accelerometer-bias prior BIAS_PRIOR m/s^2 (default 0.02) and 1 cm camera noise
+(docs/estimator.md, "Why the window cannot hold scale on the drive").
 """
 import sys
 
 import numpy as np
 
 seq = sys.argv[1]
-t_start = float(sys.argv[2]) if len(sys.argv) > 2 else 0.0
+along = len(sys.argv) > 2 and sys.argv[2] == "--along"
+t_start = float(sys.argv[2]) if len(sys.argv) > 2 and not along else 0.0
 gt = np.loadtxt(seq + "/mav0/state_groundtruth_estimate0/data.csv", delimiter=",", comments="#")
 t = (gt[:, 0] - gt[0, 0]) * 1e-9
 p, q = gt[:, 1:4], gt[:, 4:8]
@@ -60,8 +66,20 @@ def scale_std(t0, span, sigma_b, sigma_pos, fps=20.0):
     C += sigma_pos ** 2 * np.eye(3 * n)
     info = A.T @ np.linalg.inv(C) @ A
     info[6:9, 6:9] += np.eye(3) * (1.0 / sigma_b ** 2 if sigma_b > 0 else 1e12)
-    return np.sqrt(np.linalg.inv(info)[0, 0])
+    return np.sqrt(np.linalg.pinv(info)[0, 0])  # pinv: a window at rest has no scale information
 
+
+if along:
+    spans = [float(x) for x in sys.argv[3].split(",")]
+    prior = float(sys.argv[4]) if len(sys.argv) > 4 else 0.02
+    print("relative scale std along the sequence (bias prior %g m/s^2, camera position noise 0.01 m)" % prior)
+    print("| t0 s | speed m/s | " + " | ".join("%g s" % sp for sp in spans) + " |")
+    print("|---|---|" + "---|" * len(spans))
+    for t0 in np.arange(0.0, t[-1] - max(spans) - 0.1, 2.0):
+        i0 = int(round(t0 / dt))
+        speed = np.linalg.norm(p[i0 + 1] - p[i0]) / dt
+        print("| %g | %.2f | " % (t0, speed) + " | ".join("%.3f" % scale_std(t0, sp, prior, 0.01) for sp in spans) + " |")
+    sys.exit(0)
 
 cases = [(0.0, 0.01), (0.05, 0.01), (0.2, 0.01), (0.2, 0.02)]
 print("t0 = %.1f s; relative scale std (columns: bias prior m/s^2 (0 = known), camera position noise m)" % t_start)

@@ -222,6 +222,13 @@ struct SlidingWindowEstimator::Impl {
     prior = frame_prior(*f);
     w.frames.push_back(std::move(f));
     w.addObservations(*w.frames.back(), features);
+    recordFirstEstimates();
+  }
+
+  /// first_estimate_jacobians: the frames in the prior keep their current
+  /// values as linearization points from now on.
+  void recordFirstEstimates() {
+    if (opt.first_estimate_jacobians && prior) w.recordFirstEstimates([&](const double* b) { return prior->involves(b); });
   }
 
   /// Restarts the window at the new frame with the held still state.
@@ -405,6 +412,7 @@ struct SlidingWindowEstimator::Impl {
           rec.beginSegment(window.front()->state(), /*explicit_state=*/false, imu, opt, &rstats);
           for (auto& fr : window) fr->setState(rec.toSegmentWorld(fr->state()));
           prior = sw::framePrior(*window.front(), opt, 1.0, true);
+          recordFirstEstimates();
           message.clear();
           init_report.initialized = true;
           init_report.method = "visual_inertial";

@@ -51,6 +51,7 @@ void readSlidingWindowOptions(OptionsReader& o, estimation::SlidingWindowEstimat
   o.readDouble("repropagate_accel_bias", &w->repropagate_accel_bias);
   o.readDouble("repropagate_gyro_bias", &w->repropagate_gyro_bias);
   o.readDouble("marginalization_eigen_threshold", &w->marginalization_eigen_threshold);
+  o.readBool("first_estimate_jacobians", &w->first_estimate_jacobians);
   // Pre-estimation::InitializationOptions keys, kept working: stationary_init false =
   // mode external; the still-start thresholds moved to initialization.
   bool stationary_init = true;

@@ -261,6 +261,14 @@ struct STAGVIO_EXPORT SlidingWindowEstimatorOptions {
   double repropagate_gyro_bias = 0.01;
   /// Marginalization: eigenvalues below this are dropped. > 0.
   double marginalization_eigen_threshold = 1e-8;
+  /// First-estimate Jacobians (FEJ; Huang et al. 2008, Dong-Si & Mourikis
+  /// 2012): once a frame's pose and speed/biases enter the marginalization
+  /// prior, every factor on them (and every later prior) is linearized at
+  /// those first values, residuals still at the current ones. Without it
+  /// the prior and the relinearized window disagree on the null space and
+  /// yaw and position, which no measurement observes, gain information
+  /// (docs/estimator.md, "First-estimate Jacobians").
+  bool first_estimate_jacobians = false;
 
   /// How the estimator starts (see the file comment and docs/initialization.md).
   InitializationOptions initialization;

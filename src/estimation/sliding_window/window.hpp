@@ -7,6 +7,7 @@
 /// Observation bookkeeping: adding a frame's features, removing a frame's
 /// observations (re-anchoring, dropping orphan landmarks).
 
+#include <algorithm>
 #include <cstdint>
 #include <deque>
 #include <map>
@@ -35,6 +36,11 @@ struct Frame {
   double speed_bias[9];
   std::unique_ptr<ImuPreintegration> preintegration;  ///< previous frame -> this one (null for the first)
   std::unique_ptr<ImuFactor> imu_factor;
+  /// pose / speed_bias when the frame first entered the marginalization
+  /// prior (first_estimate_jacobians); unset before.
+  bool has_first_estimate = false;
+  double first_pose[7];
+  double first_speed_bias[9];
 
   NavState state() const {
     NavState s;
@@ -159,6 +165,21 @@ struct STAGVIO_EXPORT Window {
 
   /// World point of a landmark with depth.
   Eigen::Vector3d worldPoint(const Landmark& l) const;
+
+  /// Per block of `blocks`: the first estimate of a frame's pose or
+  /// speed/bias block that has one, else null (FirstEstimateFactor).
+  std::vector<const double*> firstEstimates(const std::vector<double*>& blocks) const;
+  /// Records the first estimate of every frame with a block in `involved`
+  /// (a predicate on block pointers) that has none yet.
+  template <class Involved>
+  void recordFirstEstimates(Involved involved) {
+    for (auto& f : frames) {
+      if (f->has_first_estimate || !(involved(f->pose) || involved(f->speed_bias))) continue;
+      std::copy(f->pose, f->pose + 7, f->first_pose);
+      std::copy(f->speed_bias, f->speed_bias + 9, f->first_speed_bias);
+      f->has_first_estimate = true;
+    }
+  }
 
   /// Removes frame `frame_id`'s observations; features anchored there move
   /// to their next observation (depth carried over), features left without
