@@ -139,6 +139,8 @@ Status InitializationOptions::validate() const {
                         "full_span_max_relative_scale_std", "> 0", full_span_max_relative_scale_std);
   STAGVIO_REQUIRE_FIELD(std::isfinite(vi_retry_interval_s) && vi_retry_interval_s >= 0.0, kOwner,
                         "vi_retry_interval_s", ">= 0 s", vi_retry_interval_s);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(buffer_keyframe_parallax_px), kOwner, "buffer_keyframe_parallax_px",
+                        "> 0 px", buffer_keyframe_parallax_px);
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(vi_prior_tilt_sigma_rad), kOwner, "vi_prior_tilt_sigma_rad", "> 0 rad",
                         vi_prior_tilt_sigma_rad);
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(vi_prior_velocity_sigma_mps), kOwner, "vi_prior_velocity_sigma_mps",

@@ -80,6 +80,7 @@ void readSlidingWindowOptions(OptionsReader& o, estimation::SlidingWindowEstimat
     in.readDouble("min_span_s", &io->min_span_s);
     in.readDouble("max_span_s", &io->max_span_s);
     in.readDouble("vi_retry_interval_s", &io->vi_retry_interval_s);
+    in.readDouble("buffer_keyframe_parallax_px", &io->buffer_keyframe_parallax_px);
     in.readDouble("full_span_max_relative_scale_std", &io->full_span_max_relative_scale_std);
     in.readDouble("vi_prior_tilt_sigma_rad", &io->vi_prior_tilt_sigma_rad);
     in.readDouble("vi_prior_velocity_sigma_mps", &io->vi_prior_velocity_sigma_mps);

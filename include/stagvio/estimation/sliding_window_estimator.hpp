@@ -185,6 +185,13 @@ struct STAGVIO_EXPORT InitializationOptions {
   /// per frame: without the wait a platform switched on while moving spends
   /// its whole frame budget on refusals.
   double vi_retry_interval_s = 0.25;
+  /// Keyframe rule of the buffer before initialization (mean compensated
+  /// parallax, px at focal_length_px, > 0): VINS-Mono's 10, so that the
+  /// buffered frames share enough tracks for the SfM, whatever the
+  /// tracking window's keyframe_parallax_px (at 20 in the buffer too, a
+  /// drive moving from t = 0 among heavy traffic never initialized: too few
+  /// points common to the buffer for PnP).
+  double buffer_keyframe_parallax_px = 10.0;
   /// After a visual-inertial initialization the first frame's prior fixes
   /// the gauge (position and yaw: initial_position_sigma_m,
   /// initial_rotation_sigma_rad) but only weakly weighs what the alignment
@@ -206,7 +213,12 @@ struct STAGVIO_EXPORT SlidingWindowEstimatorOptions {
   /// holds window_size + 1 frames. >= 2.
   int window_size = 10;
   /// Keyframe rule: mean compensated parallax threshold, px at
-  /// focal_length_px. > 0.
+  /// focal_length_px. > 0. VINS-Mono's 10. On a car at near-constant speed
+  /// 20 holds scale better (the window spans twice the time; a 2 s window
+  /// observes hardly any scale there) but it is worse on the 10 Hz
+  /// synthetic test scenes: docs/estimator.md, "Why the window cannot hold
+  /// scale on the drive". The initialization buffer has its own,
+  /// InitializationOptions::buffer_keyframe_parallax_px.
   double keyframe_parallax_px = 10.0;
   /// Fewer features of the new frame tracked from the window makes the
   /// second-newest a keyframe. >= 0.

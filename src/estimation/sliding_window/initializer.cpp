@@ -326,7 +326,7 @@ void slideBuffer(Window& w, const Calibration& calib, const SlidingWindowEstimat
     return;
   }
   const bool keyframe = bufferParallaxPx(w, *window[window.size() - 3], *window[window.size() - 2],
-                                         opt.focal_length_px) >= opt.keyframe_parallax_px;
+                                         opt.focal_length_px) >= opt.initialization.buffer_keyframe_parallax_px;
   // Dropping the oldest must not take the span back below min_span_s: the
   // visual-inertial attempt needs it, and a buffer that falls back below
   // it on every keyframe never reaches it at an attempt (issue 15, item 2).

@@ -608,6 +608,9 @@ TEST(InitializationOptions, ValidateAndYaml) {
   o = {};
   o.initialization.vi_retry_interval_s = -0.1;
   EXPECT_NE(o.validate().message().find("vi_retry_interval_s"), std::string::npos);
+  o = {};
+  o.initialization.buffer_keyframe_parallax_px = 0.0;
+  EXPECT_NE(o.validate().message().find("buffer_keyframe_parallax_px"), std::string::npos);
 
   const std::string dir = ::testing::TempDir();
   const auto load = [&](const std::string& body) {
@@ -618,10 +621,14 @@ TEST(InitializationOptions, ValidateAndYaml) {
     return loadConfig(path);
   };
   Config c = load("      initialization: { mode: visual_inertial, min_frames: 8, min_parallax_px: 25.0, "
-                  "max_gravity_error: 0.7, vi_retry_interval_s: 0.5 }\n");
+                  "max_gravity_error: 0.7, vi_retry_interval_s: 0.5, buffer_keyframe_parallax_px: 12.5 }\n"
+                  "      first_estimate_jacobians: true\n");
   EXPECT_EQ(c.sliding_window_estimator.initialization.mode, InitializationOptions::Mode::kVisualInertial);
   EXPECT_EQ(c.sliding_window_estimator.initialization.min_frames, 8);
   EXPECT_DOUBLE_EQ(c.sliding_window_estimator.initialization.vi_retry_interval_s, 0.5);
+  EXPECT_DOUBLE_EQ(c.sliding_window_estimator.initialization.buffer_keyframe_parallax_px, 12.5);
+  EXPECT_TRUE(c.sliding_window_estimator.first_estimate_jacobians);
+  EXPECT_FALSE(SlidingWindowEstimatorOptions{}.first_estimate_jacobians);
   EXPECT_DOUBLE_EQ(c.sliding_window_estimator.initialization.visual_inertial.sfm.min_parallax_px, 25.0);
   EXPECT_DOUBLE_EQ(c.sliding_window_estimator.initialization.visual_inertial.alignment.max_gravity_error, 0.7);
   // The older keys keep working.
