@@ -10,7 +10,6 @@
 /// pose_parameterization.hpp.
 
 #include <cmath>
-#include <memory>
 #include <vector>
 
 #include "stagvio/estimation/backend_options.hpp"

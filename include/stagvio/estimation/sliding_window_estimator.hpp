@@ -278,8 +278,10 @@ struct STAGVIO_EXPORT SlidingWindowEstimatorOptions {
   /// prior, every factor on them (and every later prior) is linearized at
   /// those first values, residuals still at the current ones. Without it
   /// the prior and the relinearized window disagree on the null space and
-  /// yaw and position, which no measurement observes, gain information
-  /// (docs/estimator.md, "First-estimate Jacobians").
+  /// yaw, which no measurement observes, gains information. Off: measured,
+  /// that spurious information is small here and the first estimates of
+  /// new frames are too poor to linearize at (ATE 1.2-3.6x worse;
+  /// docs/estimator.md, "Why the window cannot hold scale on the drive").
   bool first_estimate_jacobians = false;
 
   /// How the estimator starts (see the file comment and docs/initialization.md).
