@@ -40,6 +40,8 @@ Status SlidingWindowEstimatorOptions::validate() const {
   STAGVIO_REQUIRE_FIELD(window_size >= 2, kOwner, "window_size", ">= 2", window_size);
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(keyframe_parallax_px), kOwner, "keyframe_parallax_px", "> 0 px",
                         keyframe_parallax_px);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(min_keyframe_interval_s) && min_keyframe_interval_s >= 0.0, kOwner,
+                        "min_keyframe_interval_s", ">= 0 s", min_keyframe_interval_s);
   STAGVIO_REQUIRE_FIELD(min_tracked_features >= 0, kOwner, "min_tracked_features", ">= 0", min_tracked_features);
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(focal_length_px), kOwner, "focal_length_px", "> 0 px",
                         focal_length_px);

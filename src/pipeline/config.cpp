@@ -21,6 +21,7 @@ namespace detail {
 void readSlidingWindowOptions(OptionsReader& o, estimation::SlidingWindowEstimatorOptions* w) {
   o.readInt("window_size", &w->window_size);
   o.readDouble("keyframe_parallax_px", &w->keyframe_parallax_px);
+  o.readDouble("min_keyframe_interval_s", &w->min_keyframe_interval_s);
   o.readInt("min_tracked_features", &w->min_tracked_features);
   o.readDouble("focal_length_px", &w->focal_length_px);
   o.readDouble("visual_sigma_px", &w->visual_sigma_px);

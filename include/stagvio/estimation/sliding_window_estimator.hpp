@@ -220,6 +220,12 @@ struct STAGVIO_EXPORT SlidingWindowEstimatorOptions {
   /// scale on the drive". The initialization buffer has its own,
   /// InitializationOptions::buffer_keyframe_parallax_px.
   double keyframe_parallax_px = 10.0;
+  /// Keyframe rule, time: the second-newest frame is not a keyframe while it
+  /// is closer than this to the third-newest (the last kept frame), whatever
+  /// its parallax, unless tracking is weak (min_tracked_features). Parallax
+  /// in px depends on the frame rate and speed; what scale needs is the
+  /// window's span in seconds (docs/estimator.md). s, >= 0; 0 = off.
+  double min_keyframe_interval_s = 0.0;
   /// Fewer features of the new frame tracked from the window makes the
   /// second-newest a keyframe. >= 0.
   int min_tracked_features = 20;

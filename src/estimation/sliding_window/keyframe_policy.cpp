@@ -15,6 +15,7 @@ bool secondNewestIsKeyframe(const Window& w, const SlidingWindowEstimatorOptions
   if (window.size() < 3 || tracked < opt.min_tracked_features) return true;
   const Frame& a = *window[window.size() - 3];
   const Frame& b = *window[window.size() - 2];
+  if (toSeconds(b.stamp - a.stamp) < opt.min_keyframe_interval_s) return false;
   const Matrix3d R_cb_ca = (w.worldTCam(b).rotation().conjugate() * w.worldTCam(a).rotation()).toRotationMatrix();
   double sum = 0.0;
   int n = 0;

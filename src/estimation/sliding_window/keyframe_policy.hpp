@@ -19,7 +19,8 @@ namespace stagvio::estimation::sw {
 
 /// Mean rotation-compensated parallax (px at focal_length_px) between the
 /// second- and third-newest frames; true when it makes a keyframe (or the
-/// newest frame tracks fewer than min_tracked_features).
+/// newest frame tracks fewer than min_tracked_features); false while the two
+/// are closer than min_keyframe_interval_s in time (weak tracking first).
 STAGVIO_EXPORT bool secondNewestIsKeyframe(const Window& w, const SlidingWindowEstimatorOptions& opt, int tracked);
 
 /// Declares every block of the window (constant calibration blocks while gated).

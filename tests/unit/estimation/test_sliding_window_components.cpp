@@ -11,6 +11,7 @@
 #include "estimation/sliding_window/health_monitor.hpp"
 #include "estimation/sliding_window/imu_propagator.hpp"
 #include "estimation/sliding_window/initializer.hpp"
+#include "estimation/sliding_window/keyframe_policy.hpp"
 #include "estimation/sliding_window/recovery.hpp"
 #include "estimation/sliding_window/triangulation.hpp"
 #include "estimation/sliding_window/window.hpp"
@@ -254,6 +255,42 @@ TEST(SwImuPropagator, TrimKeepsOneSampleBeforeTheStampAndTheMinimum) {
   EXPECT_EQ(imu.imu_buffer.front().stamp, fromSeconds(0.5));
   imu.trim(fromSeconds(10.0), 5);
   EXPECT_EQ(imu.imu_buffer.size(), 5u);
+}
+
+// --------------------------------------------------------- keyframe rule --
+
+/// Three frames 0.1 s apart moving `step` m sideways, each seeing the same
+/// 30 points 5 m ahead (parallax per frame = step / 5 on the unit plane).
+Window windowSeeingPoints(double step) {
+  Window w = windowWithFrames({Vector3d::Zero(), Vector3d(step, 0, 0), Vector3d(2 * step, 0, 0)});
+  for (auto& f : w.frames) {
+    Features fs;
+    for (int k = 0; k < 30; ++k) {
+      const Vector3d pw(-1.5 + 0.1 * k, 0.3 * ((k % 5) - 2), 5.0);
+      fs.push_back(feature(k + 1, project(w, *f, pw)));
+    }
+    w.addObservations(*f, fs);
+  }
+  return w;
+}
+
+TEST(SwKeyframePolicy, ParallaxMakesAKeyframeTheTimeRuleHoldsItBackWeakTrackingWins) {
+  SlidingWindowEstimatorOptions opt;  // 10 px at 460 px: 0.0217 on the unit plane
+  const Window moving = windowSeeingPoints(0.2);  // 0.04 per frame: 18.4 px
+  const Window slow = windowSeeingPoints(0.05);   // 4.6 px
+  EXPECT_TRUE(secondNewestIsKeyframe(moving, opt, 30));
+  EXPECT_FALSE(secondNewestIsKeyframe(slow, opt, 30));
+  EXPECT_TRUE(secondNewestIsKeyframe(slow, opt, 5));  // weak tracking
+  opt.keyframe_parallax_px = 20.0;
+  EXPECT_FALSE(secondNewestIsKeyframe(moving, opt, 30));
+  opt.keyframe_parallax_px = 10.0;
+  opt.min_keyframe_interval_s = 0.15;  // the frames are 0.1 s apart
+  EXPECT_FALSE(secondNewestIsKeyframe(moving, opt, 30));
+  EXPECT_TRUE(secondNewestIsKeyframe(moving, opt, 5));  // weak tracking still makes one
+  opt.min_keyframe_interval_s = 0.05;
+  EXPECT_TRUE(secondNewestIsKeyframe(moving, opt, 30));
+  opt.min_keyframe_interval_s = -0.1;
+  EXPECT_NE(opt.validate().message().find("min_keyframe_interval_s"), std::string::npos);
 }
 
 // ------------------------------------------------ triangulation / outliers --
