@@ -12,8 +12,8 @@
 /// 2. add the features' observations; decide whether the second-newest
 ///    frame is a keyframe (VINS-Mono's rule: mean rotation-compensated
 ///    parallax between it and the third-newest >= keyframe_parallax_px at
-///    focal_length_px, or the new frame tracks fewer than
-///    min_tracked_features of the window's features);
+///    focal_length_px and the two min_keyframe_interval_s apart, or the new
+///    frame tracks fewer than min_tracked_features of the window's features);
 /// 3. triangulate features with >= 2 observations from the window's poses
 ///    (DLT, depth in [min_depth_m, max_depth_m] in every observing camera);
 /// 4. solve prior + IMU factors + robust reprojection factors (imu_factor.hpp,
@@ -213,19 +213,20 @@ struct STAGVIO_EXPORT SlidingWindowEstimatorOptions {
   /// holds window_size + 1 frames. >= 2.
   int window_size = 10;
   /// Keyframe rule: mean compensated parallax threshold, px at
-  /// focal_length_px. > 0. VINS-Mono's 10. On a car at near-constant speed
-  /// 20 holds scale better (the window spans twice the time; a 2 s window
-  /// observes hardly any scale there) but it is worse on the 10 Hz
-  /// synthetic test scenes: docs/estimator.md, "Why the window cannot hold
-  /// scale on the drive". The initialization buffer has its own,
-  /// InitializationOptions::buffer_keyframe_parallax_px.
+  /// focal_length_px. > 0. VINS-Mono's 10. The initialization buffer has
+  /// its own, InitializationOptions::buffer_keyframe_parallax_px.
   double keyframe_parallax_px = 10.0;
   /// Keyframe rule, time: the second-newest frame is not a keyframe while it
   /// is closer than this to the third-newest (the last kept frame), whatever
   /// its parallax, unless tracking is weak (min_tracked_features). Parallax
-  /// in px depends on the frame rate and speed; what scale needs is the
-  /// window's span in seconds (docs/estimator.md). s, >= 0; 0 = off.
-  double min_keyframe_interval_s = 0.0;
+  /// in px depends on the frame rate and the speed; what the scale needs is
+  /// the window's span in seconds: at 0.2 the window_size 10 keyframes span
+  /// >= 2 s. On the 20 Hz drive the parallax rule alone makes every other
+  /// frame a keyframe (a ~1 s window that observes hardly any scale); 0.2
+  /// lowers the SE3 ATE of 18 drives from rest by 28-30 % and of 12 moving
+  /// starts by 33-46 % (docs/estimator.md, "A keyframe rule in time").
+  /// s, >= 0; 0 = the parallax rule alone (VINS-Mono).
+  double min_keyframe_interval_s = 0.2;
   /// Fewer features of the new frame tracked from the window makes the
   /// second-newest a keyframe. >= 0.
   int min_tracked_features = 20;

@@ -276,6 +276,8 @@ Window windowSeeingPoints(double step) {
 
 TEST(SwKeyframePolicy, ParallaxMakesAKeyframeTheTimeRuleHoldsItBackWeakTrackingWins) {
   SlidingWindowEstimatorOptions opt;  // 10 px at 460 px: 0.0217 on the unit plane
+  opt.keyframe_parallax_px = 10.0;
+  opt.min_keyframe_interval_s = 0.0;  // parallax alone first
   const Window moving = windowSeeingPoints(0.2);  // 0.04 per frame: 18.4 px
   const Window slow = windowSeeingPoints(0.05);   // 4.6 px
   EXPECT_TRUE(secondNewestIsKeyframe(moving, opt, 30));
