@@ -223,8 +223,9 @@ struct STAGVIO_EXPORT SlidingWindowEstimatorOptions {
   /// the window's span in seconds: at 0.2 the window_size 10 keyframes span
   /// >= 2 s. On the 20 Hz drive the parallax rule alone makes every other
   /// frame a keyframe (a ~1 s window that observes hardly any scale); 0.2
-  /// lowers the SE3 ATE of 18 drives from rest by 28-30 % and of 12 moving
-  /// starts by 33-46 % (docs/estimator.md, "A keyframe rule in time").
+  /// lowers the mean SE3 ATE of 18 drives from rest by 28-30 % and of 12
+  /// moving starts by 33-46 %, though not on every drive (docs/estimator.md,
+  /// "A keyframe rule in time").
   /// s, >= 0; 0 = the parallax rule alone (VINS-Mono).
   double min_keyframe_interval_s = 0.2;
   /// Fewer features of the new frame tracked from the window makes the
