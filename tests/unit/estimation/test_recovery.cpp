@@ -216,7 +216,8 @@ TEST(SlidingWindowRecovery, RejectsABurstOfRandomFeatures) {
   std::printf("outliers removed around the burst: %d\n", removed);
   EXPECT_EQ(log.count(EstimatorStatus::kTracking), static_cast<int>(log.frames.size()));
   EXPECT_GT(removed, 50);  // detected: the corrupted tracks are dropped
-  // Measured: max error 0.12 m after the burst (0.15 m without it), jumps 0.05 m.
+  // Measured: max error 0.30 m after the burst with the default min_keyframe_interval_s 0.2
+  // (0.12 m with the parallax rule alone, 0.15 m without the burst), jumps 0.04 m.
   EXPECT_LT(log.maxError(5.0, 1e9), 0.35);
   EXPECT_LT(log.maxJump(), 0.15);
 }
