@@ -39,12 +39,12 @@ struct RunArgs {
   long max_frames = -1;
   bool quiet = false;
   bool init_from_gt = false;
-  bool async = false;     // AsyncPipeline: perception and geometry on two workers
+  bool async = false;     // AsyncPipeline: perception, front-end and estimator on three workers
   bool realtime = false;  // replay at the dataset's rate, dropping what cannot be kept up with
 };
 
 // Pipeline or AsyncPipeline behind one face (--async). In async mode the
-// output callback runs on the geometry worker; finish() waits for it.
+// output callback runs on the estimator worker; finish() waits for it.
 struct Runner {
   std::unique_ptr<Pipeline> sync;
   std::unique_ptr<AsyncPipeline> async;
@@ -543,6 +543,8 @@ int runDataset(const RunArgs& a) {
     threads_json << ", \"async_queue\": {\"frames_dropped\": " << as.frames_dropped
                  << ", \"detector_skipped\": " << as.detector_skipped << ", \"max_in_flight\": " << as.max_in_flight
                  << ", \"perception_busy_s\": " << as.perception_busy_ms / 1000.0
+                 << ", \"frontend_busy_s\": " << as.frontend_busy_ms / 1000.0
+                 << ", \"estimator_busy_s\": " << as.estimator_busy_ms / 1000.0
                  << ", \"geometry_busy_s\": " << as.geometry_busy_ms / 1000.0 << "}";
   }
   threads_json << ", \"frames_dropped\": " << frames_dropped << ", \"detector_skipped\": " << detector_skipped;
@@ -626,8 +628,8 @@ void registerRunCommand(CLI::App& app, int* exit_code) {
                 "Start the sliding-window estimator from the dataset's ground-truth state at the first frame "
                 "(for benchmarking; without it the estimator initializes itself, docs/initialization.md)");
   cmd->add_flag("--async", a->async,
-                "Asynchronous pipeline: detector, prompt tracker and segmenter on one thread, the geometry chain on "
-                "another (docs/architecture.md, \"Threading\")");
+                "Asynchronous pipeline: detector, prompt tracker and segmenter on one thread, the front-end and the estimator on "
+                "two others (docs/architecture.md, \"Threading\")");
   cmd->add_flag("--realtime", a->realtime,
                 "Replay the dataset at its own rate; frames the pipeline cannot keep up with are dropped and counted "
                 "(summary.json frames_dropped)");

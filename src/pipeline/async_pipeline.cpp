@@ -26,20 +26,23 @@ double msSince(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
 
-// One accepted frame on its way through both workers.
+// One accepted frame on its way through the three workers.
 struct FrameJob {
   ImageFrame frame;
   std::uint64_t missing = 0;
   bool run_detector = true;
   detail::CameraHint hint;
-  // Set by the perception worker (under the mutex).
+  // Set by the perception worker, then the front-end worker (under the
+  // mutex); a failed step leaves its status and the later steps skip it.
   bool perceived = false;
+  bool fronted = false;
   Status status;
   double perception_ms = 0.0;
+  double frontend_ms = 0.0;
   detail::PerceptionResult result;
 };
 
-// The geometry worker's input: IMU samples and frames in call order.
+// The estimator worker's input: IMU samples and frames in call order.
 struct GeometryEvent {
   ImuSample imu;
   std::shared_ptr<FrameJob> job;  // null for an IMU sample
@@ -56,11 +59,13 @@ struct AsyncPipeline::Impl {
 
   mutable std::mutex m;  // guards everything below and core's counters
   std::condition_variable perception_cv;  // perception queue non-empty / quit
-  std::condition_variable geometry_cv;    // geometry queue non-empty, a frame perceived / quit
+  std::condition_variable frontend_cv;    // front-end queue non-empty, a frame perceived / quit
+  std::condition_variable geometry_cv;    // estimator queue non-empty, a frame through the front-end / quit
   std::condition_variable space_cv;       // a frame left the pipeline
   std::condition_variable idle_cv;        // nothing in flight
   std::deque<std::shared_ptr<FrameJob>> perception_queue;
-  std::deque<GeometryEvent> geometry_queue;
+  std::deque<std::shared_ptr<FrameJob>> frontend_queue;  // frames in seq order
+  std::deque<GeometryEvent> geometry_queue;              // the estimator's: IMU and frames in call order
   int in_flight = 0;
   bool geometry_busy = false;
   bool stopped = false;  // no more input
@@ -72,9 +77,11 @@ struct AsyncPipeline::Impl {
   Status last_error;
 
   std::thread perception_thread;
+  std::thread frontend_thread;
   std::thread geometry_thread;
 
   void perceptionLoop();
+  void frontendLoop();
   void geometryLoop();
   void fail(const Status& s) {
     if (last_error.ok()) last_error = s;
@@ -89,6 +96,7 @@ AsyncPipeline::AsyncPipeline(Pipeline pipeline, const AsyncPipelineOptions& asyn
   throwIfError(async.validate());
   impl_ = std::make_unique<Impl>(std::move(pipeline), async);
   impl_->perception_thread = std::thread([d = impl_.get()] { d->perceptionLoop(); });
+  impl_->frontend_thread = std::thread([d = impl_.get()] { d->frontendLoop(); });
   impl_->geometry_thread = std::thread([d = impl_.get()] { d->geometryLoop(); });
 }
 
@@ -141,6 +149,7 @@ Status AsyncPipeline::onImage(const ImageFrame& frame) {
   job->run_detector = !(d.opt.realtime && static_cast<int>(d.perception_queue.size()) >= d.opt.detector_backlog);
   if (!job->run_detector) ++d.astats.detector_skipped;
   d.perception_queue.push_back(job);
+  d.frontend_queue.push_back(job);
   d.geometry_queue.push_back({ImuSample{}, job});
   ++d.in_flight;
   if (d.in_flight > d.astats.max_in_flight) d.astats.max_in_flight = d.in_flight;
@@ -167,6 +176,30 @@ void AsyncPipeline::Impl::perceptionLoop() {
     job->perception_ms = ms;
     job->perceived = true;
     astats.perception_busy_ms += ms;
+    frontend_cv.notify_all();
+  }
+}
+
+void AsyncPipeline::Impl::frontendLoop() {
+  std::unique_lock<std::mutex> lk(m);
+  for (;;) {
+    frontend_cv.wait(lk, [&] { return quit || !frontend_queue.empty(); });
+    if (frontend_queue.empty()) return;  // quit and drained
+    std::shared_ptr<FrameJob> job = frontend_queue.front();
+    frontend_queue.pop_front();
+    frontend_cv.wait(lk, [&] { return job->perceived; });
+    if (job->status.ok()) {
+      lk.unlock();
+      const auto start = Clock::now();
+      const Status s = detail::PipelineCore::frontEnd(core, job->frame, job->result);
+      const double ms = msSince(start);
+      lk.lock();
+      job->status = s;
+      job->frontend_ms = ms;
+      astats.frontend_busy_ms += ms;
+      astats.geometry_busy_ms += ms;
+    }
+    job->fronted = true;
     geometry_cv.notify_all();
   }
 }
@@ -190,23 +223,25 @@ void AsyncPipeline::Impl::geometryLoop() {
       }
     } else {
       FrameJob& job = *ev.job;
-      geometry_cv.wait(lk, [&] { return job.perceived; });
+      geometry_cv.wait(lk, [&] { return job.fronted; });
       if (!job.status.ok()) {
         ++stats.images_failed;
         fail(job.status);
       } else {
         lk.unlock();
         const auto start = Clock::now();
-        const Status s = detail::PipelineCore::geometry(core, job.frame, job.result);
+        const Status s = detail::PipelineCore::estimate(core, job.frame, job.result);
         const double ms = msSince(start);
         lk.lock();
+        astats.estimator_busy_ms += ms;
         astats.geometry_busy_ms += ms;
         if (!s.ok()) {
           ++stats.images_failed;
           fail(s);
         } else {
           PipelineOutput& out = job.result.out;
-          out.diagnostics.timings.total_ms = job.perception_ms + ms;  // work time, without queueing
+          // Work time, without queueing.
+          out.diagnostics.timings.total_ms = job.perception_ms + job.frontend_ms + ms;
           detail::PipelineCore::account(core, out);
           if (callback) {
             lk.unlock();
@@ -248,8 +283,10 @@ void AsyncPipeline::stop() {
     d.quit = true;
   }
   d.perception_cv.notify_all();
+  d.frontend_cv.notify_all();
   d.geometry_cv.notify_all();
   d.perception_thread.join();
+  d.frontend_thread.join();
   d.geometry_thread.join();
 }
 

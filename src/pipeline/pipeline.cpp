@@ -90,10 +90,11 @@ struct Pipeline::Impl {
   std::shared_ptr<const segmentation::ImageEmbedding> embedding;  // cached for reuse on the next frames
 
   PipelineOutput process(const ImageFrame& frame, std::uint64_t missing, const detail::CameraHint& hint);
-  // The two halves of process(), run on separate workers by AsyncPipeline.
+  // The three steps of process(), run on separate workers by AsyncPipeline.
   detail::PerceptionResult perceive(const ImageFrame& frame, std::uint64_t missing, bool run_detector,
                                    const detail::CameraHint& hint);
-  void geometry(const ImageFrame& frame, detail::PerceptionResult& r);
+  void frontEnd(const ImageFrame& frame, detail::PerceptionResult& r);
+  void estimate(const ImageFrame& frame, detail::PerceptionResult& r);
 };
 
 Pipeline::Pipeline(const CameraOptions& camera, const PipelineOptions& options, PipelineStages stages)
@@ -313,7 +314,8 @@ detail::CameraHint Pipeline::Impl::cameraMotionHint(const ImageFrame& frame) {
 PipelineOutput Pipeline::Impl::process(const ImageFrame& frame, std::uint64_t missing, const detail::CameraHint& hint) {
   const auto start = Clock::now();
   detail::PerceptionResult r = perceive(frame, missing, /*run_detector=*/true, hint);
-  geometry(frame, r);
+  frontEnd(frame, r);
+  estimate(frame, r);
   r.out.diagnostics.timings.total_ms = msSince(start);
   return std::move(r.out);
 }
@@ -371,8 +373,8 @@ detail::PerceptionResult Pipeline::Impl::perceive(const ImageFrame& frame, std::
   return r;
 }
 
-// M_t -> M_t^ref -> P_t^static -> x_t.
-void Pipeline::Impl::geometry(const ImageFrame& frame, detail::PerceptionResult& r) {
+// M_t -> M_t^ref -> P_t^static.
+void Pipeline::Impl::frontEnd(const ImageFrame& frame, detail::PerceptionResult& r) {
   PipelineOutput& out = r.out;
   FrameDiagnostics& diag = out.diagnostics;
   StageTimings& t = diag.timings;
@@ -412,8 +414,13 @@ void Pipeline::Impl::geometry(const ImageFrame& frame, detail::PerceptionResult&
   });
   out.features = stages.feature_tracker->features();
   diag.features_total = static_cast<int>(out.features.size());
+}
 
-  // Back-end: P_t^static -> x_t
+// Back-end: P_t^static -> x_t. Reads only the features frontEnd left in r.
+void Pipeline::Impl::estimate(const ImageFrame& frame, detail::PerceptionResult& r) {
+  PipelineOutput& out = r.out;
+  FrameDiagnostics& diag = out.diagnostics;
+  StageTimings& t = diag.timings;
   out.estimate = timed("estimator", &t.estimate_ms, [&] { return stages.estimator->addFrame(frame.stamp, out.features); });
   diag.estimator_status = toString(out.estimate.status);
   diag.estimator_segment = out.estimate.segment;
@@ -431,13 +438,26 @@ detail::PerceptionResult detail::PipelineCore::perceive(Pipeline& pipeline, cons
   }
 }
 
-Status detail::PipelineCore::geometry(Pipeline& pipeline, const ImageFrame& frame, PerceptionResult& r) {
+namespace {
+
+template <typename F>
+Status stageStatus(const ImageFrame& frame, F&& step) {
   try {
-    pipeline.impl_->geometry(frame, r);
+    step();
   } catch (const StageFailure& f) {
     return Status::Internal("stage '" + f.stage + "' failed on image seq " + std::to_string(frame.seq) + ": " + f.what);
   }
   return Status::Ok();
+}
+
+}  // namespace
+
+Status detail::PipelineCore::frontEnd(Pipeline& pipeline, const ImageFrame& frame, PerceptionResult& r) {
+  return stageStatus(frame, [&] { pipeline.impl_->frontEnd(frame, r); });
+}
+
+Status detail::PipelineCore::estimate(Pipeline& pipeline, const ImageFrame& frame, PerceptionResult& r) {
+  return stageStatus(frame, [&] { pipeline.impl_->estimate(frame, r); });
 }
 
 void detail::PipelineCore::account(Pipeline& pipeline, const PipelineOutput& out) {

@@ -1,7 +1,7 @@
 #pragma once
-// Internal: Pipeline::onImage cut in the halves that AsyncPipeline runs on
-// two workers. Pipeline::onImage is acceptImage + perceive + geometry +
-// account on one thread, so both modes share one implementation.
+// Internal: Pipeline::onImage cut in the steps that AsyncPipeline runs on
+// three workers. Pipeline::onImage is acceptImage + perceive + frontEnd +
+// estimate + account on one thread, so both modes share one implementation.
 #include <Eigen/Core>
 #include <cstdint>
 #include <string>
@@ -26,8 +26,9 @@ struct CameraHint {
   double image_motion_ms = 0.0;  ///< time of the image-motion estimate, counted as prompt time
 };
 
-/// What the perception half (detector, prompt tracker, segmenter) hands the
-/// geometry half (refiner, KLT, gating, redistribution, estimator).
+/// What the perception step (detector, prompt tracker, segmenter) hands the
+/// front-end (refiner, KLT, gating, redistribution), and the front-end the
+/// estimator (out.features, out.dynamic_mask).
 struct PerceptionResult {
   PipelineOutput out;  ///< detections, prompts and their diagnostics filled in
   Prompts to_segment;
@@ -45,8 +46,10 @@ struct PipelineCore {
   /// A stage failure sets *status (kInternal naming the stage).
   static PerceptionResult perceive(Pipeline& pipeline, const ImageFrame& frame, std::uint64_t missing,
                                    bool run_detector, const CameraHint& hint, Status* status);
-  /// Touches only the refiner, feature tracker, redistributor and estimator.
-  static Status geometry(Pipeline& pipeline, const ImageFrame& frame, PerceptionResult& r);
+  /// Touches only the refiner, feature tracker and redistributor.
+  static Status frontEnd(Pipeline& pipeline, const ImageFrame& frame, PerceptionResult& r);
+  /// Touches only the estimator (nothing of it flows back to the front-end).
+  static Status estimate(Pipeline& pipeline, const ImageFrame& frame, PerceptionResult& r);
   /// Health bookkeeping of PipelineStats for one output.
   static void account(Pipeline& pipeline, const PipelineOutput& out);
   static PipelineStats& stats(Pipeline& pipeline);

@@ -31,7 +31,7 @@ struct STAGVIO_EXPORT OnnxYoloDetectorOptions {
   /// OpenCV threads for inference, >= 0 (0: OpenCV's default, every core).
   /// OpenCV 4.6 has one thread pool per process, so this is applied with
   /// cv::setNumThreads when the detector is built and holds process-wide;
-  /// 1 leaves the other core to the geometry worker of AsyncPipeline.
+  /// 1 leaves the other core to the front-end and estimator workers of AsyncPipeline.
   int num_threads = 0;
 
   Status validate() const;

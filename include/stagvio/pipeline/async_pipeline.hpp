@@ -1,19 +1,24 @@
 #pragma once
 /// \file pipeline/async_pipeline.hpp
-/// `AsyncPipeline`: the same stages as `Pipeline`, on two worker threads
-/// (Basalt-style), so that the detector of frame t+1 runs while the
-/// estimator solves frame t and a 2-core machine uses both cores.
+/// `AsyncPipeline`: the same stages as `Pipeline`, on three worker threads
+/// (Basalt-style), so that on a 2-core machine the detector of frame t+2,
+/// the front-end of frame t+1 and the estimator of frame t overlap.
 ///
 ///   caller ──onImage──► [perception queue] ─► perception worker:
 ///                        detector, prompt tracker, segmenter
-///   caller ──onImu───►  [geometry queue, in call order] ─► geometry worker:
-///                        refiner, KLT, gating (Eq. 7), redistribution, estimator,
-///                        output callback
+///                       [front-end queue, seq order] ─► front-end worker:
+///                        refiner, KLT, gating (Eq. 7), redistribution
+///   caller ──onImu───►  [estimator queue, in call order] ─► estimator worker:
+///                        estimator, output callback
 ///
-/// Order: the geometry worker handles IMU samples and frames in exactly the
-/// order the caller passed them, and frames one at a time in seq order, so
-/// in the default (blocking) mode every stage sees the same calls as in
-/// `Pipeline` and the outputs are the same.
+/// The front-end never reads the estimator's output (the feature tracker's
+/// rotation hint comes from the raw gyro on the caller's thread), so the
+/// estimator can lag it by a frame or two without changing anything.
+///
+/// Order: each worker handles frames one at a time in seq order, and the
+/// estimator worker handles IMU samples and frames in exactly the order the
+/// caller passed them, so in the default (blocking) mode every stage sees
+/// the same calls as in `Pipeline` and the outputs are the same.
 ///
 /// Falling behind (`AsyncPipelineOptions::realtime`): a frame that arrives
 /// while `detector_backlog` frames already wait for the perception worker
@@ -25,7 +30,7 @@
 /// still reaches the estimator) and counted in `AsyncStats::frames_dropped`.
 ///
 /// Threading contract: call `onImu`, `onImage`, `flush`, `stop` from one
-/// thread (or serialise them). The output callback runs on the geometry
+/// thread (or serialise them). The output callback runs on the estimator
 /// worker, one frame at a time, in frame order; it must not call back into
 /// the AsyncPipeline. Input images are copied, so the caller may reuse its
 /// buffers.
@@ -63,7 +68,9 @@ struct AsyncStats {
   std::uint64_t frames_dropped = 0;    ///< frames never processed (queues full)
   int max_in_flight = 0;               ///< largest number of frames in flight seen
   double perception_busy_ms = 0.0;     ///< perception worker's total working time
-  double geometry_busy_ms = 0.0;       ///< geometry worker's total working time
+  double frontend_busy_ms = 0.0;       ///< front-end worker's total working time
+  double estimator_busy_ms = 0.0;      ///< estimator worker's total working time (callback excluded)
+  double geometry_busy_ms = 0.0;       ///< frontend_busy_ms + estimator_busy_ms (refiner to estimator)
 };
 
 class STAGVIO_EXPORT AsyncPipeline {
@@ -78,12 +85,12 @@ class STAGVIO_EXPORT AsyncPipeline {
   /// Processes what is queued, then joins the workers (as `stop`).
   ~AsyncPipeline();
 
-  /// Called on the geometry worker after every processed frame, in frame
+  /// Called on the estimator worker after every processed frame, in frame
   /// order. Set it before the first onImage.
   void setOutputCallback(OutputCallback callback);
 
   /// Checks as `Pipeline::onImu` on the caller; the sample reaches the
-  /// estimator on the geometry worker in call order. A sample the estimator
+  /// estimator on the estimator worker in call order. A sample the estimator
   /// itself rejects is counted in `stats().imu_rejected` later.
   Status onImu(const ImuSample& sample);
   /// Checks as `Pipeline::onImage`, then queues the frame (blocking while the

@@ -1,9 +1,11 @@
 // AsyncPipeline: same outputs as Pipeline when blocking, IMU/frame order,
-// callback order, shutdown, the realtime drop/skip policy and worker
+// the front-end running ahead of the estimator, callback order, shutdown, the realtime drop/skip policy and worker
 // failures. These are the threaded tests scripts/test.sh runs under TSan
 // (stagvio_threaded_tests), so they stay small.
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <condition_variable>
 #include <future>
 #include <mutex>
 #include <string>
@@ -86,6 +88,49 @@ class RecordingEstimator final : public estimation::IEstimator {
   std::vector<std::string>* log_;
 };
 
+// Blocks in addFrame of its first frame until `gate` is released.
+class GatedEstimator final : public estimation::IEstimator {
+ public:
+  explicit GatedEstimator(std::shared_future<void> gate) : gate_(std::move(gate)) {}
+  Status addImu(const ImuSample&) override { return Status::Ok(); }
+  estimation::EstimatorOutput addFrame(Timestamp, const Features&) override {
+    if (frames_++ == 0) {
+      entered.set_value();
+      gate_.wait();
+    }
+    return {};
+  }
+  void reset() override {}
+  std::string name() const override { return "gated"; }
+  std::promise<void> entered;
+
+ private:
+  std::shared_future<void> gate_;
+  int frames_ = 0;
+};
+
+// Counts the frames the front-end worker has refined (the front-end's first stage).
+class CountingRefiner final : public refinement::IMaskRefiner {
+ public:
+  cv::Mat refine(const cv::Mat& mask) override {
+    std::lock_guard<std::mutex> lk(m);
+    ++calls;
+    cv_.notify_all();
+    return mask.clone();
+  }
+  std::string name() const override { return "counting"; }
+  // True once `n` frames were refined, false after `timeout`.
+  bool waitFor(int n, std::chrono::milliseconds timeout) {
+    std::unique_lock<std::mutex> lk(m);
+    return cv_.wait_for(lk, timeout, [&] { return calls >= n; });
+  }
+  std::mutex m;
+  int calls = 0;
+
+ private:
+  std::condition_variable cv_;
+};
+
 ImageFrame frameAt(int i, const cv::Mat& bg) {
   return {1'000'000'000LL + i * kFrameNs, static_cast<std::uint64_t>(i), test::shifted(bg, 2 * i, i % 3)};
 }
@@ -156,12 +201,37 @@ TEST(AsyncPipeline, EstimatorSeesImuAndFramesInCallOrder) {
   }
   {
     PipelineStages s = stagesWith(std::make_unique<SlidingDetector>());
-    s.estimator = std::make_unique<RecordingEstimator>(&async_log);  // written by the geometry worker only
+    s.estimator = std::make_unique<RecordingEstimator>(&async_log);  // written by the estimator worker only
     AsyncPipeline p(asyncTestConfig().camera, asyncTestConfig().pipeline, std::move(s));
     feed(p, 6, bg);
   }  // the destructor processes everything queued
   ASSERT_FALSE(sync_log.empty());
   EXPECT_EQ(async_log, sync_log);
+}
+
+TEST(AsyncPipeline, TheFrontEndRunsAheadOfABusyEstimator) {
+  // The estimator is stuck in frame 0: frames 1-3 still go through the
+  // front-end (queue_capacity 4 lets them in), and every output follows
+  // once the estimator is released, in order.
+  const cv::Mat bg = test::texturedImage({kW, kH}, 13);
+  std::promise<void> release;
+  PipelineStages s = stagesWith(std::make_unique<SlidingDetector>());
+  auto est = std::make_unique<GatedEstimator>(release.get_future().share());
+  GatedEstimator* estimator = est.get();
+  s.estimator = std::move(est);
+  auto ref = std::make_unique<CountingRefiner>();
+  CountingRefiner* refiner = ref.get();
+  s.mask_refiner = std::move(ref);
+  std::vector<std::uint64_t> seqs;
+  AsyncPipeline p(asyncTestConfig().camera, asyncTestConfig().pipeline, std::move(s), AsyncPipelineOptions{4, false, 1});
+  p.setOutputCallback([&](const PipelineOutput& o) { seqs.push_back(o.seq); });
+  feed(p, 4, bg);
+  estimator->entered.get_future().wait();
+  EXPECT_TRUE(refiner->waitFor(4, std::chrono::seconds(20))) << "front-end blocked behind the estimator";
+  EXPECT_TRUE(seqs.empty());  // read before release: the callback waits for the estimator
+  release.set_value();
+  p.flush();
+  EXPECT_EQ(seqs, (std::vector<std::uint64_t>{0, 1, 2, 3}));
 }
 
 TEST(AsyncPipeline, StopProcessesQueuedFramesThenRejectsInput) {
