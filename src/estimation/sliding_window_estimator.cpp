@@ -133,6 +133,10 @@ Status InitializationOptions::validate() const {
                         kOwner, "stationary_parallax_quantile", "in (0, 1]", stationary_parallax_quantile);
   STAGVIO_REQUIRE_FIELD(std::isfinite(still_hold_window_s) && still_hold_window_s >= 0.0, kOwner,
                         "still_hold_window_s", ">= 0 s", still_hold_window_s);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(still_prior_tilt_sigma_rad) && still_prior_tilt_sigma_rad > 0.0, kOwner,
+                        "still_prior_tilt_sigma_rad", "> 0 rad", still_prior_tilt_sigma_rad);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(still_specific_force_sigma) && still_specific_force_sigma > 0.0, kOwner,
+                        "still_specific_force_sigma", "> 0 m/s^2", still_specific_force_sigma);
   STAGVIO_REQUIRE_FIELD(min_frames >= 3, kOwner, "min_frames", ">= 3", min_frames);
   STAGVIO_REQUIRE_FIELD(std::isfinite(min_span_s) && min_span_s >= 0.0, kOwner, "min_span_s", ">= 0 s", min_span_s);
   STAGVIO_REQUIRE_FIELD(std::isfinite(max_span_s) && max_span_s >= min_span_s, kOwner, "max_span_s", ">= min_span_s s",
@@ -235,13 +239,19 @@ struct SlidingWindowEstimator::Impl {
     if (opt.first_estimate_jacobians && prior) w.recordFirstEstimates([&](const double* b) { return prior->involves(b); });
   }
 
+  /// The prior of a still frame (InitializationOptions::still_prior_couples_tilt_and_bias).
+  std::unique_ptr<PriorFactor> stillOrFramePrior(Frame& f) const {
+    if (opt.initialization.still_prior_couples_tilt_and_bias) return sw::stillPrior(f, opt, imu.noise.g_norm);
+    return sw::framePrior(f, opt, 1.0, false);
+  }
+
   /// Restarts the window at the new frame with the held still state.
   void holdStill(Timestamp stamp, const Features& features) {
     NavState s = w.frames.back()->state();
     s.stamp = stamp;
     s.v_world.setZero();
     w.clear();
-    startWindowAt(stamp, s, features, [&](Frame& f) { return sw::framePrior(f, opt, 1.0, false); });
+    startWindowAt(stamp, s, features, [&](Frame& f) { return stillOrFramePrior(f); });
     // Stillness was confirmed by the features too: the hold has visual
     // support, so a long wait does not count as an IMU-only outage.
     rec.last_visual_stamp = stamp;
@@ -318,7 +328,8 @@ struct SlidingWindowEstimator::Impl {
   }
 
   /// Starts the window at the newest frame from a single state.
-  void startFrom(const NavState& initial, Timestamp stamp, const Features& features, const char* method) {
+  void startFrom(const NavState& initial, Timestamp stamp, const Features& features, const char* method,
+                 bool still_start = false) {
     // A new segment: after a loss a still start is aligned to the lost one;
     // an explicit setInitialState is taken as given.
     const NavState s = rec.beginSegment(initial, /*explicit_state=*/pending_initial.has_value(), imu, opt, &rstats);
@@ -326,7 +337,9 @@ struct SlidingWindowEstimator::Impl {
     clearWindow();
     init_report.attempts = attempts;
     init_report.vi_alignments = vi_alignments;
-    startWindowAt(stamp, s, features, [&](Frame& f) { return sw::framePrior(f, opt, 1.0, false); });
+    startWindowAt(stamp, s, features, [&](Frame& f) {
+      return still_start ? stillOrFramePrior(f) : sw::framePrior(f, opt, 1.0, false);
+    });
     pending_initial.reset();
     initialized = true;
     message.clear();
@@ -375,7 +388,7 @@ struct SlidingWindowEstimator::Impl {
     if (mode == Mode::kAuto || mode == Mode::kStationary) {
       NavState s;
       if (still.tryStationary(imu.imu_buffer, w, opt, stamp, &s, &message)) {
-        startFrom(s, stamp, features, "stationary");
+        startFrom(s, stamp, features, "stationary", /*still_start=*/true);
         still.holding_still = opt.initialization.hold_while_still;
         still.still_reference.clear();
         for (const Feature& ft : features)

@@ -89,6 +89,9 @@ void readSlidingWindowOptions(OptionsReader& o, estimation::SlidingWindowEstimat
     in.readInt("vi_refine_solves", &io->vi_refine_solves);
     in.readBool("hold_while_still", &io->hold_while_still);
     in.readDouble("still_hold_window_s", &io->still_hold_window_s);
+    in.readBool("still_prior_couples_tilt_and_bias", &io->still_prior_couples_tilt_and_bias);
+    in.readDouble("still_prior_tilt_sigma_rad", &io->still_prior_tilt_sigma_rad);
+    in.readDouble("still_specific_force_sigma", &io->still_specific_force_sigma);
     estimation::VisualSfmOptions* sfm = &io->visual_inertial.sfm;
     in.readDouble("min_parallax_px", &sfm->min_parallax_px);
     in.readInt("min_correspondences", &sfm->min_correspondences);

@@ -123,8 +123,10 @@ struct STAGVIO_EXPORT InitializationOptions {
   /// and neither is a small mean parallax (no common features, far or
   /// co-moving ones): the still start also needs positive visual evidence.
   /// The oldest buffered frame must be at least as old as the IMU still
-  /// interval, at least min_static_features (>= 1) features must be tracked
-  /// from it into the newest frame, being at least min_static_fraction
+  /// interval; from the newest frame that opens the interval (not older:
+  /// traffic passing in front replaces the features of seconds ago), at
+  /// least min_static_features (>= 1) features must be tracked into the
+  /// newest frame, being at least min_static_fraction
   /// (in [0, 1]) of the newest frame's features, and the
   /// stationary_parallax_quantile (in (0, 1]) of their image displacements
   /// must be <= max_stationary_parallax_px: at rest every static feature
@@ -150,6 +152,16 @@ struct STAGVIO_EXPORT InitializationOptions {
   /// to end the hold (measured on the real EuRoC V1_01 slice: 0.37 m/s^2 off
   /// the still mean over one 50 ms interval, at most 0.21 over 0.1 s).
   double still_hold_window_s = 0.1;
+  /// The prior of a still start and of each held still frame. false: every
+  /// state component independently (framePrior: tilt initial_rotation_sigma_rad,
+  /// accelerometer bias initial_accel_bias_sigma). true: the tilt only weakly
+  /// weighed (still_prior_tilt_sigma_rad, rad, > 0) and three rows that tie
+  /// tilt and accelerometer bias together as the still accelerometer mean
+  /// does, R^T (0, 0, g) + b_a, with still_specific_force_sigma (m/s^2, > 0):
+  /// at rest the accelerometer measures that sum, not its parts.
+  bool still_prior_couples_tilt_and_bias = false;
+  double still_prior_tilt_sigma_rad = 0.1;
+  double still_specific_force_sigma = 0.01;
   /// Visual-inertial: tried once the window holds this many frames
   /// (>= 3; capped at window_size + 1; VINS-Mono: a full window).
   int min_frames = 11;

@@ -86,7 +86,14 @@ bool StillStart::tryStationary(const std::deque<ImuSample>& imu_buffer, const Wi
     // The visual evidence must cover the IMU's still interval.
     os << "still start: the buffered frames do not yet cover the IMU still interval";
   } else {
-    const StaticEvidence e = staticEvidence(w, *window.front(), *window.back(), opt);
+    // Evidence over the still interval, from the newest frame that opens it:
+    // the buffer may be seconds older, and features seen that long ago are
+    // mostly gone when traffic passes in front (masked, then re-detected
+    // under new ids), though the platform has not moved.
+    const Frame* ref = window.front().get();
+    for (const auto& f : window)
+      if (f->stamp <= s.front()->stamp) ref = f.get();
+    const StaticEvidence e = staticEvidence(w, *ref, *window.back(), opt);
     if (e.common < io.min_static_features || e.common < io.min_static_fraction * static_cast<double>(e.newest)) {
       os << "still start refused: no visual evidence of rest (" << e.common << " of " << e.newest
          << " features tracked over the still interval; min_static_features " << io.min_static_features

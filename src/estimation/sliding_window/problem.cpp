@@ -6,6 +6,8 @@
 #include <unordered_map>
 #include <utility>
 
+#include "stagvio/core/so3.hpp"
+
 namespace stagvio::estimation::sw {
 
 std::unique_ptr<ReprojectionFactor> visualFactor(const SlidingWindowEstimatorOptions& opt, const Landmark& l,
@@ -248,6 +250,33 @@ std::unique_ptr<PriorFactor> framePrior(Frame& f, const SlidingWindowEstimatorOp
   std::vector<double> x_lin(f.pose, f.pose + 7);
   x_lin.insert(x_lin.end(), f.speed_bias, f.speed_bias + 9);
   return std::make_unique<PriorFactor>(std::move(blocks), std::move(x_lin), sqrt_info, Eigen::VectorXd::Zero(15));
+}
+
+std::unique_ptr<PriorFactor> stillPrior(Frame& f, const SlidingWindowEstimatorOptions& opt, double g_norm) {
+  using Eigen::Matrix3d;
+  using Eigen::Vector3d;
+  const InitializationOptions& io = opt.initialization;
+  // Rows: position, yaw | tilt, velocity, accel bias, gyro bias (as
+  // framePrior), then the still specific force: at rest the accelerometer
+  // reads R^T (0, 0, g) + b_a, and its mean over the still interval fixes
+  // that sum, not the tilt and the bias apart. With R = R0 Exp(dtheta) the
+  // row is [gamma]x dtheta + db_a, gamma = R0^T (0, 0, g).
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(18, 15);
+  J.block<3, 3>(0, 0) = Matrix3d::Identity() / opt.initial_position_sigma_m;
+  const Matrix3d R0 = poseFromArray(f.pose).rotation().toRotationMatrix();
+  const Vector3d u = R0.transpose() * Vector3d::UnitZ();
+  const Matrix3d P = u * u.transpose();
+  J.block<3, 3>(3, 3) = P / opt.initial_rotation_sigma_rad + (Matrix3d::Identity() - P) / io.still_prior_tilt_sigma_rad;
+  J.block<3, 3>(6, 6) = Matrix3d::Identity() / opt.initial_velocity_sigma_mps;
+  J.block<3, 3>(9, 9) = Matrix3d::Identity() / opt.initial_accel_bias_sigma;
+  J.block<3, 3>(12, 12) = Matrix3d::Identity() / opt.initial_gyro_bias_sigma;
+  const Vector3d gamma = R0.transpose() * Vector3d(0.0, 0.0, g_norm);
+  J.block<3, 3>(15, 3) = so3::hat(gamma) / io.still_specific_force_sigma;
+  J.block<3, 3>(15, 9) = Matrix3d::Identity() / io.still_specific_force_sigma;
+  std::vector<ParameterBlockInfo> blocks = {{f.pose, 7, true}, {f.speed_bias, 9, false}};
+  std::vector<double> x_lin(f.pose, f.pose + 7);
+  x_lin.insert(x_lin.end(), f.speed_bias, f.speed_bias + 9);
+  return std::make_unique<PriorFactor>(std::move(blocks), std::move(x_lin), J, Eigen::VectorXd::Zero(18));
 }
 
 }  // namespace stagvio::estimation::sw

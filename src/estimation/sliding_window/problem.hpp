@@ -56,4 +56,12 @@ STAGVIO_EXPORT int repropagateIfNeeded(Window& w, const SlidingWindowEstimatorOp
 STAGVIO_EXPORT std::unique_ptr<PriorFactor> framePrior(Frame& f, const SlidingWindowEstimatorOptions& opt,
                                                        double sigma_scale, bool gauge_only);
 
+/// The prior of a still start and of every held still frame: framePrior's
+/// position, yaw, velocity and bias rows, the tilt only weakly weighed
+/// (InitializationOptions::still_prior_tilt_sigma_rad), and three rows tying
+/// tilt and accelerometer bias together as the still accelerometer mean does
+/// (still_specific_force_sigma). `g_norm`: gravity, m/s^2.
+STAGVIO_EXPORT std::unique_ptr<PriorFactor> stillPrior(Frame& f, const SlidingWindowEstimatorOptions& opt,
+                                                       double g_norm);
+
 }  // namespace stagvio::estimation::sw

@@ -621,12 +621,17 @@ TEST(InitializationOptions, ValidateAndYaml) {
     return loadConfig(path);
   };
   Config c = load("      initialization: { mode: visual_inertial, min_frames: 8, min_parallax_px: 25.0, "
-                  "max_gravity_error: 0.7, vi_retry_interval_s: 0.5, buffer_keyframe_parallax_px: 12.5 }\n"
+                  "max_gravity_error: 0.7, vi_retry_interval_s: 0.5, buffer_keyframe_parallax_px: 12.5, "
+                  "still_prior_couples_tilt_and_bias: true, still_prior_tilt_sigma_rad: 0.05, "
+                  "still_specific_force_sigma: 0.02 }\n"
                   "      first_estimate_jacobians: true\n      min_keyframe_interval_s: 0.25\n");
   EXPECT_EQ(c.sliding_window_estimator.initialization.mode, InitializationOptions::Mode::kVisualInertial);
   EXPECT_EQ(c.sliding_window_estimator.initialization.min_frames, 8);
   EXPECT_DOUBLE_EQ(c.sliding_window_estimator.initialization.vi_retry_interval_s, 0.5);
   EXPECT_DOUBLE_EQ(c.sliding_window_estimator.initialization.buffer_keyframe_parallax_px, 12.5);
+  EXPECT_TRUE(c.sliding_window_estimator.initialization.still_prior_couples_tilt_and_bias);
+  EXPECT_DOUBLE_EQ(c.sliding_window_estimator.initialization.still_prior_tilt_sigma_rad, 0.05);
+  EXPECT_DOUBLE_EQ(c.sliding_window_estimator.initialization.still_specific_force_sigma, 0.02);
   EXPECT_TRUE(c.sliding_window_estimator.first_estimate_jacobians);
   EXPECT_DOUBLE_EQ(c.sliding_window_estimator.min_keyframe_interval_s, 0.25);
   EXPECT_FALSE(SlidingWindowEstimatorOptions{}.first_estimate_jacobians);

@@ -504,6 +504,36 @@ TEST(SwInitializer, StillStartAcceptsRestAndRefusesMotion) {
   EXPECT_NE(message.find("parallax"), std::string::npos) << message;
 }
 
+TEST(SwInitializer, StillEvidenceStartsAtTheFrameThatOpensTheStillInterval) {
+  // Traffic passed in front: the oldest buffered frame's features are all
+  // gone (new ids since), though nothing moved. The IMU's still interval is
+  // the last 0.5 s; the frame that opens it (t = 1 s) shares every feature
+  // with the newest one, so the still start is accepted.
+  SlidingWindowEstimatorOptions opt;
+  opt.initialization.alignment_samples = 50;  // 0.5 s at 100 Hz
+  Window w = windowWithFrames({Vector3d::Zero(), Vector3d::Zero(), Vector3d::Zero()});
+  w.frames[0]->stamp = 0;
+  w.frames[1]->stamp = fromSeconds(1.0);
+  w.frames[2]->stamp = fromSeconds(2.0);
+  Features old_ids, new_ids;
+  for (int k = 0; k < 30; ++k) {
+    old_ids.push_back(feature(k, Vector2d(0.01 * k, -0.01 * k)));
+    new_ids.push_back(feature(100 + k, Vector2d(0.01 * k, 0.01 * k)));
+  }
+  w.addObservations(*w.frames[0], old_ids);
+  w.addObservations(*w.frames[1], new_ids);
+  w.addObservations(*w.frames[2], new_ids);
+  const ImuPropagator rest = propagatorWith(Vector3d::Zero(), Vector3d::Zero(), 100.0, 2.0);
+  StillStart still;
+  NavState s;
+  std::string message;
+  EXPECT_TRUE(still.tryStationary(rest.imu_buffer, w, opt, fromSeconds(2.0), &s, &message)) << message;
+  // A still interval reaching back before frame 1 needs frame 0's evidence: refused.
+  opt.initialization.alignment_samples = 150;
+  EXPECT_FALSE(still.tryStationary(rest.imu_buffer, w, opt, fromSeconds(2.0), &s, &message));
+  EXPECT_NE(message.find("no visual evidence of rest"), std::string::npos) << message;
+}
+
 // -------------------------------------------------------- static alignment --
 
 TEST(SwStaticAlignment, StatisticsAndTheLevelledStateOfATiltedRest) {

@@ -6,6 +6,8 @@
 
 #include <cmath>
 
+#include "stagvio/core/so3.hpp"
+
 #include "estimation/ceres_adapters.hpp"
 #include "estimation/sliding_window/calibration.hpp"
 #include "estimation/sliding_window/problem.hpp"
@@ -173,6 +175,55 @@ TEST(SwProblem, AnInverseDepthOutsideTheDepthRangeStartsOnItsBound) {
   solve(s.w, calib, nullptr, s.opt, &manifold, &report, &rstats);
   ASSERT_TRUE(report.usable);  // Ceres refuses an infeasible start
   EXPECT_LE(s.w.landmarks.at(100).inv_depth, 1.0 / s.opt.min_depth_m);
+}
+
+TEST(SwProblem, TheStillPriorTiesTiltToTheAccelerometerBias) {
+  // A frame at rest, tilted 10 deg about x. Perturbations in the prior's
+  // tangent (pose: right-perturbed rotation at 3-5; speed/bias: v, b_a, b_g).
+  SlidingWindowEstimatorOptions opt;
+  opt.initialization.still_prior_couples_tilt_and_bias = true;
+  Window w{0.1, 200.0};
+  NavState n;
+  n.T_world_body = Pose3(Eigen::Quaterniond(Eigen::AngleAxisd(10.0 * M_PI / 180.0, Vector3d::UnitX())), Vector3d(1, 2, 3));
+  w.frames.push_back(w.makeFrame(0, n));
+  Frame& f = *w.frames.back();
+  const double g = 9.81;
+  const auto prior = stillPrior(f, opt, g);
+  const Eigen::MatrixXd H = prior->jacobian().transpose() * prior->jacobian();
+  ASSERT_EQ(H.rows(), 15);
+  const auto cost = [&](const Eigen::VectorXd& d) { return d.dot(H * d); };
+  const Eigen::Matrix3d R0 = n.T_world_body.rotation().toRotationMatrix();
+  const Vector3d gamma = R0.transpose() * Vector3d(0, 0, g);
+  // A tilt of 0.01 rad (about body x, horizontal here) alone changes the
+  // still specific force by g * 0.01: (0.098 / 0.01)^2 ~ 96.
+  Eigen::VectorXd tilt = Eigen::VectorXd::Zero(15);
+  tilt.segment<3>(3) = Vector3d(0.01, 0, 0);
+  EXPECT_NEAR(cost(tilt), std::pow(g * 0.01 / opt.initialization.still_specific_force_sigma, 2) +
+                              std::pow(0.01 / opt.initialization.still_prior_tilt_sigma_rad, 2),
+              1e-6 * cost(tilt));
+  // The same tilt with the bias that keeps R^T (0, 0, g) + b_a: only the
+  // loose tilt and bias rows, two orders of magnitude less.
+  Eigen::VectorXd tied = tilt;
+  tied.segment<3>(9) = -so3::hat(gamma) * Vector3d(0.01, 0, 0);
+  EXPECT_LT(cost(tied), 0.01 * cost(tilt));
+  EXPECT_NEAR(cost(tied), std::pow(0.01 / opt.initialization.still_prior_tilt_sigma_rad, 2) +
+                              std::pow(g * 0.01 / opt.initial_accel_bias_sigma, 2),
+              1e-6);
+  // Yaw (about world z, seen from the body) keeps the gauge's tight sigma.
+  Eigen::VectorXd yaw = Eigen::VectorXd::Zero(15);
+  yaw.segment<3>(3) = 0.01 * (R0.transpose() * Vector3d::UnitZ());
+  EXPECT_NEAR(cost(yaw), std::pow(0.01 / opt.initial_rotation_sigma_rad, 2), 1e-9);
+  // The uncoupled prior (the default) weighs the tilt alone by initial_rotation_sigma_rad.
+  opt.initialization.still_prior_couples_tilt_and_bias = false;
+  const auto plain = framePrior(f, opt, 1.0, false);
+  const Eigen::MatrixXd Hp = plain->jacobian().transpose() * plain->jacobian();
+  EXPECT_NEAR(tilt.dot(Hp * tilt), 1.0, 1e-9);
+  // Validation names the fields.
+  opt.initialization.still_specific_force_sigma = 0.0;
+  EXPECT_NE(opt.validate().message().find("still_specific_force_sigma"), std::string::npos);
+  opt.initialization.still_specific_force_sigma = 0.01;
+  opt.initialization.still_prior_tilt_sigma_rad = -1.0;
+  EXPECT_NE(opt.validate().message().find("still_prior_tilt_sigma_rad"), std::string::npos);
 }
 
 }  // namespace
