@@ -154,13 +154,17 @@ struct STAGVIO_EXPORT InitializationOptions {
   double still_hold_window_s = 0.1;
   /// The prior of a still start and of each held still frame. false: every
   /// state component independently (framePrior: tilt initial_rotation_sigma_rad,
-  /// accelerometer bias initial_accel_bias_sigma). true: the tilt only weakly
-  /// weighed (still_prior_tilt_sigma_rad, rad, > 0) and three rows that tie
-  /// tilt and accelerometer bias together as the still accelerometer mean
-  /// does, R^T (0, 0, g) + b_a, with still_specific_force_sigma (m/s^2, > 0):
-  /// at rest the accelerometer measures that sum, not its parts.
-  bool still_prior_couples_tilt_and_bias = false;
-  double still_prior_tilt_sigma_rad = 0.1;
+  /// accelerometer bias initial_accel_bias_sigma). true (default): the tilt
+  /// with its own still_prior_tilt_sigma_rad (rad, > 0) plus three rows that
+  /// tie tilt and accelerometer bias together as the still accelerometer
+  /// mean does, R^T (0, 0, g) + b_a, with still_specific_force_sigma
+  /// (m/s^2, > 0): at rest the accelerometer measures that sum, not its
+  /// parts, and an independent bias prior lets the window trade bias for a
+  /// spurious horizontal acceleration once the platform moves. Measured on
+  /// 18 drives from rest (docs/initialization.md, "Still starts in traffic"):
+  /// SE3 ATE lower on 12, <= 0.5 % of the path at level none 5 -> 8 of 9.
+  bool still_prior_couples_tilt_and_bias = true;
+  double still_prior_tilt_sigma_rad = 0.01;
   double still_specific_force_sigma = 0.01;
   /// Visual-inertial: tried once the window holds this many frames
   /// (>= 3; capped at window_size + 1; VINS-Mono: a full window).

@@ -57,7 +57,7 @@ STAGVIO_EXPORT std::unique_ptr<PriorFactor> framePrior(Frame& f, const SlidingWi
                                                        double sigma_scale, bool gauge_only);
 
 /// The prior of a still start and of every held still frame: framePrior's
-/// position, yaw, velocity and bias rows, the tilt only weakly weighed
+/// position, yaw, velocity and bias rows, the tilt with its own sigma
 /// (InitializationOptions::still_prior_tilt_sigma_rad), and three rows tying
 /// tilt and accelerometer bias together as the still accelerometer mean does
 /// (still_specific_force_sigma). `g_norm`: gravity, m/s^2.

@@ -181,7 +181,8 @@ TEST(SwProblem, TheStillPriorTiesTiltToTheAccelerometerBias) {
   // A frame at rest, tilted 10 deg about x. Perturbations in the prior's
   // tangent (pose: right-perturbed rotation at 3-5; speed/bias: v, b_a, b_g).
   SlidingWindowEstimatorOptions opt;
-  opt.initialization.still_prior_couples_tilt_and_bias = true;
+  EXPECT_TRUE(opt.initialization.still_prior_couples_tilt_and_bias);  // the default
+  opt.initialization.still_prior_tilt_sigma_rad = 0.1;  // loose, so that the coupling stands out
   Window w{0.1, 200.0};
   NavState n;
   n.T_world_body = Pose3(Eigen::Quaterniond(Eigen::AngleAxisd(10.0 * M_PI / 180.0, Vector3d::UnitX())), Vector3d(1, 2, 3));
