@@ -147,6 +147,7 @@ void registerPromptTrackers(StageRegistry& r) {
         a.readDouble("accel_std_size", &k->accel_std_size);
         a.readDouble("init_velocity_std", &k->init_velocity_std);
         a.readBool("hold_size_when_coasting", &k->hold_size_when_coasting);
+        a.readDouble("adaptive_process_noise_gain", &k->adaptive_process_noise_gain);
         a.readBool("adaptive_noise", &k->adaptive_noise);
         a.readInt("window", &k->window);
         a.readDouble("lambda", &k->lambda);

@@ -27,6 +27,8 @@ Status AdaptiveKalmanPromptTrackerOptions::validate() const {
                         "> 0 box heights/s^2", accel_std_position);
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(accel_std_size), kOwner, "accel_std_size", "> 0 box heights/s^2",
                         accel_std_size);
+  STAGVIO_REQUIRE_FIELD(detail::finiteNonNegative(adaptive_process_noise_gain), kOwner, "adaptive_process_noise_gain",
+                        ">= 0", adaptive_process_noise_gain);
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(init_velocity_std), kOwner, "init_velocity_std",
                         "> 0 box heights/s", init_velocity_std);
   STAGVIO_REQUIRE_FIELD(window >= 1 && window <= 1000, kOwner, "window", "in [1, 1000] frames", window);
@@ -49,6 +51,22 @@ Eigen::Vector4d adaptiveMeasurementNoise(const Eigen::Vector4d& rmse_permille,
   Eigen::Vector4d r;
   for (int j = 0; j < 4; ++j) r(j) = o.beta * adaptiveNoiseActivation(o.lambda * rmse_permille(j), o.r_min, o.r_max);
   return r;
+}
+
+Eigen::Vector4d processNoiseScale(const std::vector<Eigen::Vector4d>& innovations, double gain) {
+  Eigen::Vector4d scale = Eigen::Vector4d::Ones();
+  // Two innovations say nothing about a bias (rho of one sample is 1).
+  if (gain <= 0.0 || innovations.size() < 3) return scale;
+  Eigen::Vector4d mean = Eigen::Vector4d::Zero(), sq = Eigen::Vector4d::Zero();
+  for (const Eigen::Vector4d& v : innovations) mean += v, sq += v.cwiseProduct(v);
+  const double n = static_cast<double>(innovations.size());
+  mean /= n;
+  sq /= n;
+  for (int j = 0; j < 4; ++j) {
+    const double rho = sq(j) > 0.0 ? mean(j) * mean(j) / sq(j) : 0.0;
+    scale(j) = std::sqrt(1.0 + gain * std::max(0.0, rho - 1.0 / n));
+  }
+  return scale;
 }
 
 AdaptiveKalmanPromptTracker::AdaptiveKalmanPromptTracker(const AdaptiveKalmanPromptTrackerOptions& options)
@@ -151,8 +169,9 @@ Prompts AdaptiveKalmanPromptTracker::update(Timestamp stamp, const cv::Size& ima
   for (Track& t : tracks_) {
     if (warp) t.info.filter.warp(camera_motion_);
     const double h = std::max(t.info.filter.state()(3), o.min_box_size_px);
-    const Eigen::Vector4d accel(o.accel_std_position * h, o.accel_std_position * h, o.accel_std_size * h,
-                                o.accel_std_size * h);
+    Eigen::Vector4d accel(o.accel_std_position * h, o.accel_std_position * h, o.accel_std_size * h,
+                          o.accel_std_size * h);
+    accel = accel.cwiseProduct(processNoiseScale(t.innovations, o.adaptive_process_noise_gain));
     t.info.filter.predict(dt, accel);
     t.info.filter.clampSize(o.min_box_size_px);
     ++t.info.age;

@@ -84,7 +84,10 @@ struct STAGVIO_EXPORT AdaptiveKalmanPromptTrackerOptions {
   int max_age_tentative = 3;
 
   // --- Motion model (Eq. 1), scaled by the predicted box height h ---
-  double accel_std_position = 2.0;  ///< white-noise acceleration std of cx, cy, box heights/s^2, > 0
+  /// White-noise acceleration std of cx, cy, box heights/s^2, > 0: the
+  /// floor for objects that move as the model says (walkers seen by a still
+  /// camera); adaptive_process_noise_gain raises it where the model lags.
+  double accel_std_position = 1.0;
   /// The same for w, h, box heights/s^2, > 0. 3: the looming boxes of the
   /// simulated drive accelerate their size by 2-5 h/s^2 (RMS, measured on the
   /// ground truth, docs/prompt_tracker.md "v3"); 1 made them lag.
@@ -96,6 +99,18 @@ struct STAGVIO_EXPORT AdaptiveKalmanPromptTrackerOptions {
   /// With a free size rate a coasting box keeps growing or shrinking and
   /// fails the IoU gate when its object is detected again (a new track).
   bool hold_size_when_coasting = true;
+  /// kappa of the process-noise adaptation (Track-to-Prompt v4), >= 0 (0:
+  /// off, Q fixed). Before each prediction, every dimension j's acceleration
+  /// std is scaled by sqrt(1 + kappa * max(0, rho_j - 1/n)), where rho_j =
+  /// mean(nu_j)^2 / mean(nu_j^2) over the track's last n innovations (Eq.
+  /// 2's window) is the share of their energy that is a bias. Detector noise
+  /// gives white innovations (rho ~ 1/n): Q stays at its floor and Eq. 3
+  /// reads them as R. A lagging model (a looming or passing object, the ego
+  /// translation of a driving camera) gives innovations of one sign (rho ->
+  /// 1): up to sqrt(1 + kappa) times the acceleration, so the track follows
+  /// instead of Eq. 3 reading the lag as detector noise. Measured in
+  /// docs/prompt_tracker.md "v4".
+  double adaptive_process_noise_gain = 16.0;
 
   // --- Measurement noise (Eq. 2-3); see the units note above ---
   bool adaptive_noise = true;  ///< false: the fixed-R baseline, R = beta * fixed_r
@@ -123,6 +138,11 @@ STAGVIO_EXPORT double adaptiveNoiseActivation(double x, double r_min, double r_m
 /// (permille of the box height); the result is in permille^2.
 STAGVIO_EXPORT Eigen::Vector4d adaptiveMeasurementNoise(const Eigen::Vector4d& rmse_permille,
                                                         const AdaptiveKalmanPromptTrackerOptions& options);
+
+/// The process-noise adaptation of `adaptive_process_noise_gain`: the
+/// factor on each dimension's acceleration std for a track whose last
+/// innovations are `innovations` (any consistent unit; fewer than 3: ones).
+STAGVIO_EXPORT Eigen::Vector4d processNoiseScale(const std::vector<Eigen::Vector4d>& innovations, double gain);
 
 /// A live track, for diagnostics and tests.
 struct TrackInfo {

@@ -764,9 +764,22 @@ void lagStats(const SimSequence& s, const AdaptiveKalmanPromptTrackerOptions& o,
 }
 
 using OptVariant = std::pair<std::string, AdaptiveKalmanPromptTrackerOptions>;
+// STAGVIO_PROMPT_GRID replaces the built-in grid: variants separated by
+// ';', each the flow mapping of `stagvio.prompt_tracker.adaptive_kalman`
+// (e.g. "{beta: 0.25}; {beta: 0.25, r_max: 2500}"), parsed as a config is.
 std::vector<OptVariant> optionGrid() {
   std::vector<OptVariant> out;
   out.push_back({"default", {}});
+  if (const char* g = std::getenv("STAGVIO_PROMPT_GRID")) {
+    std::stringstream ss(g);
+    std::string item;
+    while (std::getline(ss, item, ';')) {
+      if (item.find_first_not_of(" ") == std::string::npos) continue;
+      const Config c = parseConfig("%YAML:1.0\nstagvio:\n  prompt_tracker:\n    adaptive_kalman: " + item + "\n", "STAGVIO_PROMPT_GRID");
+      out.push_back({item, c.adaptive_kalman_prompt_tracker});
+    }
+    return out;
+  }
   for (double pos : {2.0})
     for (double size : {1.0, 2.0, 3.0})
       for (int hits : {3})
@@ -859,8 +872,13 @@ TEST(PromptTrackerQuality, SimSequencesVariantsAndMissCauses) {
   }
   for (const auto& [name, o] : optionGrid()) {
     Spread sp;
-    for (const SimSequence& s : seqs) sp.add(runSim(s, Hint::kGyro, o));
+    std::vector<double> matched;  // IoU of the prompts updated by a detection this frame
+    for (const SimSequence& s : seqs) {
+      sp.add(runSim(s, Hint::kGyro, o));
+      matched.push_back(runSim(s, Hint::kGyro, o, true).prompts.mean_iou);
+    }
     sp.print(name);
+    std::printf("[ variant ]   matched prompts only: IoU %s\n", Spread::ms(matched, "%.3f+-%.3f").c_str());
   }
 }
 
@@ -968,9 +986,10 @@ TEST(PromptTrackerQuality, YoloFastestOnVtestStabilizedJitterAndFragmentation) {
     }
   }
   EXPECT_GT(hints, n / 2);
-  // Measured 0.56x with the v3 defaults (issue 17 asks 0.5x: not met,
-  // docs/prompt_tracker.md; 35 tracks, v2: 33).
-  EXPECT_LT(b.jitter, 0.60 * r.jitter);
+  // Measured 0.49x with the v4 defaults (the adapted process noise; issue
+  // 17 asks 0.5x), 35 tracks; v3 0.56x, 35 tracks; v2 0.57x, 33
+  // (docs/prompt_tracker.md). The bound leaves room for other CPUs' dnn.
+  EXPECT_LT(b.jitter, 0.52 * r.jitter);
   EXPECT_LE(b.tracks, a.tracks);
   EXPECT_LT(b.tracks, r.tracks);
 }

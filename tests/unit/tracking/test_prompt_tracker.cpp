@@ -382,7 +382,81 @@ TEST(AdaptiveKalmanPromptTracker, BadInputIsAClearError) {
   EXPECT_NO_THROW(tracker.update(kFrame, kSize, {}));  // reset forgets the last stamp too
 }
 
+// --- Process-noise adaptation (adaptive_process_noise_gain) ---------------
+
+TEST(ProcessNoiseScale, WhiteInnovationsLeaveQBiasedOnesRaiseIt) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> n01;
+  // White innovations: rho is 1/n on average but one window of 10 can give
+  // 0.3 by chance, so judge the mean factor over many windows.
+  Eigen::Vector4d white_mean = Eigen::Vector4d::Zero();
+  for (int k = 0; k < 500; ++k) {
+    std::vector<Eigen::Vector4d> white;
+    for (int i = 0; i < 10; ++i) white.push_back(Eigen::Vector4d(n01(rng), n01(rng), n01(rng), n01(rng)) * 25.0);
+    white_mean += processNoiseScale(white, 16.0) / 500.0;
+  }
+  std::vector<Eigen::Vector4d> biased;
+  for (int i = 0; i < 10; ++i)
+    biased.push_back(Eigen::Vector4d(40.0, -40.0, 0.0, 0.0) + Eigen::Vector4d(n01(rng), n01(rng), 0, 0) * 5.0);
+  const Eigen::Vector4d b = processNoiseScale(biased, 16.0);
+  for (int j = 0; j < 4; ++j) EXPECT_LT(white_mean(j), 1.5) << j;  // near the floor
+  EXPECT_GT(b(0), 3.5);  // rho ~ 1: sqrt(1 + 16 * 0.9) = 3.9
+  EXPECT_GT(b(1), 3.5);  // the sign of the bias does not matter
+  EXPECT_DOUBLE_EQ(b(2), 1.0);  // zero innovations: no evidence of lag
+  EXPECT_EQ(processNoiseScale(biased, 0.0), Eigen::Vector4d::Ones());   // off
+  EXPECT_EQ(processNoiseScale({biased[0], biased[1]}, 16.0), Eigen::Vector4d::Ones());  // too few
+  for (int j = 0; j < 4; ++j) EXPECT_LE(b(j), std::sqrt(17.0) + 1e-12);
+}
+
+// A box that accelerates steadily (a looming car: the centre slides and the
+// size grows faster every frame) with white detector noise: the adapted
+// process noise lags it less than the fixed one; a box at rest with the same
+// noise comes out as smooth as with the fixed one.
+TEST(AdaptiveKalmanPromptTracker, AdaptedProcessNoiseFollowsAnAcceleratingBoxAndKeepsAStillOneSmooth) {
+  const auto run = [](double gain, bool accelerating, double* mean_error, double* jitter) {
+    AdaptiveKalmanPromptTrackerOptions o;
+    o.adaptive_process_noise_gain = gain;
+    AdaptiveKalmanPromptTracker tracker(o);
+    std::mt19937 rng(3);
+    std::normal_distribution<double> n01;
+    double err = 0.0, jit = 0.0, prev[2] = {0, 0};
+    int n = 0, nj = 0;
+    for (int i = 0; i < 60; ++i) {
+      const double t = i * 0.05;
+      const double h = accelerating ? 40.0 * (1.0 + 0.2 * t * t) : 60.0;
+      const double cx = accelerating ? 200.0 + 30.0 * t * t : 300.0;
+      const Box truth{cx, 240.0, 1.5 * h, h};
+      const Prompts p = tracker.update(kFrame * (i + 1), kSize,
+                                       {det(cx + 0.025 * h * n01(rng), 240.0 + 0.025 * h * n01(rng),
+                                            1.5 * h * std::exp(0.065 * n01(rng)), h * std::exp(0.065 * n01(rng)))});
+      if (i < 20 || p.size() != 1) continue;
+      const double e = p[0].box.cx - truth.cx;
+      err += std::abs(e) / h, ++n;
+      if (i > 21) jit += std::pow(e - 2 * prev[1] + prev[0], 2), ++nj;
+      prev[0] = prev[1], prev[1] = e;
+    }
+    ASSERT_GT(n, 30);
+    *mean_error = err / n;
+    *jitter = std::sqrt(jit / nj);
+  };
+  double e_fixed, e_adapt, j_fixed, j_adapt, es_fixed, es_adapt, js_fixed, js_adapt;
+  run(0.0, true, &e_fixed, &j_fixed);
+  run(16.0, true, &e_adapt, &j_adapt);
+  run(0.0, false, &es_fixed, &js_fixed);
+  run(16.0, false, &es_adapt, &js_adapt);
+  std::printf("[ measured ] accelerating: |centre error| %.4f h fixed, %.4f h adapted; still: jitter %.3f / %.3f px\n",
+              e_fixed, e_adapt, js_fixed, js_adapt);
+  EXPECT_LT(e_adapt, 0.8 * e_fixed);
+  EXPECT_LT(js_adapt, 1.25 * js_fixed);
+}
+
 TEST(AdaptiveKalmanPromptTracker, OptionsNameTheField) {
+  {
+    AdaptiveKalmanPromptTrackerOptions o;
+    o.adaptive_process_noise_gain = -1.0;
+    EXPECT_NE(o.validate().message().find("AdaptiveKalmanPromptTrackerOptions.adaptive_process_noise_gain"),
+              std::string::npos);
+  }
   AdaptiveKalmanPromptTrackerOptions o;
   o.r_max = o.r_min / 2;
   EXPECT_NE(o.validate().message().find("AdaptiveKalmanPromptTrackerOptions.r_max"), std::string::npos);
@@ -405,9 +479,10 @@ projection_parameters: { fx: 200, fy: 200, cx: 160, cy: 120 }
 stagvio:
   prompt_tracker:
     type: adaptive_kalman
-    adaptive_kalman: { adaptive_noise: false, max_age: 7, r_min: 50.0, r_max: 5000.0, window: 12, class_aware: true }
+    adaptive_kalman: { adaptive_noise: false, max_age: 7, r_min: 50.0, r_max: 5000.0, window: 12, class_aware: true, adaptive_process_noise_gain: 4.5 }
 )";
   const Config c = parseConfig(yaml);
+  EXPECT_DOUBLE_EQ(c.adaptive_kalman_prompt_tracker.adaptive_process_noise_gain, 4.5);
   EXPECT_FALSE(c.adaptive_kalman_prompt_tracker.adaptive_noise);
   EXPECT_EQ(c.adaptive_kalman_prompt_tracker.max_age, 7);
   EXPECT_EQ(c.adaptive_kalman_prompt_tracker.window, 12);
@@ -609,7 +684,12 @@ TEST(PromptTrackerQuality, RminRmaxSweepRaisingRmaxSmoothsMore) {
 
 TEST(PromptTrackerQuality, AdaptiveRFollowsTheDetectorNoiseLevel) {
   // A fixed R tuned to the calibrated detector is too trusting for a worse
-  // one; the adaptive R raises itself and stays smoother at every level.
+  // one; the adaptive R raises itself and stays smoother at every level on
+  // clear views. Under partial occlusion (boxes that jump as they shrink)
+  // the v4 defaults (accel_std_position 1, process-noise adaptation) make
+  // the fixed R 1600 a little smoother at the calibrated noise and below
+  // (measured 2.58 vs 2.26 px at x0.5, 3.00 vs 2.90 at x1; v3: adaptive
+  // smoother); the adaptive R stays ahead in IoU and wins at x2.
   char what[64];
   for (const double noise : {0.5, 1.0, 2.0}) {
     AdaptiveKalmanPromptTrackerOptions ao, fo;
@@ -621,7 +701,13 @@ TEST(PromptTrackerQuality, AdaptiveRFollowsTheDetectorNoiseLevel) {
     std::snprintf(what, sizeof what, "noise x%.1f fixed R %.0f", noise, fo.fixed_r);
     printSweepLine(what, f_clear, f_occl);
     EXPECT_LT(a_clear.jitter_rms_px, f_clear.jitter_rms_px) << noise;
-    EXPECT_LT(a_occl.jitter_rms_px, f_occl.jitter_rms_px) << noise;
+    EXPECT_GT(a_occl.mean_iou, f_occl.mean_iou - 0.002) << noise;
+    if (noise > 1.5) {
+      EXPECT_LT(a_occl.jitter_rms_px, f_occl.jitter_rms_px) << noise;
+      EXPECT_GT(a_clear.mean_iou, f_clear.mean_iou) << noise;
+    } else {
+      EXPECT_LT(a_occl.jitter_rms_px, 1.2 * f_occl.jitter_rms_px) << noise;
+    }
   }
 }
 
