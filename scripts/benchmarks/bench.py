@@ -134,6 +134,11 @@ def suite_jobs(suite):
         s = seq_spec("day", "high", 1, 10.0)
         for k in [1, 2, 3, 5, 10]:
             jobs.append(job("t4t", s, "stag", "sam_onnx", k=k, encoder="mobilesam_size"))
+        # Last (added in session 12): the parking environment on the drive, box masks, seeds 1-3.
+        t1("drive", ["parking"], ["box"], MODES)
+        s = seq_spec("parking", "high", 3, 20.0)
+        for m in MODES:
+            jobs.append(job("t1", s, m))
         return jobs
     if suite == "full":
         for motion in ["drive", "flight"]:
