@@ -11,7 +11,9 @@
 ///    `camera_motion_compensation`, each track is first warped into the
 ///    new frame by the hint's homography (BoxKalmanFilter::warp), so the
 ///    constant-velocity model and the innovations of Eq. 2 only see the
-///    objects' own image motion, not the camera's rotation.
+///    objects' own image motion, not the camera's rotation. The process
+///    noise is raised where the track's recent innovations keep one sign
+///    (`adaptive_process_noise_gain`, processNoiseScale).
 /// 2. Round 1: detections with score >= `high_score` are assigned to all
 ///    tracks by a global assignment (hungarian.hpp) on 1 - IoU(predicted
 ///    box, detection), gated at IoU >= `min_iou` (and by class with

@@ -858,7 +858,7 @@ TEST(PromptTrackerQuality, SimSequencesVariantsAndMissCauses) {
   {
     AdaptiveKalmanPromptTrackerOptions v2;
     v2.max_age_tentative = 0, v2.hold_size_when_coasting = false, v2.accel_std_size = 1.0;
-    for (const auto& [name, o] : {std::make_pair("v2", v2), std::make_pair("v3 (defaults)", AdaptiveKalmanPromptTrackerOptions{})}) {
+    for (const auto& [name, o] : {std::make_pair("v2", v2), std::make_pair("defaults", AdaptiveKalmanPromptTrackerOptions{})}) {
       std::vector<double> r, q;
       for (const SimSequence& s : seqs) {
         double a = 0, b = 0;
