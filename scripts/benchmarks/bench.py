@@ -140,6 +140,19 @@ def suite_jobs(suite):
         for m in MODES:
             jobs.append(job("t1", s, m))
         return jobs
+    if suite == "extended":
+        # `reduced` plus Table 3's whole N_max x D_min grid (72 configurations, the paper's) on the same
+        # sequence; the reduced 3x3 is a subset of it, so a campaign folder of `reduced` resumes into this.
+        jobs = suite_jobs("reduced")
+        names = {j["name"] for j in jobs}
+        s = seq_spec("day", "high", 1, 20.0)
+        for n in range(40, 201, 20):
+            for d in range(5, 41, 5):
+                for m in ["stag", "baseline"]:
+                    j = job("t3", s, m, n_max=n, d_min=d)
+                    if j["name"] not in names:
+                        jobs.append(j)
+        return jobs
     if suite == "full":
         for motion in ["drive", "flight"]:
             for env in ["day", "night", "parking"]:
@@ -163,7 +176,7 @@ def suite_jobs(suite):
                     jobs.append(job("t4", s, "stag", "sam_like", k=k))
                     jobs.append(job("t4t", s, "stag", "sam_onnx", k=k, encoder="mobilesam_size"))
         return jobs + t5_jobs()
-    raise SystemExit("bench.py: --suite must be quick, reduced or full")
+    raise SystemExit("bench.py: --suite must be quick, reduced, extended or full")
 
 
 # ---------------------------------------------------------------- job lines
@@ -498,7 +511,7 @@ def main():
     r.add_argument("--job", required=True)
     r.add_argument("--run", required=True)
     r.add_argument("--out", required=True)
-    ap.add_argument("--suite", default="quick", help="quick | reduced | full")
+    ap.add_argument("--suite", default="quick", help="quick | reduced | extended | full")
     ap.add_argument("--out", help="campaign folder: seq/, runs/, rows/")
     ap.add_argument("--stagvio", default=os.path.join(REPO, "build", "stagvio"))
     ap.add_argument("--jobs", type=int, default=1, help="jobs at a time (GNU parallel -j)")
