@@ -131,12 +131,17 @@ struct STAGVIO_EXPORT InitializationOptions {
   /// stationary_parallax_quantile (in (0, 1]) of their image displacements
   /// must be <= max_stationary_parallax_px: at rest every static feature
   /// stays put, whatever its depth, while moving the near ones move.
+  /// min_static_fraction 0.1 (was 0.5): at rest in dense traffic most
+  /// features of the opening frame are masked away and re-detected under
+  /// new ids (11-22 % survived 1 s on the benchmark's 2 s still starts at
+  /// level high, none started still at 0.5); the parallax test, not the
+  /// survivors' share, is what refuses a moving start (docs/initialization.md).
   int alignment_samples = 200;
   double max_alignment_accel_std = 0.3;
   double max_alignment_gyro_std = 0.05;
   double max_stationary_parallax_px = 3.0;
   int min_static_features = 15;
-  double min_static_fraction = 0.5;
+  double min_static_fraction = 0.1;
   double stationary_parallax_quantile = 0.8;
   /// After a still start, hold the state (zero velocity, the levelled
   /// attitude) while the platform stays still: each frame's IMU interval

@@ -534,6 +534,40 @@ TEST(SwInitializer, StillEvidenceStartsAtTheFrameThatOpensTheStillInterval) {
   EXPECT_NE(message.find("no visual evidence of rest"), std::string::npos) << message;
 }
 
+TEST(SwInitializer, AStillStartInTrafficNeedsFewSurvivorsButNoParallax) {
+  // At rest with traffic in front: of the opening frame's 150 features only
+  // 20 are still tracked in the newest frame (the rest were masked and
+  // re-detected under new ids), all exactly in place. The default share
+  // (0.1) accepts; the old 0.5 refused every such start. The same 20
+  // survivors displaced (a moving camera) stay refused by the parallax test.
+  SlidingWindowEstimatorOptions opt;
+  opt.initialization.alignment_samples = 50;
+  const auto build = [](double shift) {
+    Window w = windowWithFrames({Vector3d::Zero(), Vector3d::Zero()});
+    w.frames[0]->stamp = 0;
+    w.frames[1]->stamp = fromSeconds(1.0);
+    Features a, b;
+    for (int k = 0; k < 150; ++k) {
+      const Vector2d x(0.002 * k - 0.15, 0.001 * (k % 40) - 0.02);
+      a.push_back(feature(k, x));
+      b.push_back(feature(k < 20 ? k : 1000 + k, x + Vector2d(k < 20 ? shift : 0.0, 0.0)));
+    }
+    w.addObservations(*w.frames[0], a);
+    w.addObservations(*w.frames[1], b);
+    return w;
+  };
+  const ImuPropagator rest = propagatorWith(Vector3d::Zero(), Vector3d::Zero(), 100.0, 1.0);
+  StillStart still;
+  NavState s;
+  std::string message;
+  EXPECT_TRUE(still.tryStationary(rest.imu_buffer, build(0.0), opt, fromSeconds(1.0), &s, &message)) << message;
+  EXPECT_FALSE(still.tryStationary(rest.imu_buffer, build(0.02), opt, fromSeconds(1.0), &s, &message));
+  EXPECT_NE(message.find("parallax"), std::string::npos) << message;
+  opt.initialization.min_static_fraction = 0.5;
+  EXPECT_FALSE(still.tryStationary(rest.imu_buffer, build(0.0), opt, fromSeconds(1.0), &s, &message));
+  EXPECT_NE(message.find("20 of 150"), std::string::npos) << message;
+}
+
 // -------------------------------------------------------- static alignment --
 
 TEST(SwStaticAlignment, StatisticsAndTheLevelledStateOfATiltedRest) {
