@@ -153,6 +153,17 @@ def suite_jobs(suite):
                     if j["name"] not in names:
                         jobs.append(j)
         return jobs
+    if suite == "levels":
+        # Table 1 at all four levels on one commit (session 13): the paper's "spread across levels" per mode,
+        # box masks, 20 s, seeds 1-2, the three drive environments and the day flight.
+        for motion, envs in [("drive", ["day", "night", "parking"]), ("flight", ["day"])]:
+            for env in envs:
+                for level in ["none", "low", "mid", "high"]:
+                    for seed in [1, 2]:
+                        s = seq_spec(env, level, seed, 20.0, motion)
+                        for m in MODES:
+                            jobs.append(job("t1", s, m))
+        return jobs
     if suite == "full":
         for motion in ["drive", "flight"]:
             for env in ["day", "night", "parking"]:
@@ -176,7 +187,7 @@ def suite_jobs(suite):
                     jobs.append(job("t4", s, "stag", "sam_like", k=k))
                     jobs.append(job("t4t", s, "stag", "sam_onnx", k=k, encoder="mobilesam_size"))
         return jobs + t5_jobs()
-    raise SystemExit("bench.py: --suite must be quick, reduced, extended or full")
+    raise SystemExit("bench.py: --suite must be quick, reduced, extended, levels or full")
 
 
 # ---------------------------------------------------------------- job lines
@@ -511,7 +522,7 @@ def main():
     r.add_argument("--job", required=True)
     r.add_argument("--run", required=True)
     r.add_argument("--out", required=True)
-    ap.add_argument("--suite", default="quick", help="quick | reduced | extended | full")
+    ap.add_argument("--suite", default="quick", help="quick | reduced | extended | levels | full")
     ap.add_argument("--out", help="campaign folder: seq/, runs/, rows/")
     ap.add_argument("--stagvio", default=os.path.join(REPO, "build", "stagvio"))
     ap.add_argument("--jobs", type=int, default=1, help="jobs at a time (GNU parallel -j)")

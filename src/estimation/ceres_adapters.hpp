@@ -89,6 +89,36 @@ class InverseDepthManifold final : public ceres::Manifold {
   double rho_min_, rho_max_, L_;
 };
 
+/// Landmark block [rho, dx, dy] (estimate_anchor_bearing): rho moves as in
+/// InverseDepthManifold, the anchor offset is Euclidean.
+class AnchoredInverseDepthManifold final : public ceres::Manifold {
+ public:
+  AnchoredInverseDepthManifold(double rho_min, double rho_max) : rho_(rho_min, rho_max) {}
+  int AmbientSize() const override { return 3; }
+  int TangentSize() const override { return 3; }
+  bool Plus(const double* x, const double* delta, double* x_plus_delta) const override {
+    x_plus_delta[1] = x[1] + delta[1];
+    x_plus_delta[2] = x[2] + delta[2];
+    return rho_.Plus(x, delta, x_plus_delta);
+  }
+  bool PlusJacobian(const double* /*x*/, double* jacobian) const override {
+    Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(jacobian).setIdentity();
+    return true;
+  }
+  bool Minus(const double* y, const double* x, double* y_minus_x) const override {
+    y_minus_x[1] = y[1] - x[1];
+    y_minus_x[2] = y[2] - x[2];
+    return rho_.Minus(y, x, y_minus_x);
+  }
+  bool MinusJacobian(const double* /*x*/, double* jacobian) const override {
+    Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(jacobian).setIdentity();
+    return true;
+  }
+
+ private:
+  InverseDepthManifold rho_;
+};
+
 /// A ceres::CostFunction forwarding to a Factor it does not own.
 class CeresFactor final : public ceres::CostFunction {
  public:

@@ -58,8 +58,20 @@ Chain chain(double const* const* x, const Vector3d& m_i) {
 }  // namespace
 
 Vector3d ReprojectionFactor::pointInCameraJ(double const* const* parameters) const {
-  const Vector3d m_i = has_td_ ? Vector3d(m_i_ - (parameters[4][0] - td_i_) * v_i_) : m_i_;
+  Vector3d m_i = has_td_ ? Vector3d(m_i_ - (parameters[4][0] - td_i_) * v_i_) : m_i_;
+  if (anchor_bearing_) m_i += Vector3d(parameters[3][1], parameters[3][2], 0.0);
   return chain(parameters, m_i).P_cj;
+}
+
+bool AnchorBearingFactor::evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  residuals[0] = sqrt_information_ * parameters[0][1];
+  residuals[1] = sqrt_information_ * parameters[0][2];
+  if (jacobians != nullptr && jacobians[0] != nullptr) {
+    Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J(jacobians[0]);
+    J << 0.0, sqrt_information_, 0.0,  //
+        0.0, 0.0, sqrt_information_;
+  }
+  return true;
 }
 
 bool ReprojectionFactor::evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
@@ -67,7 +79,8 @@ bool ReprojectionFactor::evaluate(double const* const* parameters, double* resid
   if (!(std::abs(rho) > 1e-12)) return false;
   // Observations moved to the states' instants (time-offset variant).
   const double td = has_td_ ? parameters[4][0] : 0.0;
-  const Vector3d m_i = has_td_ ? Vector3d(m_i_ - (td - td_i_) * v_i_) : m_i_;
+  Vector3d m_i = has_td_ ? Vector3d(m_i_ - (td - td_i_) * v_i_) : m_i_;
+  if (anchor_bearing_) m_i += Vector3d(parameters[3][1], parameters[3][2], 0.0);
   const Vector3d m_j = has_td_ ? Vector3d(m_j_ - (td - td_j_) * v_j_) : m_j_;
   const Vector3d b_j = has_td_ ? m_j.normalized() : b_j_;
   const Chain c = chain(parameters, m_i);
@@ -117,9 +130,16 @@ bool ReprojectionFactor::evaluate(double const* const* parameters, double* resid
     J.setZero();
     J.leftCols<6>() = reduce * d;
   }
-  if (jacobians[3] != nullptr) {  // inverse depth
-    Map<Eigen::Vector2d> J(jacobians[3]);
-    J = reduce * (RbcT_RjT * c.Ri * c.Rbc * (-m_i / (rho * rho)));
+  if (jacobians[3] != nullptr) {  // inverse depth (and the anchor offset: P_ci = m_i / rho)
+    const Matrix3d R_cj_ci = RbcT_RjT * c.Ri * c.Rbc;
+    if (anchor_bearing_) {
+      Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J(jacobians[3]);
+      J.col(0) = reduce * (R_cj_ci * (-m_i / (rho * rho)));
+      J.rightCols<2>() = reduce * R_cj_ci.leftCols<2>() / rho;
+    } else {
+      Map<Eigen::Vector2d> J(jacobians[3]);
+      J = reduce * (R_cj_ci * (-m_i / (rho * rho)));
+    }
   }
   if (has_td_ && jacobians[4] != nullptr) {  // td: dm_i/dtd = -v_i moves P_ci, dm_j/dtd = -v_j the target
     Map<Eigen::Vector2d> J(jacobians[4]);

@@ -47,6 +47,13 @@ class STAGVIO_EXPORT ReprojectionFactor final : public Factor {
   ReprojectionFactor(const Eigen::Vector2d& m_i, const Eigen::Vector2d& v_i, double td_i, const Eigen::Vector2d& m_j,
                      const Eigen::Vector2d& v_j, double td_j, ReprojectionResidual type, double sqrt_information);
 
+  /// Makes the landmark block [rho, dx, dy]: the anchor's normalized point
+  /// is m_i + (dx, dy), estimated (estimate_anchor_bearing); pair with an
+  /// AnchorBearingFactor on the same block.
+  void estimateAnchorBearing() {
+    anchor_bearing_ = true;
+    sizes_[3] = 3;
+  }
   int residualSize() const override { return 2; }
   const std::vector<int>& parameterSizes() const override { return sizes_; }
   bool evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
@@ -63,8 +70,26 @@ class STAGVIO_EXPORT ReprojectionFactor final : public Factor {
   double sqrt_information_;
   std::vector<int> sizes_{7, 7, 7, 1};
   bool has_td_ = false;
+  bool anchor_bearing_ = false;
   Eigen::Vector3d v_i_ = Eigen::Vector3d::Zero(), v_j_ = Eigen::Vector3d::Zero();  ///< (v, 0)
   double td_i_ = 0.0, td_j_ = 0.0;
+};
+
+/// The anchor observation of a landmark whose anchor bearing is estimated:
+/// residual sqrt_information (dx, dy) on the landmark block [rho, dx, dy]
+/// (the unit-plane offset of the anchor's point from its observation; used
+/// for the unit-sphere residual too, where near the image centre the two
+/// agree).
+class STAGVIO_EXPORT AnchorBearingFactor final : public Factor {
+ public:
+  explicit AnchorBearingFactor(double sqrt_information) : sqrt_information_(sqrt_information) {}
+  int residualSize() const override { return 2; }
+  const std::vector<int>& parameterSizes() const override { return sizes_; }
+  bool evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+
+ private:
+  double sqrt_information_;
+  std::vector<int> sizes_{3};
 };
 
 }  // namespace stagvio::estimation

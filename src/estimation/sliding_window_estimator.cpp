@@ -189,7 +189,7 @@ struct SlidingWindowEstimator::Impl {
       : opt(o),
         imu(n, o.max_imu_gap_s, o.imu_gap_accel_sigma, o.imu_gap_gyro_sigma),
         T_body_cam_configured(T_bc),
-        w(o.min_depth_m, o.max_depth_m) {
+        w(o.min_depth_m, o.max_depth_m, o.estimate_anchor_bearing) {
     throwIfError(opt.validate());
     throwIfError(imu.noise.validate());
     if (!T_bc.allFinite()) throw InvalidArgumentError("SlidingWindowEstimator: T_body_cam must be finite");

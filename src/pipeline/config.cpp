@@ -40,6 +40,8 @@ void readSlidingWindowOptions(OptionsReader& o, estimation::SlidingWindowEstimat
   o.readDouble("min_depth_m", &w->min_depth_m);
   o.readDouble("max_depth_m", &w->max_depth_m);
   o.readDouble("outlier_reprojection_px", &w->outlier_reprojection_px);
+  o.readBool("estimate_anchor_bearing", &w->estimate_anchor_bearing);
+  o.readBool("reanchor_marginalized_landmarks", &w->reanchor_marginalized_landmarks);
   o.readBool("estimate_extrinsic", &w->estimate_extrinsic);
   o.readDouble("extrinsic_rotation_sigma_rad", &w->extrinsic_rotation_sigma_rad);
   o.readDouble("extrinsic_translation_sigma_m", &w->extrinsic_translation_sigma_m);

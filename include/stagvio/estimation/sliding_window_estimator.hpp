@@ -271,6 +271,21 @@ struct STAGVIO_EXPORT SlidingWindowEstimatorOptions {
   /// After the solve a feature whose mean reprojection error exceeds this
   /// is removed. px at focal_length_px, > 0 (VINS-Mono: 3).
   double outlier_reprojection_px = 3.0;
+  /// Landmark parameterization. false (VINS-Mono): one inverse depth along
+  /// the anchor observation's ray, so the anchor observation is taken as
+  /// exact and all of a landmark's residuals share its noise (their
+  /// correlation is ignored: the window counts more visual information
+  /// than it has). true: the anchor's normalized point is estimated too
+  /// (a 3-parameter block: inverse depth and the point's offset from the
+  /// observation) and the anchor observation is a residual like the others,
+  /// with the same weight (docs/estimator.md, "The anchor observation").
+  bool estimate_anchor_bearing = false;
+  /// A landmark marginalized with the oldest frame (all its factors enter
+  /// the prior). true (VINS-Mono): it is re-anchored in its next
+  /// observation and stays, so its observations in the remaining frames
+  /// count in the prior and again in the window. false (Basalt): it leaves
+  /// the window; the feature's later observations start a new landmark.
+  bool reanchor_marginalized_landmarks = true;
   /// Online camera-IMU calibration (docs/calibration.md); both off by
   /// default. estimate_extrinsic: refine T_body_cam in the window problem
   /// and the marginalization prior (VINS-Mono's estimate_extrinsic 1),
@@ -398,7 +413,7 @@ struct BackendSolverReport {
   /// (BackendRecoveryStats::solves_stalled; docs/estimator.md).
   bool stalled = false;
   int frames = 0;
-  int landmarks = 0;           ///< inverse depths optimized
+  int landmarks = 0;           ///< landmarks optimized
   int visual_residuals = 0;
   int outliers_removed = 0;
   int repropagated = 0;        ///< pre-integrations re-integrated after the solve

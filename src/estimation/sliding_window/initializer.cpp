@@ -236,8 +236,7 @@ bool alignWindow(Window& w, const SlidingWindowEstimatorOptions& opt, double g_n
     const Frame& a = w.frameOf(l.obs[0].frame_id);
     const Vector3d pa = w.worldTCam(a).inverse() * it->second;
     if (!w.depthValid(l, pa)) continue;
-    l.inv_depth = 1.0 / pa.z();
-    l.has_depth = true;
+    w.setAnchorPoint(l, pa);
   }
   init_report->scale = r.scale;
   init_report->gravity_c0 = r.gravity_c0;

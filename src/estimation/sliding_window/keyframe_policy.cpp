@@ -41,7 +41,7 @@ void declareAll(Marginalizer& m, Window& w, const Calibration& calib) {
   if (!calib.extrinsic_active) m.setConstant(w.extrinsic);
   m.declareBlock({w.td, 1, false});
   if (!calib.td_active) m.setConstant(w.td);
-  for (auto& [id, l] : w.landmarks) m.declareBlock({&l.inv_depth, 1, false});
+  for (auto& [id, l] : w.landmarks) m.declareBlock({l.state, w.landmarkBlockSize(), false});
 }
 
 void marginalizeOldest(Window& w, const Calibration& calib, const SlidingWindowEstimatorOptions& opt,
@@ -65,15 +65,19 @@ void marginalizeOldest(Window& w, const Calibration& calib, const SlidingWindowE
   const std::vector<double*> imu_blocks{f0.pose, f0.speed_bias, f1.pose, f1.speed_bias};
   m.addTerm(linearized(f1.imu_factor.get(), imu_blocks), imu_blocks);
   std::vector<std::unique_ptr<ReprojectionFactor>> factors;
+  const AnchorBearingFactor anchor_factor(sqrtInfo(opt));
+  std::vector<FeatureId> marginalized;
   for (auto& [id, l] : w.landmarks) {
     if (!w.usable(l) || l.obs[0].frame_id != f0.id) continue;
+    marginalized.push_back(id);
+    if (w.anchor_bearing) m.addTerm(&anchor_factor, {l.state}, robustLoss(opt));
     for (std::size_t k = 1; k < l.obs.size(); ++k) {
       Frame& b = w.frameOf(l.obs[k].frame_id);
       factors.push_back(visualFactor(opt, l, l.obs[k]));
       const std::vector<double*> blocks = visualBlocks(w, f0, b, l, opt.estimate_td);
       m.addTerm(linearized(factors.back().get(), blocks), blocks, robustLoss(opt));
     }
-    m.marginalize(&l.inv_depth);
+    m.marginalize(l.state);
   }
   m.marginalize(f0.pose);
   m.marginalize(f0.speed_bias);
@@ -81,6 +85,9 @@ void marginalizeOldest(Window& w, const Calibration& calib, const SlidingWindowE
   std::unique_ptr<PriorFactor> next = m.build(&st);
   if (!next) *message = "marginalization failed (" + st.message() + "); prior dropped";
   w.removeObservationsOf(f0.id);
+  if (!opt.reanchor_marginalized_landmarks) {
+    for (FeatureId id : marginalized) w.landmarks.erase(id);
+  }
   *prior = std::move(next);
   window.pop_front();
   window.front()->preintegration.reset();

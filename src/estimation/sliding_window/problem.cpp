@@ -12,16 +12,20 @@ namespace stagvio::estimation::sw {
 
 std::unique_ptr<ReprojectionFactor> visualFactor(const SlidingWindowEstimatorOptions& opt, const Landmark& l,
                                                  const Observation& o) {
+  std::unique_ptr<ReprojectionFactor> f;
   if (opt.estimate_td) {
     const Observation& a = l.obs[0];
-    return std::make_unique<ReprojectionFactor>(a.m, a.velocity, a.td_capture, o.m, o.velocity, o.td_capture,
-                                                opt.residual, sqrtInfo(opt));
+    f = std::make_unique<ReprojectionFactor>(a.m, a.velocity, a.td_capture, o.m, o.velocity, o.td_capture,
+                                             opt.residual, sqrtInfo(opt));
+  } else {
+    f = std::make_unique<ReprojectionFactor>(l.obs[0].m, o.m, opt.residual, sqrtInfo(opt));
   }
-  return std::make_unique<ReprojectionFactor>(l.obs[0].m, o.m, opt.residual, sqrtInfo(opt));
+  if (opt.estimate_anchor_bearing) f->estimateAnchorBearing();
+  return f;
 }
 
 std::vector<double*> visualBlocks(Window& w, Frame& a, Frame& b, Landmark& l, bool estimate_td) {
-  std::vector<double*> v{a.pose, b.pose, w.extrinsic, &l.inv_depth};
+  std::vector<double*> v{a.pose, b.pose, w.extrinsic, l.state};
   if (estimate_td) v.push_back(w.td);
   return v;
 }
@@ -71,7 +75,8 @@ void solve(Window& w, const Calibration& calib, PriorFactor* prior, const Slidin
   const double rho_min = 1.0 / opt.max_depth_m, rho_max = 1.0 / opt.min_depth_m;
   std::size_t n_usable = 0;
   for (auto& [id, l] : w.landmarks) n_usable += w.usable(l);
-  BlockCopies x(16 * w.frames.size() + 8 + n_usable);
+  const int lm_size = w.landmarkBlockSize();
+  BlockCopies x(16 * w.frames.size() + 8 + n_usable * static_cast<std::size_t>(lm_size));
   for (auto& f : w.frames) {
     x.add(f->pose, 7);
     x.add(f->speed_bias, 9);
@@ -82,8 +87,8 @@ void solve(Window& w, const Calibration& calib, PriorFactor* prior, const Slidin
     if (!w.usable(l)) continue;
     // The solve starts in the valid depth range and InverseDepthManifold
     // keeps it there (a point outside it is an outlier after the solve anyway).
-    l.inv_depth = std::clamp(l.inv_depth, rho_min, rho_max);
-    x.add(&l.inv_depth, 1);
+    l.invDepth() = std::clamp(l.invDepth(), rho_min, rho_max);
+    x.add(l.state, lm_size);
   }
   double* extrinsic = x(w.extrinsic);
   double* td = x(w.td);
@@ -91,7 +96,12 @@ void solve(Window& w, const Calibration& calib, PriorFactor* prior, const Slidin
   po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  InverseDepthManifold inv_depth_manifold(rho_min, rho_max);  // outlives the problem (declared before it)
+  // Both outlive the problem (declared before it).
+  InverseDepthManifold inv_depth_manifold(rho_min, rho_max);
+  AnchoredInverseDepthManifold anchored_manifold(rho_min, rho_max);
+  ceres::Manifold* lm_manifold =
+      w.anchor_bearing ? static_cast<ceres::Manifold*>(&anchored_manifold) : &inv_depth_manifold;
+  const AnchorBearingFactor anchor_factor(sqrtInfo(opt));
   ceres::Problem problem(po);
   std::unique_ptr<ceres::LossFunction> loss(makeCeresLoss(robustLoss(opt)));
 
@@ -142,7 +152,8 @@ void solve(Window& w, const Calibration& calib, PriorFactor* prior, const Slidin
     if (!w.usable(l)) continue;
     Frame& a = w.frameOf(l.obs[0].frame_id);
     ++n_landmarks;
-    problem.AddParameterBlock(x(&l.inv_depth), 1, &inv_depth_manifold);
+    problem.AddParameterBlock(x(l.state), lm_size, lm_manifold);
+    if (w.anchor_bearing) problem.AddResidualBlock(new CeresFactor(&anchor_factor), loss.get(), x(l.state));
     for (std::size_t k = 1; k < l.obs.size(); ++k) {
       Frame& b = w.frameOf(l.obs[k].frame_id);
       factors.push_back(visualFactor(opt, l, l.obs[k]));
@@ -159,7 +170,7 @@ void solve(Window& w, const Calibration& calib, PriorFactor* prior, const Slidin
   // landmarks alone (rows of 2) get the <2, dynamic, dynamic> one.
   auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
   for (auto& [id, l] : w.landmarks)
-    if (w.usable(l)) ordering->AddElementToGroup(x(&l.inv_depth), 0);
+    if (w.usable(l)) ordering->AddElementToGroup(x(l.state), 0);
   for (auto& f : w.frames) {
     ordering->AddElementToGroup(x(f->pose), 1);
     ordering->AddElementToGroup(x(f->speed_bias), 1);

@@ -30,21 +30,22 @@ void triangulate(Window& w) {
     if (std::abs(h[3]) < 1e-12) continue;
     const Vector3d p = h.head<3>() / h[3];
     if (!p.allFinite() || !w.depthValid(l, p)) continue;
-    l.inv_depth = 1.0 / p.z();
-    l.has_depth = true;
+    w.setAnchorPoint(l, p);
   }
 }
 
 double meanReprojectionPx(const Window& w, const Landmark& l, double focal_length_px) {
   const Pose3 T_w_ca = w.worldTCam(*w.frames[static_cast<std::size_t>(w.indexOf(l.obs[0].frame_id))]);
-  const Vector3d pw = T_w_ca * (w.anchorRay(l) / l.inv_depth);
-  double sum = 0.0;
+  const Vector3d pw = T_w_ca * (w.anchorRay(l) / l.invDepth());
+  // With the anchor bearing estimated the anchor observation has a residual too.
+  double sum = w.anchor_bearing ? l.anchorOffset().norm() : 0.0;
   for (std::size_t k = 1; k < l.obs.size(); ++k) {
     const Vector3d pc = w.worldTCam(*w.frames[static_cast<std::size_t>(w.indexOf(l.obs[k].frame_id))]).inverse() * pw;
     if (pc.z() <= 0.0) return std::numeric_limits<double>::infinity();
     sum += (pc.head<2>() / pc.z() - w.point(l.obs[k])).norm();
   }
-  return sum / static_cast<double>(l.obs.size() - 1) * focal_length_px;
+  const std::size_t n = w.anchor_bearing ? l.obs.size() : l.obs.size() - 1;
+  return sum / static_cast<double>(n) * focal_length_px;
 }
 
 int removeOutliers(Window& w, double focal_length_px, double outlier_reprojection_px) {
@@ -56,7 +57,7 @@ int removeOutliers(Window& w, double focal_length_px, double outlier_reprojectio
       continue;
     }
     const bool bad_depth =
-        !(l.inv_depth > 0.0) || !std::isfinite(l.inv_depth) || !w.depthValid(l, w.anchorRay(l) / l.inv_depth);
+        !(l.invDepth() > 0.0) || !std::isfinite(l.invDepth()) || !w.depthValid(l, w.anchorRay(l) / l.invDepth());
     if (bad_depth || meanReprojectionPx(w, l, focal_length_px) > outlier_reprojection_px) {
       it = w.landmarks.erase(it);
       ++removed;

@@ -63,9 +63,18 @@ bool Window::depthValid(const Landmark& l, const Vector3d& p_anchor_cam) const {
   return true;
 }
 
+void Window::setAnchorPoint(Landmark& l, const Vector3d& p_anchor_cam) const {
+  l.state[0] = 1.0 / p_anchor_cam.z();
+  const Eigen::Vector2d offset =
+      anchor_bearing ? Eigen::Vector2d(p_anchor_cam.head<2>() / p_anchor_cam.z() - point(l.obs[0])) : Eigen::Vector2d::Zero();
+  l.state[1] = offset.x();
+  l.state[2] = offset.y();
+  l.has_depth = true;
+}
+
 Vector3d Window::worldPoint(const Landmark& l) const {
   const Frame& a = *frames[static_cast<std::size_t>(indexOf(l.obs[0].frame_id))];
-  return worldTCam(a) * (anchorRay(l) / l.inv_depth);
+  return worldTCam(a) * (anchorRay(l) / l.invDepth());
 }
 
 void Window::removeObservationsOf(std::int64_t frame_id) {
@@ -80,9 +89,13 @@ void Window::removeObservationsOf(std::int64_t frame_id) {
     if (pos == l.obs.begin() && l.obs.size() >= 2 && l.has_depth) {
       const Vector3d pw = worldPoint(l);
       const Frame& next = *frames[static_cast<std::size_t>(indexOf(l.obs[1].frame_id))];
-      const double z = (worldTCam(next).inverse() * pw).z();
+      const Vector3d p_next = worldTCam(next).inverse() * pw;
+      const double z = p_next.z();
       if (z >= min_depth_m && z <= max_depth_m) {
-        l.inv_depth = 1.0 / z;
+        l.obs.erase(pos);  // obs[0] is now the next observation
+        setAnchorPoint(l, p_next);
+        ++it;
+        continue;
       } else {
         l.has_depth = false;
       }

@@ -71,8 +71,16 @@ struct Observation {
 
 struct Landmark {
   std::vector<Observation> obs;  ///< obs[0] is the anchor
-  double inv_depth = 0.0;
+  /// The landmark's parameter block: [0] inverse depth in the anchor camera
+  /// (1/m); [1], [2] the anchor's normalized point minus its (td-compensated)
+  /// observation, estimated with estimate_anchor_bearing, zero otherwise.
+  /// The solver sees `state` (size landmarkBlockSize()) or `state[0]` alone.
+  double state[3] = {0.0, 0.0, 0.0};
   bool has_depth = false;
+
+  double& invDepth() { return state[0]; }
+  double invDepth() const { return state[0]; }
+  Eigen::Vector2d anchorOffset() const { return Eigen::Vector2d(state[1], state[2]); }
 };
 
 /// A landmark's observations in frames `a` and `b` (null where it has none).
@@ -114,9 +122,23 @@ struct STAGVIO_EXPORT Window {
   double min_depth_m = 0.0;
   double max_depth_m = 0.0;
 
-  Window(double min_depth, double max_depth) : min_depth_m(min_depth), max_depth_m(max_depth) {
+  /// estimate_anchor_bearing (SlidingWindowEstimatorOptions): the anchor's
+  /// normalized point is part of each landmark's state.
+  bool anchor_bearing = false;
+
+  Window(double min_depth, double max_depth, bool estimate_anchor_bearing = false)
+      : min_depth_m(min_depth), max_depth_m(max_depth), anchor_bearing(estimate_anchor_bearing) {
     poseToArray(Pose3(), extrinsic);
   }
+
+  /// Size of a landmark's parameter block: 3 with the anchor bearing, else 1.
+  int landmarkBlockSize() const { return anchor_bearing ? 3 : 1; }
+
+  /// Sets l's state to the point `p_anchor_cam` in its anchor camera:
+  /// inverse depth 1/z and, with the anchor bearing, the offset of its
+  /// normalized point from the observation (else the point stays on the
+  /// observation's ray). Marks l as having depth.
+  void setAnchorPoint(Landmark& l, const Eigen::Vector3d& p_anchor_cam) const;
 
   /// Empties frames and landmarks (frame ids keep counting).
   void clear() {
@@ -157,9 +179,10 @@ struct STAGVIO_EXPORT Window {
 
   bool usable(const Landmark& l) const { return l.has_depth && l.obs.size() >= 2; }
 
-  /// (m, 1) of the anchor observation, td-compensated.
+  /// (m, 1) of the anchor observation, td-compensated, plus the estimated
+  /// anchor offset (zero without the anchor bearing).
   Eigen::Vector3d anchorRay(const Landmark& l) const {
-    const Eigen::Vector2d m = point(l.obs[0]);
+    const Eigen::Vector2d m = point(l.obs[0]) + l.anchorOffset();
     return Eigen::Vector3d(m.x(), m.y(), 1.0);
   }
 

@@ -250,6 +250,65 @@ TEST(ReprojectionFactor, TimeOffsetJacobiansMatchNumeric) {
   }
 }
 
+TEST(ReprojectionFactor, AnchorBearingJacobiansMatchNumericAndZeroOffsetIsThePlainFactor) {
+  std::mt19937 rng(31);
+  std::normal_distribution<double> n(0.0, 1.0);
+  for (ReprojectionResidual type : {ReprojectionResidual::kUnitPlane, ReprojectionResidual::kUnitSphere}) {
+    for (int trial = 0; trial < 4; ++trial) {
+      ReprojectionCase c = randomReprojection(rng, 0.3 + trial);
+      ReprojectionFactor plain(c.m_i, c.m_j, type, 460.0 / 1.5);
+      ReprojectionFactor f(c.m_i, c.m_j, type, 460.0 / 1.5);
+      f.estimateAnchorBearing();
+      ASSERT_EQ(f.parameterSizes()[3], 3);
+      auto params = c.params;
+      params[3] = {c.params[3][0], 0.0, 0.0};
+      EXPECT_LT((residual(f, params) - residual(plain, c.params)).norm(), 1e-12);
+      // An offset moves the anchor's point: the same as the plain factor of the moved observation.
+      const Eigen::Vector2d d(0.004 * n(rng), 0.004 * n(rng));
+      params[3] = {c.params[3][0], d.x(), d.y()};
+      ReprojectionFactor moved(c.m_i + d, c.m_j, type, 460.0 / 1.5);
+      EXPECT_LT((residual(f, params) - residual(moved, c.params)).norm(), 1e-9);
+      EXPECT_GT((residual(f, params) - residual(plain, c.params)).norm(), 1e-3);
+      expectJacobiansMatch(f, params, 1e-7, 1e-5,
+                           std::string(type == ReprojectionResidual::kUnitPlane ? "plane" : "sphere") + " anchor");
+    }
+  }
+  // With the time offset too (five blocks).
+  ReprojectionCase c = randomReprojection(rng, 0.9);
+  ReprojectionFactor ft(c.m_i, Eigen::Vector2d(0.3, -0.2), 0.004, c.m_j, Eigen::Vector2d(-0.1, 0.2), -0.002,
+                        ReprojectionResidual::kUnitPlane, 300.0);
+  ft.estimateAnchorBearing();
+  c.params[3] = {c.params[3][0], 0.002, -0.003};
+  c.params.push_back({0.01});
+  expectJacobiansMatch(ft, c.params, 1e-7, 1e-5, "plane anchor td");
+  // The anchor observation's own residual.
+  AnchorBearingFactor a(300.0);
+  const std::vector<std::vector<double>> lm{{0.2, 0.003, -0.001}};
+  const VectorXd r = residual(a, lm);
+  EXPECT_NEAR(r[0], 0.9, 1e-12);
+  EXPECT_NEAR(r[1], -0.3, 1e-12);
+  expectJacobiansMatch(a, lm, 1e-7, 1e-9, "anchor residual");
+}
+
+TEST(AnchoredInverseDepthManifold, RhoStaysInRangeOffsetsAreEuclidean) {
+  AnchoredInverseDepthManifold m(0.005, 10.0);
+  const double x[3] = {0.5, 0.01, -0.02};
+  const double d[3] = {0.1, 0.003, 0.004};
+  double y[3], back[3];
+  ASSERT_TRUE(m.Plus(x, d, y));
+  EXPECT_NEAR(y[1], 0.013, 1e-15);
+  EXPECT_NEAR(y[2], -0.016, 1e-15);
+  InverseDepthManifold rho(0.005, 10.0);
+  double y0;
+  ASSERT_TRUE(rho.Plus(x, d, &y0));
+  EXPECT_EQ(y[0], y0);
+  ASSERT_TRUE(m.Minus(y, x, back));
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(back[i], d[i], 1e-12) << i;
+  const double far[3] = {0.5, 0.0, 0.0}, huge[3] = {1e6, 0.0, 0.0};
+  ASSERT_TRUE(m.Plus(far, huge, y));
+  EXPECT_LE(y[0], 10.0);
+}
+
 TEST(ReprojectionFactor, TimeOffsetAtCaptureValueEqualsPlainFactorAndCompensatesMotion) {
   std::mt19937 rng(29);
   for (ReprojectionResidual type : {ReprojectionResidual::kUnitPlane, ReprojectionResidual::kUnitSphere}) {

@@ -133,7 +133,7 @@ TEST(SwWindow, RemovingTheAnchorReanchorsWithTheSameWorldPoint) {
   const Vector3d pw(0.5, 0.2, 10.0);
   for (auto& f : w.frames) w.addObservations(*f, {feature(7, project(w, *f, pw))});
   Landmark& l = w.landmarks.at(7);
-  l.inv_depth = 1.0 / 10.0;
+  l.invDepth() = 1.0 / 10.0;
   l.has_depth = true;
   ASSERT_TRUE(w.worldPoint(l).isApprox(pw, 1e-12));
   w.removeObservationsOf(w.frames[0]->id);
@@ -145,13 +145,43 @@ TEST(SwWindow, RemovingTheAnchorReanchorsWithTheSameWorldPoint) {
   EXPECT_TRUE(w.worldPoint(r).isApprox(pw, 1e-9)) << w.worldPoint(r).transpose();
 }
 
+TEST(SwWindow, WithTheAnchorBearingReanchoringKeepsTheWorldPointOffANoisyObservation) {
+  const Vector3d pw(0.5, 0.2, 10.0);
+  const Vector2d noise(0.004, -0.003);  // the next anchor's observation is off the point's projection
+  for (bool bearing : {false, true}) {
+    Window w(0.1, 200.0, bearing);
+    for (const Vector3d& p : {Vector3d(0, 0, 0), Vector3d(1, 0, 0), Vector3d(2, 0, 0)}) {
+      w.frames.push_back(w.makeFrame(fromSeconds(0.1 * static_cast<double>(w.frames.size())), stateAt(0, p)));
+    }
+    EXPECT_EQ(w.landmarkBlockSize(), bearing ? 3 : 1);
+    for (std::size_t k = 0; k < w.frames.size(); ++k) {
+      const Vector2d m = project(w, *w.frames[k], pw) + (k == 1 ? noise : Vector2d::Zero());
+      w.addObservations(*w.frames[k], {feature(7, m)});
+    }
+    Landmark& l = w.landmarks.at(7);
+    const Vector3d p0 = w.worldTCam(*w.frames[0]).inverse() * pw;
+    w.setAnchorPoint(l, p0);
+    ASSERT_TRUE(w.worldPoint(l).isApprox(pw, 1e-12));
+    w.removeObservationsOf(w.frames[0]->id);
+    w.frames.pop_front();
+    const Landmark& r = w.landmarks.at(7);
+    if (bearing) {
+      EXPECT_TRUE(w.worldPoint(r).isApprox(pw, 1e-9)) << w.worldPoint(r).transpose();
+      EXPECT_TRUE(r.anchorOffset().isApprox(-noise, 1e-9)) << r.anchorOffset().transpose();
+    } else {  // the point moves onto the new anchor observation's ray
+      EXPECT_GT((w.worldPoint(r) - pw).norm(), 0.03);
+      EXPECT_EQ(r.anchorOffset().norm(), 0.0);
+    }
+  }
+}
+
 TEST(SwWindow, ReanchoringOutOfTheDepthRangeOrWithoutDepthDropsTheDepth) {
   Window w = windowWithFrames({Vector3d::Zero(), Vector3d(0, 0, 9.95)});
   const Vector3d pw(0.0, 0.0, 10.0);
   for (auto& f : w.frames) w.addObservations(*f, {feature(1, project(w, *f, pw))});
   w.addObservations(*w.frames[0], {feature(2, Vector2d(0.1, 0.1))});
   w.addObservations(*w.frames[1], {feature(2, Vector2d(0.1, 0.1))});
-  w.landmarks.at(1).inv_depth = 0.1;
+  w.landmarks.at(1).invDepth() = 0.1;
   w.landmarks.at(1).has_depth = true;  // 0.05 m in front of frame 1: < min_depth_m
   w.removeObservationsOf(w.frames[0]->id);
   EXPECT_FALSE(w.landmarks.at(1).has_depth);
@@ -308,7 +338,7 @@ TEST(SwTriangulation, RecoversTheDepthAndTheOutlierPolicyDropsABadTrack) {
   w.addObservations(*w.frames[0], {feature(3, Vector2d(0, 0))});  // one observation: no depth
   triangulate(w);
   ASSERT_TRUE(w.landmarks.at(1).has_depth);
-  EXPECT_NEAR(1.0 / w.landmarks.at(1).inv_depth, 6.0, 1e-9);
+  EXPECT_NEAR(1.0 / w.landmarks.at(1).invDepth(), 6.0, 1e-9);
   EXPECT_FALSE(w.landmarks.at(3).has_depth);
   EXPECT_LT(meanReprojectionPx(w, w.landmarks.at(1), 460.0), 1e-6);
   ASSERT_TRUE(w.landmarks.at(2).has_depth);

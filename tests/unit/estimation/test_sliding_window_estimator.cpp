@@ -29,6 +29,7 @@ struct RunResult {
   int marginalized_oldest = 0;
   int dropped_second_newest = 0;
   double mean_solve_ms = 0.0;
+  double mean_landmarks = 0.0;  ///< landmarks in the window's solves
 };
 
 RunResult run(const estimation_test::Sequence& seq, SlidingWindowEstimatorOptions opt, const ImuNoiseOptions& noise) {
@@ -54,6 +55,7 @@ RunResult run(const estimation_test::Sequence& seq, SlidingWindowEstimatorOption
     const BackendSolverReport& rep = est.lastSolverReport();
     if (rep.solved) {
       solve_s += rep.solve_time_s;
+      r.mean_landmarks += rep.landmarks;
       ++solves;
     }
     r.marginalized_oldest += rep.marginalized == "oldest";
@@ -65,6 +67,7 @@ RunResult run(const estimation_test::Sequence& seq, SlidingWindowEstimatorOption
   r.ate_rmse_unaligned = raw.rmse;
   r.max_error = raw.max;
   r.mean_solve_ms = solves > 0 ? 1e3 * solve_s / solves : 0.0;
+  r.mean_landmarks = solves > 0 ? r.mean_landmarks / solves : 0.0;
   return r;
 }
 
@@ -109,6 +112,47 @@ TEST(SlidingWindowEstimator, LightlyNoisySyntheticTracksAndImu) {
   EXPECT_LT(r.ate_rmse_unaligned, 0.01 * seq.path_length_m);
   EXPECT_LT(r.ate_rmse_unaligned, 0.25);
   EXPECT_LT(r.ate_rmse_aligned, 0.15);
+}
+
+TEST(SlidingWindowEstimator, WithTheAnchorBearingTheTrueNoiseIsTheRightWeightAndMarginalizedLandmarksMayLeave) {
+  estimation_test::SceneOptions so;
+  so.duration_s = 10.0;
+  so.max_features = 100;
+  so.pixel_noise_px = 0.5;
+  so.imu_noise = true;
+  const estimation_test::Sequence seq = estimation_test::makeSequence(so);
+  // The scene's 0.5 px at its focal length, expressed at focal_length_px.
+  const SlidingWindowEstimatorOptions base;
+  const double true_sigma = so.pixel_noise_px * base.focal_length_px / so.focal_px;
+  const auto runWith = [&](bool bearing, bool reanchor, double sigma) {
+    SlidingWindowEstimatorOptions opt;
+    opt.estimate_anchor_bearing = bearing;
+    opt.reanchor_marginalized_landmarks = reanchor;
+    opt.visual_sigma_px = sigma;
+    const RunResult r = run(seq, opt, noiseFor(seq, true));
+    const std::string what = std::string(bearing ? "anchor bearing" : "inverse depth") +
+                             (reanchor ? "" : ", marginalized landmarks leave") + ", sigma " + std::to_string(sigma);
+    print(what.c_str(), seq, r);
+    std::printf("  mean landmarks per solve %.1f\n", r.mean_landmarks);
+    EXPECT_EQ(r.tracked, r.frames) << what;
+    EXPECT_LT(r.ate_rmse_unaligned, 0.01 * seq.path_length_m) << what;
+    return r;
+  };
+  // Inverse depth along the anchor ray: the anchor's noise is shared by all
+  // of a landmark's residuals, so the true sigma over-weights vision
+  // (measured: aligned ATE 0.161 m against 0.066 m at the default 1.5 px).
+  const RunResult id_default = runWith(false, true, base.visual_sigma_px);
+  const RunResult id_true = runWith(false, true, true_sigma);
+  EXPECT_GT(id_true.ate_rmse_aligned, 1.8 * id_default.ate_rmse_aligned);
+  // With the anchor's point estimated and its observation a residual, the
+  // true sigma is no longer worse than the inflated one (0.091 vs 0.088 m).
+  const RunResult ab_default = runWith(true, true, base.visual_sigma_px);
+  const RunResult ab_true = runWith(true, true, true_sigma);
+  EXPECT_LT(ab_true.ate_rmse_aligned, 1.3 * ab_default.ate_rmse_aligned);
+  // Marginalized landmarks leaving the window: fewer landmarks per solve,
+  // still tracking.
+  const RunResult leave = runWith(false, false, base.visual_sigma_px);
+  EXPECT_LT(leave.mean_landmarks, 0.95 * id_default.mean_landmarks);  // measured 106.6 vs 125.3
 }
 
 TEST(SlidingWindowEstimator, FirstEstimateJacobiansAreExactOnCleanDataAndTrackNoisyData) {

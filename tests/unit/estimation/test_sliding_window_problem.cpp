@@ -94,7 +94,7 @@ TEST(SwProblem, AFarPointWhoseStepCrossesInfinityDoesNotStallTheSolve) {
   ASSERT_GT(parallax.norm() * 460.0, 0.5);  // px: enough for the step to be large
   s.addLandmark(7, pw, -2.0 * parallax);
   Landmark& far = s.w.landmarks.at(7);
-  far.inv_depth = 1.0 / 150.0;
+  far.invDepth() = 1.0 / 150.0;
   far.has_depth = true;
 
   Calibration calib;
@@ -112,13 +112,13 @@ TEST(SwProblem, AFarPointWhoseStepCrossesInfinityDoesNotStallTheSolve) {
   EXPECT_EQ(rstats.solves, 1);
   EXPECT_EQ(rstats.solves_stalled, 0);
   EXPECT_LT(report.final_cost, 0.5 * report.initial_cost);
-  EXPECT_GE(far.inv_depth, 1.0 / s.opt.max_depth_m);  // at most at the far end of the range
-  EXPECT_LT(far.inv_depth, 1.0 / 150.0);               // moved away, as its observations ask
+  EXPECT_GE(far.invDepth(), 1.0 / s.opt.max_depth_m);  // at most at the far end of the range
+  EXPECT_LT(far.invDepth(), 1.0 / 150.0);               // moved away, as its observations ask
   // The well-conditioned landmarks stay near the truth (2 %: the bad point
   // still pulls a little through its robust loss).
   for (int i = 0; i < 12; ++i) {
     const double depth = 4.0 + 0.4 * i;
-    EXPECT_NEAR(1.0 / s.w.landmarks.at(100 + i).inv_depth, depth, 0.02 * depth) << i;
+    EXPECT_NEAR(1.0 / s.w.landmarks.at(100 + i).invDepth(), depth, 0.02 * depth) << i;
   }
 }
 
@@ -167,14 +167,14 @@ TEST(SwProblem, InverseDepthManifoldIsThePlainBlockToFirstOrderAndStaysInRange) 
 
 TEST(SwProblem, AnInverseDepthOutsideTheDepthRangeStartsOnItsBound) {
   SmallWindow s;
-  s.w.landmarks.at(100).inv_depth = 50.0;  // 2 cm: closer than min_depth_m
+  s.w.landmarks.at(100).invDepth() = 50.0;  // 2 cm: closer than min_depth_m
   Calibration calib;
   PoseManifold manifold;
   BackendSolverReport report;
   BackendRecoveryStats rstats;
   solve(s.w, calib, nullptr, s.opt, &manifold, &report, &rstats);
   ASSERT_TRUE(report.usable);  // Ceres refuses an infeasible start
-  EXPECT_LE(s.w.landmarks.at(100).inv_depth, 1.0 / s.opt.min_depth_m);
+  EXPECT_LE(s.w.landmarks.at(100).invDepth(), 1.0 / s.opt.min_depth_m);
 }
 
 TEST(SwProblem, TheStillPriorTiesTiltToTheAccelerometerBias) {
