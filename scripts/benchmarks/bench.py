@@ -155,8 +155,9 @@ def suite_jobs(suite):
         return jobs
     if suite == "levels":
         # Table 1 at all four levels on one commit (session 13): the paper's "spread across levels" per mode,
-        # box masks, 20 s, seeds 1-2, the three drive environments and the day flight.
-        for motion, envs in [("drive", ["day", "night", "parking"]), ("flight", ["day"])]:
+        # box masks, 20 s, seeds 1-2, the three environments on both profiles (the night and parking flights
+        # come last: added after the first 128 jobs ran, so a campaign folder resumes into them).
+        for motion, envs in [("drive", ["day", "night", "parking"]), ("flight", ["day"]), ("flight", ["night", "parking"])]:
             for env in envs:
                 for level in ["none", "low", "mid", "high"]:
                     for seed in [1, 2]:
