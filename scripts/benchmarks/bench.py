@@ -155,15 +155,18 @@ def suite_jobs(suite):
         return jobs
     if suite == "levels":
         # Table 1 at all four levels on one commit (session 13): the paper's "spread across levels" per mode,
-        # box masks, 20 s, seeds 1-2, the three environments on both profiles (the night and parking flights
-        # come last: added after the first 128 jobs ran, so a campaign folder resumes into them).
-        for motion, envs in [("drive", ["day", "night", "parking"]), ("flight", ["day"]), ("flight", ["night", "parking"])]:
-            for env in envs:
-                for level in ["none", "low", "mid", "high"]:
-                    for seed in [1, 2]:
-                        s = seq_spec(env, level, seed, 20.0, motion)
-                        for m in MODES:
-                            jobs.append(job("t1", s, m))
+        # box masks, 20 s, the three environments on both profiles, seeds 1-2 and then seed 3 (in the order
+        # they were run, so a campaign folder resumes into the later ones).
+        for seeds, profiles in [([1, 2], [("drive", ["day", "night", "parking"]), ("flight", ["day"]),
+                                          ("flight", ["night", "parking"])]),
+                                ([3], [("drive", ["day", "night", "parking"]), ("flight", ["day", "night", "parking"])])]:
+            for motion, envs in profiles:
+                for env in envs:
+                    for level in ["none", "low", "mid", "high"]:
+                        for seed in seeds:
+                            s = seq_spec(env, level, seed, 20.0, motion)
+                            for m in MODES:
+                                jobs.append(job("t1", s, m))
         return jobs
     if suite == "full":
         for motion in ["drive", "flight"]:
