@@ -6,8 +6,9 @@
 # Grid (environment variables, space-separated lists):
 #   ENVS="day night parking" LEVELS="none high" STARTS="rest moving"
 #   SEEDS="1 2 3" DURATION=60 MODE=stag (stag | baseline | no-stabilization)
+#   MOTION=drive (drive | flight: `stagvio sim --motion`)
 # "rest" is --still 3 --launch 3 (init time counted from the launch, 6 s);
-# "moving" is moving from t = 0 (init time from the first frame).
+# "moving" is moving from t = 0 (--still 0 --launch 0; init time from the first frame).
 # Run it under `nice -n 10` on a shared machine; one process at a time.
 set -euo pipefail
 BIN=${1:?usage: backend.sh STAGVIO_BIN [WORKDIR]}
@@ -18,14 +19,16 @@ STARTS=${STARTS:-"rest moving"}
 SEEDS=${SEEDS:-"1 2 3"}
 DURATION=${DURATION:-60}
 MODE=${MODE:-stag}
+MOTION=${MOTION:-drive}
+case "$MOTION" in drive) tag="" ;; flight) tag="flight-" ;; *) echo "backend.sh: MOTION must be drive or flight" >&2; exit 2 ;; esac
 mkdir -p "$WORK"
 echo "| env | level | start | seed | init time s | init mode | init speed (truth) m/s | tracked % | ATE SE3 m | ATE Sim3 m | path m | ATE/path % | SE3/Sim3 |"
 echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 for env in $ENVS; do for level in $LEVELS; do for start in $STARTS; do for seed in $SEEDS; do
-  seq="$WORK/seq-$env-$level-$start-$DURATION-$seed"
-  run="$WORK/run-$MODE-$env-$level-$start-$DURATION-$seed"
-  extra=(); launch_s=0
-  if [ "$start" = rest ]; then extra=(--still 3 --launch 3); launch_s=3; fi
+  seq="$WORK/seq-$tag$env-$level-$start-$DURATION-$seed"
+  run="$WORK/run-$MODE-$tag$env-$level-$start-$DURATION-$seed"
+  extra=(--motion "$MOTION" --still 0 --launch 0); launch_s=0
+  if [ "$start" = rest ]; then extra=(--motion "$MOTION" --still 3 --launch 3); launch_s=3; fi
   if [ ! -f "$seq/mav0/state_groundtruth_estimate0/data.csv" ]; then
     "$BIN" sim --env "$env" --level "$level" --duration "$DURATION" --seed "$seed" "${extra[@]}" --out "$seq" >/dev/null
   fi

@@ -168,6 +168,36 @@ def suite_jobs(suite):
                             for m in MODES:
                                 jobs.append(job("t1", s, m))
         return jobs
+    if suite == "masks":
+        # `levels` plus the two stand-ins for the paper's MobileSAM (session 14): sam_like and oracle masks
+        # for the two masked modes, on the same 72 sequences (a `levels` campaign folder resumes into this).
+        jobs = suite_jobs("levels")
+        for motion in ["drive", "flight"]:
+            for env in ["day", "night", "parking"]:
+                for level in ["none", "low", "mid", "high"]:
+                    for seed in [1, 2, 3]:
+                        s = seq_spec(env, level, seed, 20.0, motion)
+                        for seg in ["sam_like", "oracle"]:
+                            for m in ["stag", "no-stabilization"]:
+                                jobs.append(job("t1", s, m, seg))
+        return jobs
+    if suite == "flight":
+        # Tables 3 and 4 on the flight profile (session 14), as `extended` has them on the drive: the
+        # 72-configuration N_max x D_min grid on flight day high seed 1, the K sweep with sam_like masks on
+        # seeds 1-3, and its timing half with the MobileSAM-size encoder on a 10 s flight.
+        s = seq_spec("day", "high", 1, 20.0, "flight")
+        for n in range(40, 201, 20):
+            for d in range(5, 41, 5):
+                for m in ["stag", "baseline"]:
+                    jobs.append(job("t3", s, m, n_max=n, d_min=d))
+        for seed in [1, 2, 3]:
+            s = seq_spec("day", "high", seed, 20.0, "flight")
+            for k in [1, 2, 3, 5, 10]:
+                jobs.append(job("t4", s, "stag", "sam_like", k=k))
+        s = seq_spec("day", "high", 1, 10.0, "flight")
+        for k in [1, 2, 3, 5, 10]:
+            jobs.append(job("t4t", s, "stag", "sam_onnx", k=k, encoder="mobilesam_size"))
+        return jobs
     if suite == "full":
         for motion in ["drive", "flight"]:
             for env in ["day", "night", "parking"]:
@@ -191,7 +221,7 @@ def suite_jobs(suite):
                     jobs.append(job("t4", s, "stag", "sam_like", k=k))
                     jobs.append(job("t4t", s, "stag", "sam_onnx", k=k, encoder="mobilesam_size"))
         return jobs + t5_jobs()
-    raise SystemExit("bench.py: --suite must be quick, reduced, extended, levels or full")
+    raise SystemExit("bench.py: --suite must be quick, reduced, extended, levels, masks, flight or full")
 
 
 # ---------------------------------------------------------------- job lines
@@ -526,7 +556,7 @@ def main():
     r.add_argument("--job", required=True)
     r.add_argument("--run", required=True)
     r.add_argument("--out", required=True)
-    ap.add_argument("--suite", default="quick", help="quick | reduced | extended | levels | full")
+    ap.add_argument("--suite", default="quick", help="quick | reduced | extended | levels | masks | flight | full")
     ap.add_argument("--out", help="campaign folder: seq/, runs/, rows/")
     ap.add_argument("--stagvio", default=os.path.join(REPO, "build", "stagvio"))
     ap.add_argument("--jobs", type=int, default=1, help="jobs at a time (GNU parallel -j)")

@@ -9,9 +9,18 @@
 // of the same tracks (same ids, same lifetimes). docs/frontend.md,
 // "Track drift", reports its figures.
 //
+// With --level low|mid|high the drive has traffic: the true instance mask,
+// refined as the pipeline refines masks (MorphologicalMaskRefiner, the
+// paper's dilation and erosion), gates the features like the pipeline does
+// (features inside it dropped after tracking, refills outside it), tracks
+// that start on a moving object are left out of the figures and of both
+// estimator runs, and the errors are split by the distance to the mask
+// (--near PX).
+//
 // Usage: stagvio_track_drift [--env day|night|parking] [--seed N]
 //        [--duration S] [--refine HALF_PX] [--window PX] [--template 0|1]
-//        [--template-half H] [--template-zncc Z]
+//        [--template-half H] [--template-zncc Z] [--level none|low|mid|high]
+//        [--near PX]
 
 #include <algorithm>
 #include <cmath>
@@ -19,13 +28,17 @@
 #include <cstdlib>
 #include <cstring>
 #include <map>
+#include <opencv2/imgproc.hpp>
+#include <set>
 #include <string>
 #include <vector>
 
 #include "stagvio/estimation/sliding_window_estimator.hpp"
 #include "stagvio/eval/alignment.hpp"
 #include "stagvio/frontend/anms_redistributor.hpp"
+#include "stagvio/frontend/feature_gating.hpp"
 #include "stagvio/frontend/klt_feature_tracker.hpp"
+#include "stagvio/refinement/morphological_mask_refiner.hpp"
 #include "stagvio/sim/imu_simulator.hpp"
 #include "stagvio/sim/renderer.hpp"
 #include "stagvio/sim/scene.hpp"
@@ -45,6 +58,8 @@ struct Args {
   int use_template = -1;    // -1: the tracker's default, 0 off, 1 on
   int template_half_px = 0;     // 0: the tracker's default
   double template_min_zncc = -2.0;  // < -1: the tracker's default
+  std::string level = "none";
+  double near_px = 20.0;  // "near the mask": closer than this to a masked pixel
 };
 
 bool parseArgs(int argc, char** argv, Args* a) {
@@ -60,9 +75,11 @@ bool parseArgs(int argc, char** argv, Args* a) {
     else if (k == "--template") a->use_template = std::atoi(v);
     else if (k == "--template-half") a->template_half_px = std::atoi(v);
     else if (k == "--template-zncc") a->template_min_zncc = std::atof(v);
+    else if (k == "--level") a->level = v;
+    else if (k == "--near") a->near_px = std::atof(v);
     else return false;
   }
-  return a->duration_s > 0.5 && a->seed >= 0;
+  return a->duration_s > 0.5 && a->seed >= 0 && a->near_px > 0.0;
 }
 
 struct Frame {
@@ -120,14 +137,18 @@ Fit runEstimator(const std::vector<Frame>& frames, bool exact, const std::vector
 int main(int argc, char** argv) {
   Args a;
   if (!parseArgs(argc, argv, &a)) {
-    std::fprintf(stderr, "usage: %s [--env day|night|parking] [--seed N] [--duration S] [--refine HALF_PX] [--window PX] [--template 0|1] [--template-half H] [--template-zncc Z]\n",
+    std::fprintf(stderr, "usage: %s [--env day|night|parking] [--seed N] [--duration S] [--refine HALF_PX] [--window PX] [--template 0|1] [--template-half H] [--template-zncc Z] [--level none|low|mid|high] [--near PX]\n",
                  argv[0]);
     return 2;
   }
   sim::SimulationOptions so;
   so.scene.duration_s = a.duration_s;
   so.scene.seed = static_cast<std::uint64_t>(a.seed);
-  so.scene.level = sim::DynamicLevel::kNone;
+  if (!sim::parseDynamicLevel(a.level, &so.scene.level)) {
+    std::fprintf(stderr, "unknown --level '%s' (none, low, mid, high)\n", a.level.c_str());
+    return 2;
+  }
+  const bool traffic = so.scene.level != sim::DynamicLevel::kNone;
   if (!sim::parseEnvironment(a.env, &so.scene.environment)) {
     std::fprintf(stderr, "unknown --env '%s' (day, night, parking)\n", a.env.c_str());
     return 2;
@@ -153,6 +174,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   frontend::AnmsRedistributor anms(ao);
+  refinement::MorphologicalMaskRefiner refiner;
 
   sim::ImuSimulator imu_sim(so.imu, so.scene.seed);
   std::vector<ImuSample> imu;
@@ -167,8 +189,15 @@ int main(int argc, char** argv) {
   // where no single 3-D point is tracked).
   std::map<FeatureId, Eigen::Vector3d> point;
   std::map<FeatureId, bool> on_edge;
+  std::map<FeatureId, Eigen::Vector2d> first_px;
+  // Flow gain: sum <tracked - first, exact - first> / sum |exact - first|^2
+  // over tracks at least 4 frames old; 1 = the flow is tracked without a
+  // systematic magnification error (which biases depth, hence scale).
+  double gain_num = 0.0, gain_den = 0.0;
   std::map<int, std::pair<double, long>> by_length;  // track length -> (sum of error, count)
-  std::vector<double> errors;
+  std::vector<double> errors, errors_near, errors_far;
+  std::set<FeatureId> on_object;  // tracks that started on a moving object
+  long dropped_by_mask = 0;
   std::vector<Frame> frames;
   const int n_frames = static_cast<int>(std::floor(so.scene.duration_s * so.camera_rate_hz + 1e-9)) + 1;
   Pose3 last_T_wc;
@@ -184,7 +213,17 @@ int main(int argc, char** argv) {
     tmpl_refined += klt.lastStats().template_refined;
     tmpl_refused += klt.lastStats().template_refused;
     tmpl_retaken += klt.lastStats().template_retaken;
-    klt.add(anms.propose(r.image, cv::Mat(), klt.features()));
+    cv::Mat mask, dist;
+    if (traffic) {
+      // The oracle's masks: every moving object's true silhouette, refined.
+      cv::Mat raw = r.instance_ids > 0;
+      mask = refiner.refine(raw);
+      const std::vector<FeatureId> inside = frontend::featuresInMask(klt.features(), mask);
+      dropped_by_mask += static_cast<long>(inside.size());
+      klt.remove(inside);
+      cv::distanceTransform(mask == 0, dist, cv::DIST_L2, 3);
+    }
+    klt.add(anms.propose(r.image, mask, klt.features()));
     Frame fr;
     fr.stamp = so.start_stamp + fromSeconds(t);
     fr.T_world_body = s.T_world_body();
@@ -204,8 +243,11 @@ int main(int argc, char** argv) {
         }
         const float d = r.depth.at<float>(v, u);
         on_edge[f.id] = !(d > 0.0f) || hi > 1.05f * lo;
+        if (r.instance_ids.at<std::uint16_t>(v, u) != 0) on_object.insert(f.id);
         point[f.id] = T_wc * (f.bearing * static_cast<double>(d));
+        first_px[f.id] = f.pixel;
       }
+      if (on_object.count(f.id)) continue;  // no static point to compare with
       Feature e = f;
       Eigen::Vector2d px;
       const Eigen::Vector3d pc = T_cw * point[f.id];
@@ -216,6 +258,16 @@ int main(int argc, char** argv) {
         if (f.track_length > 1 && !on_edge[f.id]) {
           const double err = std::min((f.pixel - px).norm(), 20.0);  // clipped: lost tracks are few
           errors.push_back(err);
+          if (f.track_length >= 4 && err < 20.0) {
+            const Eigen::Vector2d de = px - first_px[f.id];
+            gain_num += (f.pixel - first_px[f.id]).dot(de);
+            gain_den += de.squaredNorm();
+          }
+          if (traffic) {
+            const int fu = std::clamp(static_cast<int>(std::lround(f.pixel.x())), 0, dist.cols - 1);
+            const int fv = std::clamp(static_cast<int>(std::lround(f.pixel.y())), 0, dist.rows - 1);
+            (dist.at<float>(fv, fu) < a.near_px ? errors_near : errors_far).push_back(err);
+          }
           auto& b = by_length[std::min(f.track_length, 21)];
           b.first += err;
           ++b.second;
@@ -223,6 +275,9 @@ int main(int argc, char** argv) {
       }
       fr.exact.push_back(e);
     }
+    fr.tracked.erase(std::remove_if(fr.tracked.begin(), fr.tracked.end(),
+                                    [&](const Feature& f) { return on_object.count(f.id) > 0; }),
+                     fr.tracked.end());
     frames.push_back(std::move(fr));
   }
   std::sort(errors.begin(), errors.end());
@@ -234,6 +289,17 @@ int main(int argc, char** argv) {
               a.seed, a.duration_s, n_frames, ko.window_size, ao.subpixel_refine_half_px);
   std::printf("tracked vs exact (%zu observations off depth edges): median %.3f px, p90 %.3f px\n", errors.size(),
               errors[errors.size() / 2], errors[errors.size() * 9 / 10]);
+  std::printf("flow gain (tracked / exact displacement from the first pixel, tracks >= 4 frames): %.4f\n",
+              gain_den > 0.0 ? gain_num / gain_den : 0.0);
+  if (traffic) {
+    const auto median = [](std::vector<double> v) { return v.empty() ? 0.0 : (std::sort(v.begin(), v.end()), v[v.size() / 2]); };
+    const auto p90 = [](std::vector<double> v) { return v.empty() ? 0.0 : (std::sort(v.begin(), v.end()), v[v.size() * 9 / 10]); };
+    std::printf("level %s, true masks refined: %ld features dropped by the mask, %zu tracks started on objects (left out)\n",
+                a.level.c_str(), dropped_by_mask, on_object.size());
+    std::printf("  within %.0f px of the mask: %zu observations, median %.3f px, p90 %.3f px; farther: %zu, median %.3f px, p90 %.3f px\n",
+                a.near_px, errors_near.size(), median(errors_near), p90(errors_near), errors_far.size(), median(errors_far),
+                p90(errors_far));
+  }
   if (ko.template_refinement)
     std::printf("affine templates: %ld alignments accepted, %ld refused, %ld retaken for scale\n", tmpl_refined,
                 tmpl_refused, tmpl_retaken);
