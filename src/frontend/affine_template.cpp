@@ -31,9 +31,20 @@ bool moments(const std::vector<double>& v, double* mean, double* stddev) {
 
 }  // namespace
 
-bool AffineTemplate::capture(const cv::Mat& image, const Eigen::Vector2d& centre, int half) {
+Eigen::Vector2d AffineTemplate::centreOf(const Eigen::Matrix3d& W) {
+  return Eigen::Vector2d(W(0, 2), W(1, 2)) / W(2, 2);
+}
+
+Eigen::Matrix2d AffineTemplate::linearPartOf(const Eigen::Matrix3d& W) {
+  // d/dx of (W_top [x; 1]) / (w^T [x; 1]) at x = 0.
+  return (W.topLeftCorner<2, 2>() - centreOf(W) * W.block<1, 2>(2, 0)) / W(2, 2);
+}
+
+bool AffineTemplate::capture(const cv::Mat& image, const Eigen::Vector2d& centre, int half, bool projective) {
   valid_ = false;
   half_ = half;
+  projective_ = projective;
+  const int np = projective ? 8 : 6;
   const int n = 2 * half + 1, m = n + 2;  // one extra ring for central differences
   std::vector<double> raw(static_cast<std::size_t>(m * m));
   for (int r = 0; r < m; ++r) {
@@ -49,7 +60,7 @@ bool AffineTemplate::capture(const cv::Mat& image, const Eigen::Vector2d& centre
   double mean = 0.0, sd = 0.0;
   if (!moments(inner, &mean, &sd)) return false;
   values_.assign(inner.size(), 0.0f);
-  sd_.resize(n * n, 6);
+  sd_.resize(n * n, np);
   for (int r = 0; r < n; ++r) {
     for (int c = 0; c < n; ++c) {
       const std::size_t k = static_cast<std::size_t>(r * n + c);
@@ -58,17 +69,25 @@ bool AffineTemplate::capture(const cv::Mat& image, const Eigen::Vector2d& centre
       const double gx = 0.5 * (at(r + 1, c + 2) - at(r + 1, c)) / sd;
       const double gy = 0.5 * (at(r + 2, c + 1) - at(r, c + 1)) / sd;
       const double x = c - half, y = r - half;
-      // dW/dp at p = 0 for W(x; p) = [[1 + p0, p2], [p1, 1 + p3]] x + (p4, p5).
-      sd_.row(static_cast<Eigen::Index>(k)) << gx * x, gy * x, gx * y, gy * y, gx, gy;
+      // dW/dp at p = 0 for W(x; p) = [[1 + p0, p2], [p1, 1 + p3]] x + (p4, p5), divided by
+      // 1 + (p6 x + p7 y) / half in the projective case (p6, p7 scaled by the half size so that
+      // all columns are of one magnitude).
+      const Eigen::Index row = static_cast<Eigen::Index>(k);
+      sd_.row(row).head<6>() << gx * x, gy * x, gx * y, gy * y, gx, gy;
+      if (projective) {
+        const double radial = (gx * x + gy * y) / half;
+        sd_(row, 6) = -x * radial;
+        sd_(row, 7) = -y * radial;
+      }
     }
   }
-  const Eigen::Matrix<double, 6, 6> H = sd_.transpose() * sd_;
-  Eigen::FullPivLU<Eigen::Matrix<double, 6, 6>> lu(H);
-  // A corner constrains all six parameters; an edge or a flat patch does not.
-  if (lu.rank() < 6 || !(lu.rcond() > 1e-9)) return false;
+  const Eigen::MatrixXd H = sd_.transpose() * sd_;
+  Eigen::FullPivLU<Eigen::MatrixXd> lu(H);
+  // A corner constrains all parameters; an edge or a flat patch does not.
+  if (lu.rank() < np || !(lu.rcond() > 1e-9)) return false;
   H_inv_ = lu.inverse();
   // Intensities were divided by sd, so one grey level of noise is 1 / sd.
-  const Eigen::Matrix2d cov_t = H_inv_.bottomRightCorner<2, 2>();
+  const Eigen::Matrix2d cov_t = H_inv_.block<2, 2>(4, 4);
   const double lmax = 0.5 * (cov_t.trace() + std::sqrt(std::pow(cov_t(0, 0) - cov_t(1, 1), 2) + 4.0 * cov_t(0, 1) * cov_t(0, 1)));
   position_std_px_ = std::sqrt(std::max(lmax, 0.0)) / sd;
   valid_ = true;
@@ -78,10 +97,20 @@ bool AffineTemplate::capture(const cv::Mat& image, const Eigen::Vector2d& centre
 AffineTemplate::Result AffineTemplate::align(const cv::Mat& image, const Eigen::Matrix2d& A0,
                                              const Eigen::Vector2d& centre0, int max_iterations,
                                              double epsilon_px) const {
+  Eigen::Matrix3d W0 = Eigen::Matrix3d::Identity();
+  W0.topLeftCorner<2, 2>() = A0;
+  W0.block<2, 1>(0, 2) = centre0;
+  return align(image, W0, max_iterations, epsilon_px);
+}
+
+AffineTemplate::Result AffineTemplate::align(const cv::Mat& image, const Eigen::Matrix3d& W0, int max_iterations,
+                                             double epsilon_px) const {
   Result res;
-  res.A = A0;
-  res.centre = centre0;
-  if (!valid_) return res;
+  res.W = W0 / W0(2, 2);
+  if (!projective_) res.W.block<1, 2>(2, 0).setZero();
+  res.A = linearPartOf(res.W);
+  res.centre = centreOf(res.W);
+  if (!valid_ || !res.W.allFinite()) return res;
   const int n = 2 * half_ + 1;
   std::vector<double> warped(static_cast<std::size_t>(n * n));
   bool converged = false;
@@ -89,8 +118,10 @@ AffineTemplate::Result AffineTemplate::align(const cv::Mat& image, const Eigen::
   const auto sample = [&]() {
     for (int r = 0; r < n; ++r) {
       for (int c = 0; c < n; ++c) {
-        const Eigen::Vector2d y = res.A * Eigen::Vector2d(c - half_, r - half_) + res.centre;
-        if (!sampleBilinear(image, y.x(), y.y(), &warped[static_cast<std::size_t>(r * n + c)])) return false;
+        const Eigen::Vector3d y = res.W * Eigen::Vector3d(c - half_, r - half_, 1.0);
+        if (!(y.z() > 0.0)) return false;
+        if (!sampleBilinear(image, y.x() / y.z(), y.y() / y.z(), &warped[static_cast<std::size_t>(r * n + c)]))
+          return false;
       }
     }
     return moments(warped, &mean, &sd);
@@ -98,20 +129,21 @@ AffineTemplate::Result AffineTemplate::align(const cv::Mat& image, const Eigen::
   for (int it = 0; it < max_iterations; ++it) {
     res.iterations = it + 1;
     if (!sample()) return res;
-    Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
+    Eigen::VectorXd b = Eigen::VectorXd::Zero(sd_.cols());
     for (int k = 0; k < n * n; ++k) {
       const double e = (warped[static_cast<std::size_t>(k)] - mean) / sd - values_[static_cast<std::size_t>(k)];
       b += sd_.row(k).transpose() * e;
     }
-    const Eigen::Matrix<double, 6, 1> dp = H_inv_ * b;
+    const Eigen::VectorXd dp = H_inv_ * b;
     // Inverse composition: W <- W o W(dp)^-1.
-    Eigen::Matrix2d dA;
-    dA << 1.0 + dp(0), dp(2), dp(1), 1.0 + dp(3);
-    if (!(std::abs(dA.determinant()) > 1e-6)) return res;
-    const Eigen::Matrix2d dA_inv = dA.inverse();
-    const Eigen::Vector2d dt_inv = -dA_inv * dp.tail<2>();
-    const Eigen::Vector2d centre = res.A * dt_inv + res.centre;
-    res.A = res.A * dA_inv;
+    Eigen::Matrix3d dW;
+    dW << 1.0 + dp(0), dp(2), dp(4), dp(1), 1.0 + dp(3), dp(5), 0.0, 0.0, 1.0;
+    if (projective_) dW.block<1, 2>(2, 0) << dp(6) / half_, dp(7) / half_;
+    if (!(std::abs(dW.determinant()) > 1e-6)) return res;
+    res.W = res.W * dW.inverse();
+    res.W /= res.W(2, 2);
+    const Eigen::Vector2d centre = centreOf(res.W);
+    res.A = linearPartOf(res.W);
     const double step = (centre - res.centre).norm();
     res.centre = centre;
     if (!std::isfinite(step)) return res;
@@ -127,6 +159,12 @@ AffineTemplate::Result AffineTemplate::align(const cv::Mat& image, const Eigen::
   res.zncc = dot / static_cast<double>(n * n);
   const Eigen::Vector2d sv = Eigen::JacobiSVD<Eigen::Matrix2d>(res.A).singularValues();
   res.ok = sv(1) > 0.25 && sv(0) < 4.0 && res.A.determinant() > 0.0;
+  if (projective_) {
+    // The patch's corners stay well in front (a degenerate homography folds the patch).
+    for (const double sx : {-1.0, 1.0})
+      for (const double sy : {-1.0, 1.0})
+        res.ok = res.ok && res.W.row(2).dot(Eigen::Vector3d(sx * half_, sy * half_, 1.0)) > 0.5;
+  }
   return res;
 }
 

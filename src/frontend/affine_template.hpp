@@ -15,6 +15,12 @@
 // template's steepest-descent images and Hessian are computed once, when the
 // template is taken. Intensities are compared after normalizing the warped
 // patch to the template's mean and standard deviation (gain and bias).
+//
+// A projective template (capture(..., projective = true)) aligns under a
+// homography instead (8 parameters): the exact warp of a planar patch. An
+// affine fit to a patch seen in perspective (the road at a grazing angle)
+// leaves out a second-order term that moves the fitted centre, by more the
+// larger the patch (docs/frontend.md, "Templates re-measured").
 
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
@@ -30,9 +36,10 @@ class STAGVIO_EXPORT AffineTemplate {
   /// CV_8UC1 `image`. False (and the template stays invalid) when the
   /// template or its gradient border leaves the image or is textureless
   /// (singular Hessian).
-  bool capture(const cv::Mat& image, const Eigen::Vector2d& centre, int half);
+  bool capture(const cv::Mat& image, const Eigen::Vector2d& centre, int half, bool projective = false);
 
   bool valid() const { return valid_; }
+  bool projective() const { return projective_; }
   int half() const { return half_; }
   /// Standard deviation, px, of the aligned centre for an image noise of
   /// one grey level (the translation block of the inverse Hessian, largest
@@ -43,7 +50,8 @@ class STAGVIO_EXPORT AffineTemplate {
   struct Result {
     bool ok = false;          ///< converged, inside the image, and the warp is well conditioned
     Eigen::Vector2d centre;   ///< aligned image position of the template centre, px
-    Eigen::Matrix2d A;        ///< aligned linear part (template px -> image px)
+    Eigen::Matrix2d A;        ///< aligned linear part at the centre (template px -> image px)
+    Eigen::Matrix3d W;        ///< the whole warp: image px ~ W (template px centred on 0, 1)
     double zncc = 0.0;        ///< normalized cross-correlation template vs aligned patch, [-1, 1]
     int iterations = 0;
   };
@@ -52,14 +60,22 @@ class STAGVIO_EXPORT AffineTemplate {
   /// Stops when the centre moves less than `epsilon_px` in one iteration.
   Result align(const cv::Mat& image, const Eigen::Matrix2d& A0, const Eigen::Vector2d& centre0,
                int max_iterations, double epsilon_px) const;
+  /// The same from a whole warp W0 (affine for an affine template: its
+  /// perspective row is ignored).
+  Result align(const cv::Mat& image, const Eigen::Matrix3d& W0, int max_iterations, double epsilon_px) const;
+
+  /// The warp's image of the template centre, and its linear part there.
+  static Eigen::Vector2d centreOf(const Eigen::Matrix3d& W);
+  static Eigen::Matrix2d linearPartOf(const Eigen::Matrix3d& W);
 
  private:
   int half_ = 0;
   bool valid_ = false;
+  bool projective_ = false;
   double position_std_px_ = 0.0;
   std::vector<float> values_;  // (2 half + 1)^2, row-major, zero mean, unit std
-  Eigen::Matrix<double, Eigen::Dynamic, 6> sd_;  // steepest-descent images
-  Eigen::Matrix<double, 6, 6> H_inv_;
+  Eigen::MatrixXd sd_;     // steepest-descent images, 6 (affine) or 8 (projective) columns
+  Eigen::MatrixXd H_inv_;
 };
 
 /// Bilinear sample of a CV_8UC1 image; false outside [0, cols-1] x [0, rows-1].

@@ -20,17 +20,19 @@ namespace stagvio::frontend {
 struct KltFeatureTracker::TemplateStore {
   struct Entry {
     klt::AffineTemplate tmpl;
-    Eigen::Matrix2d A = Eigen::Matrix2d::Identity();  // template px -> current image px
+    Eigen::Matrix3d W = Eigen::Matrix3d::Identity();  // template px -> current image px (last alignment)
   };
   std::unordered_map<FeatureId, Entry> by_id;
+  bool projective = false;
 
   // Takes (or retakes) the feature's template at `pixel` of `image`; a
   // feature whose template cannot be taken (border, no texture) is tracked
   // by LK alone until a later frame succeeds.
   void take(FeatureId id, const cv::Mat& image, const Eigen::Vector2d& pixel, int half) {
     Entry& e = by_id[id];
-    e.A.setIdentity();
-    e.tmpl.capture(image, pixel, half);
+    e.W.setIdentity();
+    e.W.block<2, 1>(0, 2) = pixel;
+    e.tmpl.capture(image, pixel, half, projective);
   }
 };
 
@@ -120,6 +122,7 @@ KltFeatureTracker::KltFeatureTracker(const KltFeatureTrackerOptions& options,
                                      std::shared_ptr<const CameraModel> camera)
     : templates_(std::make_unique<TemplateStore>()), options_(options), camera_(std::move(camera)) {
   throwIfError(options_.validate());
+  templates_->projective = options_.template_homography;
   if (!camera_) throw InvalidArgumentError("KltFeatureTracker: camera must not be null");
 }
 
@@ -138,8 +141,12 @@ void KltFeatureTracker::refineWithTemplates(const cv::Mat& image, std::vector<cv
       continue;
     }
     TemplateStore::Entry& e = it->second;
+    // Start at LK's pixel with the last alignment's shape (an image translation composed on the
+    // left moves the centre and keeps the warp's linear part and perspective row).
+    Eigen::Matrix3d W0 = e.W;
+    W0.topRows<2>() += (lk - klt::AffineTemplate::centreOf(e.W)) * e.W.row(2);
     const klt::AffineTemplate::Result r =
-        e.tmpl.align(image, e.A, lk, options_.template_max_iterations, options_.template_epsilon_px);
+        e.tmpl.align(image, W0, options_.template_max_iterations, options_.template_epsilon_px);
     if (!r.ok || r.zncc < options_.template_min_zncc || (r.centre - lk).norm() > options_.template_max_shift_px) {
       ++stats_.template_refused;
       templates_->take(id, image, lk, half);
@@ -147,7 +154,7 @@ void KltFeatureTracker::refineWithTemplates(const cv::Mat& image, std::vector<cv
     }
     ++stats_.template_refined;
     (*cur_pts)[i] = cv::Point2f(static_cast<float>(r.centre.x()), static_cast<float>(r.centre.y()));
-    e.A = r.A;
+    e.W = r.W;
     const Eigen::Vector2d sv = Eigen::JacobiSVD<Eigen::Matrix2d>(r.A).singularValues();
     if (sv(1) < options_.template_min_scale || sv(0) > options_.template_max_scale) {
       ++stats_.template_retaken;

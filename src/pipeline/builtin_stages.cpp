@@ -314,6 +314,7 @@ void registerFeatureTrackers(StageRegistry& r) {
         o.readInt("prediction_pyramid_level", &k->prediction_pyramid_level);
         o.readBool("template_refinement", &k->template_refinement);
         o.readInt("template_half_px", &k->template_half_px);
+        o.readBool("template_homography", &k->template_homography);
         o.readInt("template_max_iterations", &k->template_max_iterations);
         o.readDouble("template_epsilon_px", &k->template_epsilon_px);
         o.readDouble("template_min_zncc", &k->template_min_zncc);

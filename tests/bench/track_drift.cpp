@@ -20,7 +20,7 @@
 // Usage: stagvio_track_drift [--env day|night|parking] [--seed N]
 //        [--duration S] [--refine HALF_PX] [--window PX] [--template 0|1]
 //        [--template-half H] [--template-zncc Z] [--level none|low|mid|high]
-//        [--near PX]
+//        [--near PX] [--homography 0|1]
 
 #include <algorithm>
 #include <cmath>
@@ -59,6 +59,7 @@ struct Args {
   int template_half_px = 0;     // 0: the tracker's default
   double template_min_zncc = -2.0;  // < -1: the tracker's default
   std::string level = "none";
+  int homography = -1;  // -1: the tracker's default, 0 affine, 1 homography templates
   double near_px = 20.0;  // "near the mask": closer than this to a masked pixel
 };
 
@@ -76,6 +77,7 @@ bool parseArgs(int argc, char** argv, Args* a) {
     else if (k == "--template-half") a->template_half_px = std::atoi(v);
     else if (k == "--template-zncc") a->template_min_zncc = std::atof(v);
     else if (k == "--level") a->level = v;
+    else if (k == "--homography") a->homography = std::atoi(v);
     else if (k == "--near") a->near_px = std::atof(v);
     else return false;
   }
@@ -137,7 +139,7 @@ Fit runEstimator(const std::vector<Frame>& frames, bool exact, const std::vector
 int main(int argc, char** argv) {
   Args a;
   if (!parseArgs(argc, argv, &a)) {
-    std::fprintf(stderr, "usage: %s [--env day|night|parking] [--seed N] [--duration S] [--refine HALF_PX] [--window PX] [--template 0|1] [--template-half H] [--template-zncc Z] [--level none|low|mid|high] [--near PX]\n",
+    std::fprintf(stderr, "usage: %s [--env day|night|parking] [--seed N] [--duration S] [--refine HALF_PX] [--window PX] [--template 0|1] [--template-half H] [--template-zncc Z] [--level none|low|mid|high] [--near PX] [--homography 0|1]\n",
                  argv[0]);
     return 2;
   }
@@ -162,6 +164,7 @@ int main(int argc, char** argv) {
   if (a.use_template >= 0) ko.template_refinement = a.use_template != 0;
   if (a.template_half_px > 0) ko.template_half_px = a.template_half_px;
   if (a.template_min_zncc >= -1.0) ko.template_min_zncc = a.template_min_zncc;
+  if (a.homography >= 0) ko.template_homography = a.homography != 0;
   if (const Status st = ko.validate(); !st.ok()) {
     std::fprintf(stderr, "%s\n", st.message().c_str());
     return 2;

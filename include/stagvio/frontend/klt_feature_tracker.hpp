@@ -73,6 +73,11 @@ struct STAGVIO_EXPORT KltFeatureTrackerOptions {
   double template_max_shift_px = 2.0;   ///< px, > 0
   double template_min_scale = 0.6;      ///< in (0, 1]
   double template_max_scale = 2.0;      ///< >= 1
+  /// Align the templates under a homography (8 parameters, the exact warp
+  /// of a planar patch) instead of an affine warp: the affine fit of a patch
+  /// seen in perspective biases its centre, by more the larger the template
+  /// (docs/frontend.md, "Templates re-measured"). Off by default.
+  bool template_homography = false;
 
   /// Noise-adaptive gates. The forward-backward and RANSAC thresholds above
   /// are tuned on clean images (about 1 DN of noise): LK's own position

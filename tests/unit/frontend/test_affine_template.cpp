@@ -3,6 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
+#include <Eigen/Geometry>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
@@ -102,6 +105,62 @@ TEST(AffineTemplate, RefusesFlatBorderAndForeignPatches) {
   // An invalid template never reports success.
   AffineTemplate none;
   EXPECT_FALSE(none.align(img, Eigen::Matrix2d::Identity(), p0, 10, 0.01).ok);
+}
+
+// out(H p) = img(p) for a homography H.
+cv::Mat warpHomography(const cv::Mat& img, const Eigen::Matrix3d& H) {
+  cv::Mat M(3, 3, CV_64F);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) M.at<double>(r, c) = H(r, c);
+  cv::Mat out;
+  cv::warpPerspective(img, out, M, img.size(), cv::INTER_CUBIC, cv::BORDER_REFLECT);
+  return out;
+}
+
+TEST(AffineTemplate, ProjectiveTemplateRecoversAPerspectivePatchWhereTheAffineFitIsBiased) {
+  const cv::Mat img = texture(5);
+  AffineTemplate affine, projective;
+  const Eigen::Vector2d p0 = texturedPoint(img, &affine);
+  ASSERT_TRUE(projective.capture(img, p0, 7, true));
+  ASSERT_TRUE(projective.projective());
+  ASSERT_FALSE(affine.projective());
+  // A plane seen at a grazing angle: around p0 the magnification changes by
+  // ~8 % across the 15 px patch (perspective row 0.004 / 0.007 per px).
+  Eigen::Matrix3d local;
+  local << 1.12, 0.05, 0.0, -0.03, 1.08, 0.0, 0.004, 0.007, 1.0;
+  Eigen::Matrix3d to, from;
+  to << 1, 0, p0.x() - 17.4, 0, 1, p0.y() - 9.2, 0, 0, 1;
+  from << 1, 0, -p0.x(), 0, 1, -p0.y(), 0, 0, 1;
+  const Eigen::Matrix3d H = to * local * from;
+  const cv::Mat next = warpHomography(img, H);
+  const Eigen::Vector2d truth = (H * p0.homogeneous()).hnormalized();
+  const Eigen::Vector2d start = truth + Eigen::Vector2d(0.7, -0.5);
+  const AffineTemplate::Result rp = projective.align(next, Eigen::Matrix2d::Identity(), start, 40, 0.001);
+  const AffineTemplate::Result ra = affine.align(next, Eigen::Matrix2d::Identity(), start, 40, 0.001);
+  ASSERT_TRUE(rp.ok) << "iterations " << rp.iterations;
+  ASSERT_TRUE(ra.ok) << "iterations " << ra.iterations;
+  const double ep = (rp.centre - truth).norm(), ea = (ra.centre - truth).norm();
+  std::printf("perspective patch: centre error %.3f px projective, %.3f px affine\n", ep, ea);
+  EXPECT_LT(ep, 0.1) << "affine " << ea;
+  EXPECT_LT(ep, 0.5 * ea) << "projective " << ep << " px, affine " << ea << " px";
+  EXPECT_GT(rp.zncc, 0.98);
+  // The warp's linear part at the centre is the homography's Jacobian there.
+  const Eigen::Matrix2d J = (H.topLeftCorner<2, 2>() - truth * H.block<1, 2>(2, 0)) /
+                            H.row(2).dot(p0.homogeneous());
+  EXPECT_LT((rp.A - J).norm(), 0.05);
+  EXPECT_LT((AffineTemplate::centreOf(rp.W) - rp.centre).norm(), 1e-9);
+
+  // On a purely affine warp the projective template does as well as the affine one.
+  Eigen::Matrix2d A;
+  A << 1.15, 0.06, -0.04, 1.10;
+  const Eigen::Vector2d t(-21.3, -13.6);
+  const cv::Mat affine_next = warpAffine(img, A, t);
+  const Eigen::Vector2d affine_truth = A * p0 + t;
+  const Eigen::Vector2d affine_start = affine_truth + Eigen::Vector2d(0.8, -0.6);
+  const AffineTemplate::Result q = projective.align(affine_next, Eigen::Matrix2d::Identity(), affine_start, 40, 0.001);
+  ASSERT_TRUE(q.ok);
+  EXPECT_LT((q.centre - affine_truth).norm(), 0.1);
+  EXPECT_LT((q.W.block<1, 2>(2, 0).norm()), 2e-3);
 }
 
 TEST(AffineTemplate, BilinearSampleIsExactOnARampAndRefusesOutside) {
