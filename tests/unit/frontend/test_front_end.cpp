@@ -139,11 +139,12 @@ TEST(FrontEndKlt, TracksAKnownHomographyWithin0p1Px) {
 /// 2 % per frame about a point off the image centre: the patches grow, as
 /// on a forward-moving camera), with new features refined or not.
 double meanDriftWhileApproaching(int refine_half_px, int frames, bool templates = false,
-                                 KltTrackStats* total = nullptr) {
+                                 KltTrackStats* total = nullptr, bool homography = false) {
   const cv::Mat img = smoothTexture({320, 240}, 41);
   KltFeatureTrackerOptions ko;
   ko.ransac = false;  // a pure zoom: the fundamental matrix is degenerate
   ko.template_refinement = templates;
+  ko.template_homography = homography;
   KltFeatureTracker tracker(ko, camera320());
   tracker.track({0, 0, img});
   AnmsRedistributorOptions ao;
@@ -211,6 +212,14 @@ TEST(FrontEndKlt, AffineTemplatesStopDriftOnAnApproachingPlane) {
   EXPECT_GT(stats.template_refined, 10 * stats.template_refused);
   // 16 frames of 2 % is a 1.37x zoom: inside [min_scale, max_scale], so no retake.
   EXPECT_EQ(stats.template_retaken, 0);
+  // Homography templates (template_homography) on the same affine approach: as good.
+  KltTrackStats hstats;
+  const double hom = meanDriftWhileApproaching(10, 16, true, &hstats, true);
+  std::printf("... with homography templates %.3f px (%d accepted, %d refused)\n", hom, hstats.template_refined,
+              hstats.template_refused);
+  EXPECT_LT(hom, 0.5 * lk);
+  EXPECT_LT(hom, 0.15);
+  EXPECT_GT(hstats.template_refined, 10 * hstats.template_refused);
   KltFeatureTrackerOptions bad;
   bad.template_half_px = 1;
   EXPECT_NE(bad.validate().message().find("template_half_px"), std::string::npos);
@@ -684,7 +693,8 @@ F_threshold: 1.5
 )";
   Config c = parseConfig(head + R"(stagvio:
   feature_tracker:
-    klt: { ransac_focal_px: 400, use_rotation_prediction: false, clahe_tile_grid: 4, noise_adaptive: false, noise_smoothing_px: 0.5 }
+    klt: { ransac_focal_px: 400, use_rotation_prediction: false, clahe_tile_grid: 4, noise_adaptive: false, noise_smoothing_px: 0.5,
+           template_refinement: true, template_homography: true }
   redistributor:
     type: anms
     anms: { min_distance_px: 20, fast_threshold: 15, max_candidates: 0 }
@@ -701,6 +711,9 @@ F_threshold: 1.5
   EXPECT_EQ(c.klt_feature_tracker.clahe_tile_grid, 4);
   EXPECT_FALSE(c.klt_feature_tracker.noise_adaptive);
   EXPECT_DOUBLE_EQ(c.klt_feature_tracker.noise_smoothing_px, 0.5);
+  EXPECT_TRUE(c.klt_feature_tracker.template_refinement);
+  EXPECT_TRUE(c.klt_feature_tracker.template_homography);
+  EXPECT_FALSE(KltFeatureTrackerOptions{}.template_homography);
   try {
     (void)parseConfig(head + "stagvio:\n  redistributor:\n    anms: { d_min: 3 }\n", "t.yaml");
     FAIL() << "expected ConfigError";
