@@ -183,20 +183,17 @@ def suite_jobs(suite):
         return jobs
     if suite == "flight":
         # Tables 3 and 4 on the flight profile (session 14), as `extended` has them on the drive: the
-        # 72-configuration N_max x D_min grid on flight day high seed 1, the K sweep with sam_like masks on
-        # seeds 1-3, and its timing half with the MobileSAM-size encoder on a 10 s flight.
+        # 72-configuration N_max x D_min grid on flight day high seed 1 and the K sweep with sam_like masks on
+        # seeds 1-3. Not Table 4's timing half: the encoder's cost per image does not depend on the motion.
+        for seed in [1, 2, 3]:
+            s = seq_spec("day", "high", seed, 20.0, "flight")
+            for k in [1, 2, 3, 5, 10]:
+                jobs.append(job("t4", s, "stag", "sam_like", k=k))
         s = seq_spec("day", "high", 1, 20.0, "flight")
         for n in range(40, 201, 20):
             for d in range(5, 41, 5):
                 for m in ["stag", "baseline"]:
                     jobs.append(job("t3", s, m, n_max=n, d_min=d))
-        for seed in [1, 2, 3]:
-            s = seq_spec("day", "high", seed, 20.0, "flight")
-            for k in [1, 2, 3, 5, 10]:
-                jobs.append(job("t4", s, "stag", "sam_like", k=k))
-        s = seq_spec("day", "high", 1, 10.0, "flight")
-        for k in [1, 2, 3, 5, 10]:
-            jobs.append(job("t4t", s, "stag", "sam_onnx", k=k, encoder="mobilesam_size"))
         return jobs
     if suite == "full":
         for motion in ["drive", "flight"]:
