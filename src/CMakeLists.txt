@@ -32,6 +32,7 @@ add_library(stagvio
   core/box.cpp
   core/camera.cpp
   core/imu.cpp
+  core/wheel_speed.cpp
   core/mask.cpp
   core/prompt.cpp
   core/status.cpp
@@ -72,6 +73,7 @@ add_library(stagvio
   estimation/estimator.cpp
   estimation/factor.cpp
   estimation/imu_factor.cpp
+  estimation/wheel_speed_factor.cpp
   estimation/imu_preintegration.cpp
   estimation/marginalization.cpp
   estimation/reprojection_factor.cpp
@@ -83,6 +85,7 @@ add_library(stagvio
   estimation/sliding_window/problem.cpp
   estimation/sliding_window/recovery.cpp
   estimation/sliding_window/triangulation.cpp
+  estimation/sliding_window/wheel_speed.cpp
   estimation/sliding_window/window.cpp
   estimation/sliding_window_estimator.cpp
   estimation/static_alignment.cpp

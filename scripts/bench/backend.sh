@@ -7,6 +7,10 @@
 #   ENVS="day night parking" LEVELS="none high" STARTS="rest moving"
 #   SEEDS="1 2 3" DURATION=60 MODE=stag (stag | baseline | no-stabilization)
 #   MOTION=drive (drive | flight: `stagvio sim --motion`)
+#   SIM_ARGS="" (more `stagvio sim` options, e.g. "--wheel-sigma 0.05": the
+#   sequences' folder names get SIM_TAG, default derived from SIM_ARGS)
+#   RUN_ARGS="" (more `stagvio run` options, e.g. "--no-wheel"; run folders
+#   get RUN_TAG, default derived from RUN_ARGS)
 # "rest" is --still 3 --launch 3 (init time counted from the launch, 6 s);
 # "moving" is moving from t = 0 (--still 0 --launch 0; init time from the first frame).
 # Run it under `nice -n 10` on a shared machine; one process at a time.
@@ -20,19 +24,23 @@ SEEDS=${SEEDS:-"1 2 3"}
 DURATION=${DURATION:-60}
 MODE=${MODE:-stag}
 MOTION=${MOTION:-drive}
+SIM_ARGS=${SIM_ARGS:-}
+RUN_ARGS=${RUN_ARGS:-}
+SIM_TAG=${SIM_TAG:-$(echo "$SIM_ARGS" | tr -c 'A-Za-z0-9.\n' '_')}
+RUN_TAG=${RUN_TAG:-$(echo "$RUN_ARGS" | tr -c 'A-Za-z0-9.\n' '_')}
 case "$MOTION" in drive) tag="" ;; flight) tag="flight-" ;; *) echo "backend.sh: MOTION must be drive or flight" >&2; exit 2 ;; esac
 mkdir -p "$WORK"
 echo "| env | level | start | seed | init time s | init mode | init speed (truth) m/s | tracked % | ATE SE3 m | ATE Sim3 m | path m | ATE/path % | SE3/Sim3 |"
 echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 for env in $ENVS; do for level in $LEVELS; do for start in $STARTS; do for seed in $SEEDS; do
-  seq="$WORK/seq-$tag$env-$level-$start-$DURATION-$seed"
-  run="$WORK/run-$MODE-$tag$env-$level-$start-$DURATION-$seed"
+  seq="$WORK/seq-$tag$env-$level-$start-$DURATION-$seed${SIM_TAG:+-$SIM_TAG}"
+  run="$WORK/run-$MODE-$tag$env-$level-$start-$DURATION-$seed${SIM_TAG:+-$SIM_TAG}${RUN_TAG:+-$RUN_TAG}"
   extra=(--motion "$MOTION" --still 0 --launch 0); launch_s=0
   if [ "$start" = rest ]; then extra=(--motion "$MOTION" --still 3 --launch 3); launch_s=3; fi
   if [ ! -f "$seq/mav0/state_groundtruth_estimate0/data.csv" ]; then
-    "$BIN" sim --env "$env" --level "$level" --duration "$DURATION" --seed "$seed" "${extra[@]}" --out "$seq" >/dev/null
+    "$BIN" sim --env "$env" --level "$level" --duration "$DURATION" --seed "$seed" "${extra[@]}" $SIM_ARGS --out "$seq" >/dev/null
   fi
-  "$BIN" run "$seq" --out "$run" --mode "$MODE" --quiet >"$run.log" 2>&1 || true
+  "$BIN" run "$seq" --out "$run" --mode "$MODE" $RUN_ARGS --quiet >"$run.log" 2>&1 || true
   gt="$seq/mav0/state_groundtruth_estimate0/data.csv"
   for a in se3 sim3; do
     "$BIN" eval --gt "$gt" --est "$run/trajectory.tum" --align "$a" --json "$run/eval-$a.json" --quiet >/dev/null 2>&1 || true

@@ -41,6 +41,7 @@ struct RunArgs {
   bool init_from_gt = false;
   bool async = false;     // AsyncPipeline: perception, front-end and estimator on three workers
   bool realtime = false;  // replay at the dataset's rate, dropping what cannot be kept up with
+  bool no_wheel = false;  // ignore the dataset's wheel speeds
 };
 
 // Pipeline or AsyncPipeline behind one face (--async). In async mode the
@@ -50,6 +51,7 @@ struct Runner {
   std::unique_ptr<AsyncPipeline> async;
   void setOutputCallback(OutputCallback cb) { sync ? sync->setOutputCallback(std::move(cb)) : async->setOutputCallback(std::move(cb)); }
   Status onImu(const ImuSample& s) { return sync ? sync->onImu(s) : async->onImu(s); }
+  Status onWheelSpeed(const WheelSpeedSample& s) { return sync ? sync->onWheelSpeed(s) : async->onWheelSpeed(s); }
   Status onImage(const ImageFrame& f) { return sync ? sync->onImage(f) : async->onImage(f); }
   void finish() {
     if (!async) return;
@@ -360,6 +362,10 @@ int runDataset(const RunArgs& a) {
   // An IMU stream without a sample cannot give a VIO estimate (a header-only
   // file used to end in "0 frames tracked", exit 0).
   if (!has_pending) throw IoError(a.dataset + ": the IMU stream has no sample");
+  // Wheel speeds (optional): merged with the IMU in time order.
+  WheelSpeedSample wheel_pending;
+  bool has_wheel = !a.no_wheel && ds->nextWheelSpeed(&wheel_pending);
+  std::uint64_t wheel_fed = 0, wheel_rejected = 0;
   for (std::size_t i = 0; i < n; ++i) {
     ImageFrame frame;
     try {
@@ -381,6 +387,20 @@ int runDataset(const RunArgs& a) {
     last_stamp = frame.stamp;
     // IMU up to the image's time in the IMU clock (t_imu = t_cam + td).
     const Timestamp until = frame.stamp + config.td;
+    while (has_wheel && wheel_pending.stamp <= until) {
+      // Before the IMU samples of the same interval that are later than it.
+      while (has_pending && pending.stamp < wheel_pending.stamp) {
+        if (Status s = pipeline.onImu(pending); !s.ok()) {
+          if (++imu_rejected <= 5) std::cerr << "stagvio run: IMU sample skipped: " << s.message() << '\n';
+        }
+        has_pending = ds->nextImu(&pending);
+      }
+      ++wheel_fed;
+      if (Status s = pipeline.onWheelSpeed(wheel_pending); !s.ok()) {
+        if (++wheel_rejected <= 5) std::cerr << "stagvio run: wheel speed skipped: " << s.message() << '\n';
+      }
+      has_wheel = ds->nextWheelSpeed(&wheel_pending);
+    }
     while (has_pending && pending.stamp <= until) {
       if (Status s = pipeline.onImu(pending); !s.ok()) {
         if (++imu_rejected <= 5) std::cerr << "stagvio run: IMU sample skipped: " << s.message() << '\n';
@@ -464,7 +484,9 @@ int runDataset(const RunArgs& a) {
                 << ", \"time_imu_only_s\": " << r.time_imu_only_s << ", \"imu_gap_frames\": " << r.imu_gap_frames
                 << ", \"max_imu_gap_s\": " << r.max_imu_gap_s << ", \"estimator_imu_rejected\": " << r.imu_rejected
                 << ", \"solves_time_limited\": " << r.solves_time_limited << ", \"solves\": " << r.solves
-                << ", \"solves_stalled\": " << r.solves_stalled << ", \"last_failure\": \""
+                << ", \"solves_stalled\": " << r.solves_stalled << ", \"wheel_speed_samples\": " << wheel_fed
+                << ", \"wheel_speed_rejected\": " << wheel_rejected << ", \"wheel_speed_frames\": " << r.wheel_speed_frames
+                << ", \"last_failure\": \""
                 << estimation::toString(r.last_failure) << "\"";
     std::ostringstream os;
     os << std::fixed << std::setprecision(2) << ", " << r.warm_restarts << " warm / " << r.cold_restarts
@@ -584,6 +606,12 @@ int runDataset(const RunArgs& a) {
     std::cout << "stagvio run: skipped " << images_missing << " unreadable frames and " << imu_rejected
               << " rejected IMU samples\n";
   }
+  if (wheel_fed > 0) {
+    std::cout << "stagvio run: wheel speeds: " << wheel_fed << " samples fed, " << wheel_rejected << " rejected, "
+              << est_report.recovery.wheel_speed_frames << " frames with a speed factor\n";
+  } else if (a.no_wheel && ds->hasWheelSpeed()) {
+    std::cout << "stagvio run: wheel speeds of the dataset ignored (--no-wheel)\n";
+  }
   if (a.async || a.realtime) {
     std::cout << "stagvio run: " << (a.async ? "async" : "sync") << (a.realtime ? ", real-time replay" : "") << ": "
               << frames_dropped << " frames dropped, " << detector_skipped << " reused the propagated prompts\n";
@@ -634,6 +662,7 @@ void registerRunCommand(CLI::App& app, int* exit_code) {
                 "Replay the dataset at its own rate; frames the pipeline cannot keep up with are dropped and counted "
                 "(summary.json frames_dropped)");
   cmd->add_flag("--quiet", a->quiet, "No progress bar");
+  cmd->add_flag("--no-wheel", a->no_wheel, "Ignore the dataset's wheel speeds (mav0/wheel0), if any");
   cmd->callback([a, exit_code] { *exit_code = runDataset(*a); });
 }
 

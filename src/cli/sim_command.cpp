@@ -119,6 +119,13 @@ void registerSimCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--det-false-positives", o.detector.false_positives_per_frame, "False positives per frame (mean)")
       ->check(finiteNumber())->capture_default_str();
   cmd->add_option("--det-duplicates", o.detector.duplicate_rate, "Duplicate-box rate")->check(finiteNumber())->capture_default_str();
+  cmd->add_option("--wheel-sigma", o.wheel_speed_sigma_mps,
+                  "Wheel odometry (drive only): > 0 writes mav0/wheel0/data.csv, speed noise std, m/s")
+      ->check(finiteRange(0.0, 10.0))->capture_default_str();
+  cmd->add_option("--wheel-rate", o.wheel_rate_hz, "Wheel odometry rate, Hz")->check(finiteRange(1.0, 1000.0))
+      ->capture_default_str();
+  cmd->add_option("--wheel-scale-error", o.wheel_scale_error, "Wheel odometry scale error (tyre radius), e.g. 0.01")
+      ->check(finiteRange(-0.19, 0.19))->capture_default_str();
   cmd->add_flag("--no-images", [a](std::int64_t) { a->options.write_images = false; },
                 "Skip writing images (ground truth, IMU and detections only)");
   cmd->add_flag("--quiet", a->quiet, "No progress output");

@@ -97,6 +97,12 @@ EurocDataset::EurocDataset(const std::string& root, const std::string& camera, c
   if (images_.empty()) throw IoError(cam_csv.string() + ": no images listed");
   imu_path_ = (mav0 / imu / "data.csv").string();
   rewindImu();
+  const fs::path wheel_csv = mav0 / "wheel0" / "data.csv";
+  if (fs::exists(wheel_csv)) {
+    wheel_path_ = wheel_csv.string();
+    wheel_stream_ = std::make_unique<std::ifstream>(wheel_path_);
+    if (!*wheel_stream_) throw IoError("cannot read " + wheel_path_);
+  }
 }
 
 EurocDataset::~EurocDataset() = default;
@@ -132,6 +138,21 @@ bool EurocDataset::nextImu(ImuSample* sample) {
     have_imu_stamp_ = true;
     for (int k = 0; k < 3; ++k) sample->gyro[k] = parseNumber(fields[1 + k], imu_path_, imu_line_);
     for (int k = 0; k < 3; ++k) sample->accel[k] = parseNumber(fields[4 + k], imu_path_, imu_line_);
+    return true;
+  }
+  return false;
+}
+
+bool EurocDataset::nextWheelSpeed(WheelSpeedSample* sample) {
+  if (!wheel_stream_) return false;
+  std::string line;
+  while (std::getline(*wheel_stream_, line)) {
+    ++wheel_line_;
+    if (skippable(line)) continue;
+    const auto fields = splitCsv(line);
+    if (fields.size() != 2) lineError(wheel_path_, wheel_line_, "expected 2 fields 'timestamp,speed'");
+    sample->stamp = parseStamp(fields[0], wheel_path_, wheel_line_);
+    sample->speed_mps = parseNumber(fields[1], wheel_path_, wheel_line_);
     return true;
   }
   return false;

@@ -8,6 +8,10 @@ Status IEstimator::setInitialState(const NavState& /*state*/) {
   return Status::FailedPrecondition(name() + ": this estimator does not take an initial state");
 }
 
+Status IEstimator::addWheelSpeed(const WheelSpeedSample& /*sample*/) {
+  return Status::FailedPrecondition(name() + ": this estimator does not use wheel speed");
+}
+
 EstimatorReport IEstimator::report() const { return {}; }
 
 const char* toString(EstimatorStatus status) {

@@ -13,6 +13,7 @@
 #include "estimation/sliding_window/problem.hpp"
 #include "estimation/sliding_window/recovery.hpp"
 #include "estimation/sliding_window/triangulation.hpp"
+#include "estimation/sliding_window/wheel_speed.hpp"
 #include "estimation/sliding_window/window.hpp"
 #include "internal/validation.hpp"
 
@@ -110,6 +111,9 @@ Status SlidingWindowEstimatorOptions::validate() const {
   if (Status s = solver.validate(); !s.ok()) {
     return Status::InvalidArgument("SlidingWindowEstimatorOptions.solver." + s.message());
   }
+  if (Status s = wheel_speed.validate(); !s.ok()) {
+    return Status::InvalidArgument("SlidingWindowEstimatorOptions.wheel_speed." + s.message());
+  }
   if (Status s = initialization.validate(); !s.ok()) {
     return Status::InvalidArgument("SlidingWindowEstimatorOptions.initialization." + s.message());
   }
@@ -157,6 +161,17 @@ Status InitializationOptions::validate() const {
   return Status::Ok();
 }
 
+Status WheelSpeedOptions::validate() const {
+  constexpr const char* kOwner = "WheelSpeedOptions";
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(sigma_mps), kOwner, "sigma_mps", "> 0 m/s", sigma_mps);
+  STAGVIO_REQUIRE_FIELD(detail::finitePositive(max_gap_s), kOwner, "max_gap_s", "> 0 s", max_gap_s);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(zero_speed_mps) && zero_speed_mps >= 0.0, kOwner, "zero_speed_mps", ">= 0 m/s",
+                        zero_speed_mps);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(max_still_speed_mps) && max_still_speed_mps >= 0.0, kOwner,
+                        "max_still_speed_mps", ">= 0 m/s", max_still_speed_mps);
+  return Status::Ok();
+}
+
 /// The estimator's state and its orchestration: the components
 /// (estimation/sliding_window/*.hpp) hold the window, the IMU, the problem,
 /// the keyframe and marginalization policy, the initializers, the health
@@ -167,6 +182,9 @@ struct SlidingWindowEstimator::Impl {
   Pose3 T_body_cam_configured;
   sw::Window w;           ///< frames, landmarks, extrinsic and td blocks
   sw::Calibration calib;  ///< online calibration priors and gates
+  sw::WheelSpeedBuffer wheel;  ///< wheel speeds (addWheelSpeed), while they are needed
+  bool has_last_wheel = false;
+  Timestamp last_wheel_stamp = 0;
 
   bool has_last_imu = false;
   ImuSample last_imu;
@@ -387,6 +405,7 @@ struct SlidingWindowEstimator::Impl {
     std::string reasons;
     if (mode == Mode::kAuto || mode == Mode::kStationary) {
       NavState s;
+      attachWheel();
       if (still.tryStationary(imu.imu_buffer, w, opt, stamp, &s, &message)) {
         startFrom(s, stamp, features, "stationary", /*still_start=*/true);
         still.holding_still = opt.initialization.hold_while_still;
@@ -400,6 +419,7 @@ struct SlidingWindowEstimator::Impl {
       reasons = message;
     }
     if (mode == Mode::kAuto || mode == Mode::kVisualInertial) {
+      attachWheel();
       if (sw::tryVisualInertial(w, opt, imu.noise.g_norm, &init_report, &message)) {
         prior = sw::framePrior(*window.front(), opt, 1.0, true);
         initialized = true;
@@ -463,7 +483,18 @@ struct SlidingWindowEstimator::Impl {
     return out;
   }
 
-  void solve() { sw::solve(w, calib, prior.get(), opt, &pose_manifold, &report, &rstats); }
+  /// Wheel factors for the frames the buffer covers now; drops the samples
+  /// the window no longer needs.
+  void attachWheel() {
+    if (wheel.empty()) return;
+    sw::attachWheelSpeeds(w, wheel, opt.wheel_speed, &rstats);
+    if (!w.frames.empty()) wheel.trimBefore(w.frames.front()->stamp);
+  }
+
+  void solve() {
+    attachWheel();
+    sw::solve(w, calib, prior.get(), opt, &pose_manifold, &report, &rstats);
+  }
 
   void removeOutliers() {
     report.outliers_removed = sw::removeOutliers(w, opt.focal_length_px, opt.outlier_reprojection_px);
@@ -604,6 +635,18 @@ Status SlidingWindowEstimator::addImu(const ImuSample& sample) {
   return Status::Ok();
 }
 
+Status SlidingWindowEstimator::addWheelSpeed(const WheelSpeedSample& sample) {
+  Impl& d = *impl_;
+  if (Status s = checkWheelSpeedSample(sample, d.has_last_wheel, d.last_wheel_stamp); !s.ok()) return s;
+  d.wheel.add(sample);
+  d.has_last_wheel = true;
+  d.last_wheel_stamp = sample.stamp;
+  // Before any frame (or while the window is empty) keep only what the next
+  // frame can use.
+  if (d.w.frames.empty()) d.wheel.trimBefore(sample.stamp - fromSeconds(d.opt.wheel_speed.max_gap_s));
+  return Status::Ok();
+}
+
 EstimatorOutput SlidingWindowEstimator::addFrame(Timestamp stamp, const Features& features) {
   return impl_->process(stamp, features);
 }
@@ -613,6 +656,8 @@ void SlidingWindowEstimator::reset() {
   d.clearWindow();
   d.imu.imu_buffer.clear();
   d.has_last_imu = false;
+  d.wheel.clear();
+  d.has_last_wheel = false;
   d.pending_initial.reset();
   d.report = BackendSolverReport();
   d.init_report = InitializationReport();

@@ -139,6 +139,26 @@ Status alignVisualInertial(const std::vector<AlignmentFrame>& frames, const Pose
   // `whiten` builds the covariance-weighted model (per-part variance
   // factors, prior accel_bias_sigma on the bias) for the scale's std.
   Vector3d u_body = Vector3d::UnitZ();  // set from the gravity estimate below
+  // Wheel-speed rows (AlignmentFrame::wheel_speed_mps): frames with a speed,
+  // and the direction of each v_k from the previous solve (zero: not known
+  // yet, no row; a standing frame has rows v_k = 0 regardless).
+  std::vector<int> wheel_frames;
+  for (int k = 0; k < n; ++k) {
+    const AlignmentFrame& f = frames[static_cast<std::size_t>(k)];
+    if (std::isfinite(f.wheel_speed_mps) && f.wheel_sigma_mps > 0.0) wheel_frames.push_back(k);
+  }
+  std::vector<Vector3d> v_dir(static_cast<std::size_t>(n), Vector3d::Zero());
+  const auto setVelocityDirections = [&](const VectorXd& sol) {
+    for (int k : wheel_frames) {
+      const Vector3d v = sol.segment<3>(3 * k);
+      v_dir[static_cast<std::size_t>(k)] = v.norm() > 1e-6 ? Vector3d(v.normalized()) : Vector3d::Zero();
+    }
+  };
+  const auto wheelRows = [&](int k) {
+    const AlignmentFrame& f = frames[static_cast<std::size_t>(k)];
+    if (f.wheel_speed_mps == 0.0) return 3;
+    return v_dir[static_cast<std::size_t>(k)].isZero() ? 0 : 1;
+  };
   // bias_cols: 0 (free solve), 1 (c along u), 3 (the full bias, for the
   // scale's std only: the horizontal bias is not estimated but its prior
   // uncertainty is, as a considered parameter, in the reported std).
@@ -147,8 +167,25 @@ Status alignVisualInertial(const std::vector<AlignmentFrame>& frames, const Pose
     const bool with_bias = bias_cols > 0;
     const int cols = 3 * n + g_cols + 1 + bias_cols;
     const int prior_rows = whiten ? bias_cols : 0;
-    A->setZero(6 * (n - 1) + prior_rows, cols);
-    b->setZero(6 * (n - 1) + prior_rows);
+    int wheel_rows = 0;
+    for (int k : wheel_frames) wheel_rows += wheelRows(k);
+    A->setZero(6 * (n - 1) + prior_rows + wheel_rows, cols);
+    b->setZero(6 * (n - 1) + prior_rows + wheel_rows);
+    {
+      int r = 6 * (n - 1) + prior_rows;
+      for (int k : wheel_frames) {
+        const AlignmentFrame& f = frames[static_cast<std::size_t>(k)];
+        const double w = whiten ? 1.0 / f.wheel_sigma_mps : 1.0;
+        if (f.wheel_speed_mps == 0.0) {
+          A->block<3, 3>(r, 3 * k) = w * Matrix3d::Identity();
+          r += 3;
+        } else if (wheelRows(k) == 1) {
+          A->block<1, 3>(r, 3 * k) = w * v_dir[static_cast<std::size_t>(k)].transpose();
+          (*b)[r] = w * f.wheel_speed_mps;
+          r += 1;
+        }
+      }
+    }
     for (int k = 0; k + 1 < n; ++k) {
       const ImuPreintegration& pre = *frames[static_cast<std::size_t>(k + 1)].preintegration;
       const double dt = pre.dt();
@@ -202,6 +239,13 @@ Status alignVisualInertial(const std::vector<AlignmentFrame>& frames, const Pose
   build(3, Matrix3d::Identity(), Vector3d::Zero(), 0, false, {1.0, 1.0}, &A, &b);
   VectorXd x = A.colPivHouseholderQr().solve(b);
   if (!x.allFinite()) return refuse("linear alignment is not finite");
+  if (!wheel_frames.empty()) {
+    // Again with the wheel rows, linearized at the first solve's velocities.
+    setVelocityDirections(x);
+    build(3, Matrix3d::Identity(), Vector3d::Zero(), 0, false, {1.0, 1.0}, &A, &b);
+    x = A.colPivHouseholderQr().solve(b);
+    if (!x.allFinite()) return refuse("linear alignment with wheel speeds is not finite");
+  }
   Vector3d g = x.segment<3>(3 * n);
   double s = x[3 * n + 3];
   const double free_norm = g.norm();
@@ -228,6 +272,7 @@ Status alignVisualInertial(const std::vector<AlignmentFrame>& frames, const Pose
     const Vector3d n0 = g.normalized();
     setBiasDirection(n0);
     const Eigen::Matrix<double, 3, 2> B = tangentBasis(n0);
+    setVelocityDirections(x);
     build(2, B, g_norm * n0, 1, false, {1.0, 1.0}, &A, &b);
     x = A.colPivHouseholderQr().solve(b);
     if (!x.allFinite()) return refuse("gravity refinement is not finite");
@@ -245,6 +290,7 @@ Status alignVisualInertial(const std::vector<AlignmentFrame>& frames, const Pose
     const Vector3d n0 = g.normalized();
     setBiasDirection(n0);
     const Eigen::Matrix<double, 3, 2> B = tangentBasis(n0);
+    setVelocityDirections(x);
     build(2, B, g_norm * n0, 1, false, {1.0, 1.0}, &A, &b);
     x = A.colPivHouseholderQr().solve(b);
     build(2, B, g_norm * n0, 1, true, {1.0, 1.0}, &A, &b);

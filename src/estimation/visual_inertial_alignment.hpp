@@ -23,6 +23,7 @@
 /// non-finite results.
 
 #include <Eigen/Core>
+#include <limits>
 #include <vector>
 
 #include "estimation/imu_preintegration.hpp"
@@ -38,6 +39,14 @@ namespace stagvio::estimation {
 struct AlignmentFrame {
   Pose3 T_c0_cam;                              ///< up to scale
   ImuPreintegration* preintegration = nullptr; ///< re-propagated by estimateGyroBias
+  /// Optional wheel speed |v_k| at the frame, m/s (NaN: none), and its std
+  /// (> 0). Each one adds a row n_k^T v_k = speed, n_k the direction of
+  /// v_k in the previous solve (a zero-velocity frame, speed 0, adds
+  /// v_k = 0): the scale then no longer rests on the speed changes alone.
+  /// In the unweighted solves a row counts as one velocity row; in the
+  /// whitened model of the scale's std it has weight 1 / wheel_sigma_mps.
+  double wheel_speed_mps = std::numeric_limits<double>::quiet_NaN();
+  double wheel_sigma_mps = 0.0;
 };
 
 struct AlignmentResult {

@@ -48,7 +48,8 @@ Status initializeWithSfm(const std::vector<InitializerFrame>& frames, const Pose
   if (Status s = runVisualSfm(sfm_frames, options.sfm, &sfm); !s.ok()) return s;
 
   std::vector<AlignmentFrame> af;
-  for (std::size_t k = 0; k < frames.size(); ++k) af.push_back({sfm.T_ref_cam[k], frames[k].preintegration});
+  for (std::size_t k = 0; k < frames.size(); ++k)
+    af.push_back({sfm.T_ref_cam[k], frames[k].preintegration, frames[k].wheel_speed_mps, frames[k].wheel_sigma_mps});
   Vector3d bg;
   if (Status s = estimateGyroBias(af, T_body_cam, &bg); !s.ok()) return s;
   AlignmentResult al;

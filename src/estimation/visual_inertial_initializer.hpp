@@ -10,6 +10,7 @@
 /// scaled into that world frame. Stateless, so it is re-entrant: the
 /// estimator calls it again after its window was cleared.
 
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -24,6 +25,9 @@ struct InitializerFrame {
   Timestamp stamp = 0;
   std::map<FeatureId, Eigen::Vector2d> observations;  ///< undistorted normalized
   ImuPreintegration* preintegration = nullptr;        ///< previous frame -> this (null for the first); re-propagated
+  /// Wheel speed at the frame, m/s, and its std (AlignmentFrame); NaN / 0: none.
+  double wheel_speed_mps = std::numeric_limits<double>::quiet_NaN();
+  double wheel_sigma_mps = 0.0;
 };
 
 struct InitializerResult {

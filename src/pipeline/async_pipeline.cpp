@@ -45,7 +45,9 @@ struct FrameJob {
 // The estimator worker's input: IMU samples and frames in call order.
 struct GeometryEvent {
   ImuSample imu;
-  std::shared_ptr<FrameJob> job;  // null for an IMU sample
+  std::shared_ptr<FrameJob> job;  // null for an IMU or a wheel-speed sample
+  bool is_wheel = false;          // a wheel-speed sample (`wheel`), not `imu`
+  WheelSpeedSample wheel;
 };
 
 }  // namespace
@@ -72,6 +74,8 @@ struct AsyncPipeline::Impl {
   bool quit = false;     // workers end once their queues are empty
   bool has_imu = false;
   Timestamp last_imu_stamp = 0;
+  bool has_wheel = false;
+  Timestamp last_wheel_stamp = 0;
   std::uint64_t dropped_since_output = 0;  // added to the next frame's seq gap
   AsyncStats astats;
   Status last_error;
@@ -120,7 +124,29 @@ Status AsyncPipeline::onImu(const ImuSample& sample) {
   d.last_imu_stamp = sample.stamp;
   detail::PipelineCore::integrateGyro(d.core, sample);  // the camera-motion hint, on the caller's thread
   ++stats.imu_accepted;  // moved to imu_rejected if the estimator refuses it
-  d.geometry_queue.push_back({sample, nullptr});
+  GeometryEvent ev;
+  ev.imu = sample;
+  d.geometry_queue.push_back(std::move(ev));
+  d.geometry_cv.notify_all();
+  return Status::Ok();
+}
+
+Status AsyncPipeline::onWheelSpeed(const WheelSpeedSample& sample) {
+  Impl& d = *impl_;
+  std::lock_guard<std::mutex> lk(d.m);
+  PipelineStats& stats = detail::PipelineCore::stats(d.core);
+  if (d.stopped) return Status::FailedPrecondition("AsyncPipeline::onWheelSpeed after stop()");
+  if (Status s = checkWheelSpeedSample(sample, d.has_wheel, d.last_wheel_stamp); !s.ok()) {
+    ++stats.wheel_speed_rejected;
+    return s;
+  }
+  d.has_wheel = true;
+  d.last_wheel_stamp = sample.stamp;
+  ++stats.wheel_speed_accepted;  // moved to wheel_speed_rejected if the estimator refuses it
+  GeometryEvent ev;
+  ev.is_wheel = true;
+  ev.wheel = sample;
+  d.geometry_queue.push_back(ev);
   d.geometry_cv.notify_all();
   return Status::Ok();
 }
@@ -150,7 +176,9 @@ Status AsyncPipeline::onImage(const ImageFrame& frame) {
   if (!job->run_detector) ++d.astats.detector_skipped;
   d.perception_queue.push_back(job);
   d.frontend_queue.push_back(job);
-  d.geometry_queue.push_back({ImuSample{}, job});
+  GeometryEvent ev;
+  ev.job = job;
+  d.geometry_queue.push_back(std::move(ev));
   ++d.in_flight;
   if (d.in_flight > d.astats.max_in_flight) d.astats.max_in_flight = d.in_flight;
   d.perception_cv.notify_all();
@@ -213,7 +241,15 @@ void AsyncPipeline::Impl::geometryLoop() {
     geometry_queue.pop_front();
     geometry_busy = true;
     PipelineStats& stats = detail::PipelineCore::stats(core);
-    if (!ev.job) {
+    if (ev.is_wheel) {
+      lk.unlock();
+      const Status s = detail::PipelineCore::estimator(core).addWheelSpeed(ev.wheel);
+      lk.lock();
+      if (!s.ok()) {
+        --stats.wheel_speed_accepted;
+        ++stats.wheel_speed_rejected;
+      }
+    } else if (!ev.job) {
       lk.unlock();
       const Status s = detail::PipelineCore::estimator(core).addImu(ev.imu);
       lk.lock();

@@ -157,6 +157,16 @@ void readSlidingWindowOptions(OptionsReader& o, estimation::SlidingWindowEstimat
   so.readInt("num_threads", &w->solver.num_threads);
   so.readDouble("function_tolerance", &w->solver.function_tolerance);
   so.finish();
+  {
+    estimation::WheelSpeedOptions* wo = &w->wheel_speed;
+    OptionsReader wr = o.child("wheel_speed");
+    wr.readDouble("sigma_mps", &wo->sigma_mps);
+    wr.readDouble("max_gap_s", &wo->max_gap_s);
+    wr.readDouble("zero_speed_mps", &wo->zero_speed_mps);
+    wr.readDouble("max_still_speed_mps", &wo->max_still_speed_mps);
+    wr.readBool("in_alignment", &wo->in_alignment);
+    wr.finish();
+  }
   o.finish();
 }
 

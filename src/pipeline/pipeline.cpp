@@ -63,6 +63,8 @@ struct Pipeline::Impl {
   PipelineStats stats;
   bool has_imu = false;
   Timestamp last_imu_stamp = 0;
+  bool has_wheel = false;
+  Timestamp last_wheel_stamp = 0;
   bool has_image = false;
   Timestamp last_image_stamp = 0;
   std::uint64_t last_seq = 0;
@@ -167,6 +169,20 @@ Status Pipeline::onImu(const ImuSample& sample) {
   d.has_imu = true;
   d.last_imu_stamp = sample.stamp;
   ++d.stats.imu_accepted;
+  return Status::Ok();
+}
+
+Status Pipeline::onWheelSpeed(const WheelSpeedSample& sample) {
+  Impl& d = *impl_;
+  Status s = checkWheelSpeedSample(sample, d.has_wheel, d.last_wheel_stamp);
+  if (s.ok()) s = d.stages.estimator->addWheelSpeed(sample);
+  if (!s.ok()) {
+    ++d.stats.wheel_speed_rejected;
+    return s;
+  }
+  d.has_wheel = true;
+  d.last_wheel_stamp = sample.stamp;
+  ++d.stats.wheel_speed_accepted;
   return Status::Ok();
 }
 

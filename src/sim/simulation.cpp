@@ -48,6 +48,15 @@ Status SimulationOptions::validate() const {
                         "in (-0.1, 0.1) s", time_offset_s);
   STAGVIO_REQUIRE_FIELD(T_body_cam.allFinite(), kOwner, "T_body_cam", "finite", "non-finite");
   STAGVIO_REQUIRE_FIELD(start_stamp >= 0, kOwner, "start_stamp", ">= 0 ns", start_stamp);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(wheel_speed_sigma_mps) && wheel_speed_sigma_mps >= 0.0, kOwner,
+                        "wheel_speed_sigma_mps", ">= 0 m/s", wheel_speed_sigma_mps);
+  STAGVIO_REQUIRE_FIELD(wheel_speed_sigma_mps == 0.0 || trajectory.motion == Motion::kDrive, kOwner,
+                        "wheel_speed_sigma_mps", "0 unless the motion is drive (a multirotor has no wheels)",
+                        wheel_speed_sigma_mps);
+  STAGVIO_REQUIRE_FIELD(wheel_rate_hz >= 1.0 && wheel_rate_hz <= 1000.0, kOwner, "wheel_rate_hz", "in [1, 1000] Hz",
+                        wheel_rate_hz);
+  STAGVIO_REQUIRE_FIELD(std::isfinite(wheel_scale_error) && std::abs(wheel_scale_error) < 0.2, kOwner,
+                        "wheel_scale_error", "in (-0.2, 0.2)", wheel_scale_error);
   return Status::Ok();
 }
 
@@ -181,6 +190,26 @@ SimulationSummary writeSimulation(const SimulationOptions& options, const std::s
       ++summary.imu_samples;
     }
     if (!fi || !fg) throw IoError("write failed under " + mav0.string());
+  }
+
+  // Wheel speeds (optional), their own noise stream: the other files do not
+  // change. A stale file from an earlier run into the same folder goes.
+  if (options.wheel_speed_sigma_mps == 0.0) fs::remove(mav0 / "wheel0" / "data.csv", ec);
+  if (options.wheel_speed_sigma_mps > 0.0) {
+    fs::create_directories(mav0 / "wheel0", ec);
+    if (ec) throw IoError("cannot create " + (mav0 / "wheel0").string() + ": " + ec.message());
+    Rng rng(seed, Rng::kWheel);
+    std::ofstream fw = openOut(mav0 / "wheel0" / "data.csv");
+    fw << "#timestamp [ns],speed [m s^-1]\n";
+    const auto n = static_cast<std::int64_t>(std::floor(options.scene.duration_s * options.wheel_rate_hz + 1e-9));
+    for (std::int64_t k = 0; k <= n; ++k) {
+      const double t = static_cast<double>(k) / options.wheel_rate_hz;
+      const double v = traj.at(t).v_world.norm();
+      const double noise = options.wheel_speed_sigma_mps * rng.normal();
+      const double speed = v < 1e-6 ? 0.0 : std::max(0.0, (v + noise) * (1.0 + options.wheel_scale_error));
+      fw << options.start_stamp + fromSeconds(t) << ',' << fmt(speed) << '\n';
+    }
+    if (!fw) throw IoError("write failed under " + mav0.string());
   }
 
   // Camera frames.

@@ -17,6 +17,7 @@
 #include "stagvio/export.hpp"
 #include "stagvio/core/image_frame.hpp"
 #include "stagvio/core/imu.hpp"
+#include "stagvio/core/wheel_speed.hpp"
 #include "stagvio/core/nav_state.hpp"
 
 namespace stagvio::segmentation {
@@ -47,6 +48,12 @@ class STAGVIO_EXPORT IDataset {
   /// malformed data, naming the file (and line or message).
   virtual bool nextImu(ImuSample* sample) = 0;
 
+  /// Next wheel-odometry speed in time order (core/wheel_speed.hpp); false
+  /// at the end and for a dataset without wheel speeds. Throws IoError on
+  /// malformed data, naming the file and line.
+  virtual bool nextWheelSpeed(WheelSpeedSample* /*sample*/) { return false; }
+  /// True when the dataset carries wheel speeds.
+  virtual bool hasWheelSpeed() const { return false; }
   /// True when the dataset carries ground truth.
   virtual bool hasGroundTruth() const = 0;
   /// The whole ground-truth trajectory (T_world_body). Throws IoError when the

@@ -11,6 +11,10 @@
 /// Errors name the file and line: a malformed CSV line throws IoError
 /// "path:line: ..."; an unreadable image throws IoError naming the image.
 /// NaN values are passed through (the Pipeline rejects them and counts).
+///
+/// Wheel speeds (optional): `DIR/mav0/wheel0/data.csv`, rows
+/// `timestamp [ns],speed [m/s]` (stamps in the IMU clock), as `stagvio sim
+/// --wheel-sigma` writes them.
 
 #include <fstream>
 #include <memory>
@@ -54,6 +58,10 @@ class STAGVIO_EXPORT EurocDataset final : public IDataset {
   bool nextImu(ImuSample* sample) override;
   /// Rewinds the IMU stream to the first sample.
   void rewindImu();
+  /// Next wheel speed (mav0/wheel0/data.csv); false at the end or without
+  /// the file. Throws IoError on a malformed line (with its number).
+  bool nextWheelSpeed(WheelSpeedSample* sample) override;
+  bool hasWheelSpeed() const override { return !wheel_path_.empty(); }
 
   /// Paths of optional files, empty when absent.
   std::string groundTruthPath() const;  ///< mav0/state_groundtruth_estimate0/data.csv
@@ -81,6 +89,9 @@ class STAGVIO_EXPORT EurocDataset final : public IDataset {
   std::string root_, camera_, imu_path_;
   std::vector<EurocImageEntry> images_;
   std::unique_ptr<std::ifstream> imu_stream_;
+  std::string wheel_path_;  ///< empty without wheel speeds
+  std::unique_ptr<std::ifstream> wheel_stream_;
+  std::size_t wheel_line_ = 0;
   std::size_t imu_line_ = 0;
   std::size_t next_image_ = 0;
   std::size_t duplicate_images_ = 0;

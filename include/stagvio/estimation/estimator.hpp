@@ -10,6 +10,7 @@
 #include "stagvio/core/imu.hpp"
 #include "stagvio/core/nav_state.hpp"
 #include "stagvio/core/status.hpp"
+#include "stagvio/core/wheel_speed.hpp"
 
 namespace stagvio::estimation {
 
@@ -103,6 +104,7 @@ struct BackendRecoveryStats {
   int imu_only_frames = 0;   ///< tracked without visual support
   int imu_gap_frames = 0;    ///< frames whose IMU interval had a gap (EstimatorReason::kImuGap)
   int imu_rejected = 0;      ///< samples refused by addImu (out of range, order, non-finite)
+  int wheel_speed_frames = 0;  ///< frames that got a wheel-speed factor (addWheelSpeed)
   /// Solves cut by the wall-clock budget (BackendSolverOptions::max_solver_time_s
   /// > 0 only); every cut one makes the run depend on the machine's load.
   int solves_time_limited = 0;
@@ -142,6 +144,12 @@ class STAGVIO_EXPORT IEstimator {
   /// state.stamp (0: the next frame). InvalidArgument for non-finite values;
   /// the default (an estimator that cannot take one) FailedPrecondition.
   virtual Status setInitialState(const NavState& state);
+  /// An optional wheel-odometry speed (core/wheel_speed.hpp), stamps in the
+  /// IMU clock, strictly increasing and checked as the Pipeline does. An
+  /// estimator that uses it documents how; the default (one that cannot)
+  /// returns FailedPrecondition naming the estimator, so a host never feeds
+  /// a sensor that is silently dropped.
+  virtual Status addWheelSpeed(const WheelSpeedSample& sample);
   /// Initialization and health since construction or reset() (the default:
   /// an empty report).
   virtual EstimatorReport report() const;

@@ -229,6 +229,35 @@ struct STAGVIO_EXPORT InitializationOptions {
   Status validate() const;
 };
 
+/// Wheel-odometry speed (IEstimator::addWheelSpeed, core/wheel_speed.hpp;
+/// docs/estimator.md, "Wheel speed"). Used only when samples are fed: each
+/// frame whose stamp the samples cover gets a speed factor
+/// (|v| - s) / sigma_mps (a zero-velocity factor below zero_speed_mps), in
+/// the window and in the marginalization prior; the visual-inertial
+/// alignment gets a row per frame constraining its speed, so the scale is
+/// observable on a steady turn; a still start is refused while the wheels
+/// turn. YAML: `sliding_window: { wheel_speed: { KEY: VALUE } }`.
+struct STAGVIO_EXPORT WheelSpeedOptions {
+  /// Standard deviation of the speed at a frame, m/s, > 0 (the encoder's
+  /// noise and its scale error at the speeds driven: 1 % of 5 m/s).
+  double sigma_mps = 0.05;
+  /// A frame gets the speed interpolated between the samples around its
+  /// stamp when they are at most this far apart, or the newest sample's
+  /// when that is at most this much older than the frame. s, > 0.
+  double max_gap_s = 0.05;
+  /// Below this speed the wheels are taken to stand: the factor holds the
+  /// whole velocity at zero (sigma_mps per axis). m/s, >= 0.
+  double zero_speed_mps = 0.05;
+  /// A still start is refused while the speed at the newest frame exceeds
+  /// this (the false still start of a constant-velocity drive). m/s, >= 0.
+  double max_still_speed_mps = 0.2;
+  /// Speed rows in the visual-inertial alignment (its scale). The
+  /// closed-form initializer does not use them.
+  bool in_alignment = true;
+
+  Status validate() const;
+};
+
 struct STAGVIO_EXPORT SlidingWindowEstimatorOptions {
   /// Frames kept before the newest (VINS-Mono's WINDOW_SIZE): the problem
   /// holds window_size + 1 frames. >= 2.
@@ -389,6 +418,7 @@ struct STAGVIO_EXPORT SlidingWindowEstimatorOptions {
   bool align_new_segments = true;
 
   BackendSolverOptions solver;
+  WheelSpeedOptions wheel_speed;
 
   Status validate() const;
 };
@@ -460,6 +490,10 @@ class STAGVIO_EXPORT SlidingWindowEstimator final : public IEstimator {
   /// (state.stamp 0: the next frame). Replaces any current estimate (the
   /// window is cleared). Returns InvalidArgument for non-finite values.
   Status setInitialState(const NavState& state) override;
+  /// Buffers a wheel speed (WheelSpeedOptions). InvalidArgument for a
+  /// non-finite or negative speed, OutOfOrder for a stamp not after the
+  /// previous sample's (counted in neither stream).
+  Status addWheelSpeed(const WheelSpeedSample& sample) override;
   /// lastInitializationReport() and recoveryStats().
   EstimatorReport report() const override;
 

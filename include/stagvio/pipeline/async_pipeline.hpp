@@ -93,6 +93,10 @@ class STAGVIO_EXPORT AsyncPipeline {
   /// estimator on the estimator worker in call order. A sample the estimator
   /// itself rejects is counted in `stats().imu_rejected` later.
   Status onImu(const ImuSample& sample);
+  /// Checks as `Pipeline::onWheelSpeed` (but for the estimator's refusal,
+  /// which is counted in `stats().wheel_speed_rejected` later); the sample
+  /// reaches the estimator on the estimator worker in call order.
+  Status onWheelSpeed(const WheelSpeedSample& sample);
   /// Checks as `Pipeline::onImage`, then queues the frame (blocking while the
   /// queues are full unless `realtime`). kFailedPrecondition after `stop`.
   Status onImage(const ImageFrame& frame);

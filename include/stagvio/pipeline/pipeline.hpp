@@ -104,6 +104,8 @@ using OutputCallback = std::function<void(const PipelineOutput&)>;
 struct PipelineStats {
   std::uint64_t imu_accepted = 0;
   std::uint64_t imu_rejected = 0;
+  std::uint64_t wheel_speed_accepted = 0;
+  std::uint64_t wheel_speed_rejected = 0;  ///< bad samples, or an estimator that does not use wheel speed
   std::uint64_t images_accepted = 0;
   std::uint64_t images_rejected = 0;
   std::uint64_t images_failed = 0;   ///< accepted but a stage threw
@@ -144,6 +146,14 @@ class STAGVIO_EXPORT Pipeline {
   /// Rejects (non-OK, state unchanged) a sample with NaN/Inf values or a
   /// stamp not after the previous accepted sample's.
   Status onImu(const ImuSample& sample);
+
+  /// An optional wheel-odometry speed (core/wheel_speed.hpp), forwarded to
+  /// the estimator. Rejects (non-OK) a non-finite or negative speed, a stamp
+  /// not after the previous accepted sample's, and every sample when the
+  /// estimator does not use wheel speed (IEstimator::addWheelSpeed): each
+  /// refusal is counted in stats().wheel_speed_rejected, none is dropped
+  /// silently. Interleave it with onImu in time order.
+  Status onWheelSpeed(const WheelSpeedSample& sample);
 
   /// Runs all stages on one frame. Rejects (non-OK, state unchanged) an
   /// empty image, an image that is not CV_8UC1, of another size than the

@@ -23,6 +23,7 @@ class Rng {
     kImu = 2,
     kImage = 3,
     kDetector = 4,
+    kWheel = 5,
   };
 
   explicit Rng(std::uint64_t seed, std::uint64_t stream = 0) {

@@ -38,6 +38,13 @@ struct STAGVIO_EXPORT SimulationOptions {
   double time_offset_s = 0.0;
   Timestamp start_stamp = 1'600'000'000'000'000'000LL;  ///< ns of t = 0
   bool write_images = true;  ///< false: ground truth, IMU and detections only (fast)
+  /// Wheel odometry (drive only): > 0 writes mav0/wheel0/data.csv at
+  /// wheel_rate_hz, the true speed |v| plus white noise of this std, m/s,
+  /// clipped at 0 (exactly 0 while the vehicle stands), times
+  /// (1 + wheel_scale_error) (a tyre-radius error). 0: no wheel file.
+  double wheel_speed_sigma_mps = 0.0;
+  double wheel_rate_hz = 50.0;      ///< Hz, in [1, 1000]
+  double wheel_scale_error = 0.0;   ///< in (-0.2, 0.2)
 
   Status validate() const;
 };

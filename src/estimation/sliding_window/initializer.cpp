@@ -69,6 +69,17 @@ bool StillStart::tryStationary(const std::deque<ImuSample>& imu_buffer, const Wi
     *message = "still start: waiting for a second frame to check the parallax";
     return false;
   }
+  // The wheels say the body moves: at constant velocity the IMU is as quiet
+  // as at rest, so its evidence alone must not start still.
+  for (const auto& f : window) {
+    if (f->wheel_factor && f->wheel_factor->speed() > opt.wheel_speed.max_still_speed_mps) {
+      std::ostringstream os;
+      os << "still start: wheel speed " << f->wheel_factor->speed() << " m/s > max_still_speed_mps "
+         << opt.wheel_speed.max_still_speed_mps << " in the buffer";
+      *message = os.str();
+      return false;
+    }
+  }
   s.erase(s.begin(), s.end() - static_cast<std::ptrdiff_t>(n));
   const StaticImuStats stats = staticImuStats(s);  // shared with StrapdownEstimator
   const Vector3d& mean_acc = stats.mean_accel;
@@ -205,6 +216,10 @@ bool alignWindow(Window& w, const SlidingWindowEstimatorOptions& opt, double g_n
   for (std::size_t k = 0; k < window.size(); ++k) {
     frames[k].stamp = window[k]->stamp;
     frames[k].preintegration = window[k]->preintegration.get();
+    if (opt.wheel_speed.in_alignment && window[k]->wheel_factor) {
+      frames[k].wheel_speed_mps = window[k]->wheel_factor->speed();
+      frames[k].wheel_sigma_mps = opt.wheel_speed.sigma_mps;
+    }
   }
   for (const auto& [id, l] : landmarks) {
     for (const Observation& o : l.obs) frames[static_cast<std::size_t>(w.indexOf(o.frame_id))].observations[id] = o.m;

@@ -64,6 +64,10 @@ void marginalizeOldest(Window& w, const Calibration& calib, const SlidingWindowE
   };
   const std::vector<double*> imu_blocks{f0.pose, f0.speed_bias, f1.pose, f1.speed_bias};
   m.addTerm(linearized(f1.imu_factor.get(), imu_blocks), imu_blocks);
+  if (f0.wheel_factor) {
+    const std::vector<double*> wheel_blocks{f0.speed_bias};
+    m.addTerm(linearized(f0.wheel_factor.get(), wheel_blocks), wheel_blocks);
+  }
   std::vector<std::unique_ptr<ReprojectionFactor>> factors;
   const AnchorBearingFactor anchor_factor(sqrtInfo(opt));
   std::vector<FeatureId> marginalized;

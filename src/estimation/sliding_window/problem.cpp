@@ -146,6 +146,11 @@ void solve(Window& w, const Calibration& calib, PriorFactor* prior, const Slidin
     const std::vector<double*> blocks{a.pose, a.speed_bias, b.pose, b.speed_bias};
     problem.AddResidualBlock(new CeresFactor(linearized(b.imu_factor.get(), blocks)), nullptr, x(blocks));
   }
+  for (auto& f : w.frames) {
+    if (!f->wheel_factor) continue;
+    const std::vector<double*> blocks{f->speed_bias};
+    problem.AddResidualBlock(new CeresFactor(linearized(f->wheel_factor.get(), blocks)), nullptr, x(blocks));
+  }
   std::vector<std::unique_ptr<ReprojectionFactor>> factors;
   int n_landmarks = 0;
   for (auto& [id, l] : w.landmarks) {

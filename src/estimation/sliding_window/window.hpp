@@ -18,6 +18,7 @@
 
 #include "estimation/imu_factor.hpp"
 #include "estimation/imu_preintegration.hpp"
+#include "estimation/wheel_speed_factor.hpp"
 #include "estimation/pose_parameterization.hpp"
 #include "stagvio/core/feature.hpp"
 #include "stagvio/core/nav_state.hpp"
@@ -36,6 +37,8 @@ struct Frame {
   double speed_bias[9];
   std::unique_ptr<ImuPreintegration> preintegration;  ///< previous frame -> this one (null for the first)
   std::unique_ptr<ImuFactor> imu_factor;
+  /// The wheel speed at the frame (sw::attachWheelSpeeds), null without one.
+  std::unique_ptr<WheelSpeedFactor> wheel_factor;
   /// pose / speed_bias when the frame first entered the marginalization
   /// prior (first_estimate_jacobians); unset before.
   bool has_first_estimate = false;

@@ -91,6 +91,33 @@ TEST(EurocDataset, ClearErrorsWithPathsAndLineNumbers) {
   fs::remove_all(d);
 }
 
+TEST(EurocDataset, WheelSpeedsAreOptionalAndMalformedRowsNameTheLine) {
+  const fs::path d = tempDir("wheel");
+  writeFile(d / "mav0/cam0/data.csv", "100,a.png\n200,b.png\n");
+  writeFile(d / "mav0/imu0/data.csv", "#t\n100,0,0,0,0,0,9.8\n");
+  {
+    EurocDataset ds(d.string());
+    EXPECT_FALSE(ds.hasWheelSpeed());
+    WheelSpeedSample w;
+    EXPECT_FALSE(ds.nextWheelSpeed(&w));
+  }
+  writeFile(d / "mav0/wheel0/data.csv", "#timestamp [ns],speed [m s^-1]\n100,3.5\n120,3.25\n140,x\n160\n");
+  EurocDataset ds(d.string());
+  EXPECT_TRUE(ds.hasWheelSpeed());
+  WheelSpeedSample w;
+  ASSERT_TRUE(ds.nextWheelSpeed(&w));
+  EXPECT_EQ(w.stamp, 100);
+  EXPECT_DOUBLE_EQ(w.speed_mps, 3.5);
+  ASSERT_TRUE(ds.nextWheelSpeed(&w));
+  EXPECT_DOUBLE_EQ(w.speed_mps, 3.25);
+  std::string e = ioErrorOf([&] { ds.nextWheelSpeed(&w); });
+  EXPECT_NE(e.find("wheel0/data.csv:4"), std::string::npos) << e;
+  e = ioErrorOf([&] { ds.nextWheelSpeed(&w); });
+  EXPECT_NE(e.find("wheel0/data.csv:5"), std::string::npos) << e;
+  EXPECT_NE(e.find("2 fields"), std::string::npos) << e;
+  fs::remove_all(d);
+}
+
 // Issue 18, items 7, 8 (the reader part), 16 and 6.
 TEST(EurocDataset, DuplicateImageRowIsSkippedAndCounted) {
   const fs::path d = tempDir("dup");

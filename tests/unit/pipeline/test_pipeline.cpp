@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include "stagvio/estimation/sliding_window_estimator.hpp"
+
 #include "stagvio/pipeline/config.hpp"
 #include "stagvio/pipeline/stage_factory.hpp"
 #include "support/test_util.hpp"
@@ -107,6 +109,28 @@ TEST_F(Fixture, RejectsBadImuWithoutChangingState) {
   EXPECT_TRUE(pipeline->onImu(restingImu(2000)).ok());  // the NaN did not advance time
   EXPECT_EQ(pipeline->stats().imu_accepted, 2u);
   EXPECT_EQ(pipeline->stats().imu_rejected, 3u);
+}
+
+TEST_F(Fixture, WheelSpeedsReachAnEstimatorThatUsesThemAndAreCountedOtherwise) {
+  build();  // the strapdown estimator: no wheel speeds
+  Status s = pipeline->onWheelSpeed({1000, 2.0});
+  EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(s.message().find("strapdown"), std::string::npos) << s.message();
+  EXPECT_EQ(pipeline->stats().wheel_speed_rejected, 1u);
+  EXPECT_EQ(pipeline->stats().wheel_speed_accepted, 0u);
+
+  Config c = smallConfig();
+  PipelineStages st = makeStages(c);
+  st.estimator = std::make_unique<estimation::SlidingWindowEstimator>(estimation::SlidingWindowEstimatorOptions{},
+                                                                      ImuNoiseOptions{}, Pose3());
+  Pipeline p(c.camera, c.pipeline, std::move(st));
+  EXPECT_TRUE(p.onWheelSpeed({1000, 2.0}).ok());
+  EXPECT_EQ(p.onWheelSpeed({1000, 2.0}).code(), StatusCode::kOutOfOrder);
+  EXPECT_EQ(p.onWheelSpeed({2000, std::nan("")}).code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(p.onWheelSpeed({2000, -1.0}).code(), StatusCode::kInvalidArgument);
+  EXPECT_TRUE(p.onWheelSpeed({2000, 2.5}).ok());  // the bad ones did not advance time
+  EXPECT_EQ(p.stats().wheel_speed_accepted, 2u);
+  EXPECT_EQ(p.stats().wheel_speed_rejected, 3u);
 }
 
 TEST_F(Fixture, RejectsBadImagesWithClearMessages) {

@@ -358,6 +358,45 @@ TEST(Simulation, TimeOffsetShiftsImageStampsOnly) {
   fs::remove_all(d);
 }
 
+TEST(Simulation, WheelSpeedsFollowTheTrueSpeedWithTheirNoiseAndChangeNothingElse) {
+  SimulationOptions o = tinyOptions(4);
+  o.write_images = false;
+  o.scene.duration_s = 4.0;
+  const fs::path plain = tempDir("nowheel"), wheel = tempDir("wheel");
+  writeSimulation(o, plain.string());
+  EXPECT_FALSE(fs::exists(plain / "mav0/wheel0/data.csv"));
+  o.wheel_speed_sigma_mps = 0.05;
+  o.wheel_scale_error = 0.01;
+  writeSimulation(o, wheel.string());
+  EXPECT_EQ(slurp(plain / "mav0/imu0/data.csv"), slurp(wheel / "mav0/imu0/data.csv"));
+  const Trajectory traj(o.trajectory);
+  std::ifstream f(wheel / "mav0/wheel0/data.csv");
+  std::string line;
+  std::getline(f, line);  // header
+  int n = 0;
+  double sum = 0.0, sq = 0.0;
+  while (std::getline(f, line)) {
+    const Timestamp t = std::stoll(line.substr(0, line.find(',')));
+    const double speed = std::stod(line.substr(line.find(',') + 1));
+    const double truth = traj.at(toSeconds(t - o.start_stamp)).v_world.norm() * 1.01;
+    sum += speed - truth;
+    sq += (speed - truth) * (speed - truth);
+    ++n;
+  }
+  EXPECT_EQ(n, 201);  // 50 Hz over 4 s, both ends
+  const double mean = sum / n, sd = std::sqrt(sq / n - mean * mean);
+  EXPECT_NEAR(mean, 0.0, 0.02);
+  EXPECT_NEAR(sd, 0.05 * 1.01, 0.01);
+  // A later run without wheel speeds into the same folder leaves no stale file.
+  o.wheel_speed_sigma_mps = 0.0;
+  writeSimulation(o, wheel.string());
+  EXPECT_FALSE(fs::exists(wheel / "mav0/wheel0/data.csv"));
+  o.wheel_speed_sigma_mps = 0.05;
+  o.trajectory.motion = Motion::kFlight;
+  EXPECT_NE(o.validate().message().find("wheel_speed_sigma_mps"), std::string::npos) << o.validate().message();
+  for (const fs::path& p : {plain, wheel}) fs::remove_all(p);
+}
+
 TEST(Simulation, InvalidOptionsNameTheField) {
   SimulationOptions o;
   o.camera_rate_hz = 0.0;

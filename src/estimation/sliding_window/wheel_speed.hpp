@@ -1,0 +1,44 @@
+#pragma once
+/// \file estimation/sliding_window/wheel_speed.hpp
+/// Wheel-odometry speeds of the sliding window (internal to
+/// SlidingWindowEstimator; WheelSpeedOptions): the sample buffer and the
+/// speed of each frame, attached as a WheelSpeedFactor once the samples
+/// cover its stamp.
+
+#include <deque>
+
+#include "estimation/sliding_window/window.hpp"
+#include "stagvio/core/wheel_speed.hpp"
+#include "stagvio/estimation/estimator.hpp"
+#include "stagvio/estimation/sliding_window_estimator.hpp"
+
+#include "stagvio/export.hpp"
+
+namespace stagvio::estimation::sw {
+
+class STAGVIO_EXPORT WheelSpeedBuffer {
+ public:
+  /// Appends a sample (checked by the caller: finite, >= 0, in order).
+  void add(const WheelSpeedSample& sample) { samples_.push_back(sample); }
+  /// The speed at `stamp`: interpolated between the samples around it when
+  /// they are at most max_gap_s apart, else the newest sample's when it is
+  /// older than `stamp` by at most max_gap_s (or exactly at it). False when
+  /// the samples do not cover the stamp (yet).
+  bool speedAt(Timestamp stamp, double max_gap_s, double* speed) const;
+  /// Drops samples older than `stamp` but the last one before it.
+  void trimBefore(Timestamp stamp);
+  bool empty() const { return samples_.empty(); }
+  void clear() { samples_.clear(); }
+  std::size_t size() const { return samples_.size(); }
+
+ private:
+  std::deque<WheelSpeedSample> samples_;
+};
+
+/// Gives every frame of `w` without a wheel factor one, where `buffer`
+/// covers its stamp; counts them in rstats->wheel_speed_frames. Returns how
+/// many it attached.
+STAGVIO_EXPORT int attachWheelSpeeds(Window& w, const WheelSpeedBuffer& buffer, const WheelSpeedOptions& opt,
+                                     BackendRecoveryStats* rstats);
+
+}  // namespace stagvio::estimation::sw
