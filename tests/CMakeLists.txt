@@ -167,6 +167,17 @@ if(STAGVIO_BUILD_CLI)
     -DSTAGVIO=$<TARGET_FILE:stagvio_cli> -DSEQ=${CMAKE_CURRENT_BINARY_DIR}/run_still_seq
     -DOUT=${CMAKE_CURRENT_BINARY_DIR}/run_still_out -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_run_still_start.cmake)
   set_tests_properties(cli.run_still_start_initializes_without_gt PROPERTIES FIXTURES_REQUIRED run_still_seq)
+  # A drive moving from t = 0 with wheel speeds (docs/estimator.md, "Wheel speed").
+  add_test(NAME cli.run_wheel_fixture COMMAND stagvio_cli sim --env day --level mid --duration 4 --wheel-sigma 0.05
+    --width 376 --height 240 --seed 3 --quiet --out ${CMAKE_CURRENT_BINARY_DIR}/run_wheel_seq)
+  set_tests_properties(cli.run_wheel_fixture PROPERTIES FIXTURES_SETUP run_wheel_seq)
+  add_test(NAME cli.run_wheel_speeds_start_a_moving_drive COMMAND ${CMAKE_COMMAND}
+    -DSTAGVIO=$<TARGET_FILE:stagvio_cli> -DSEQ=${CMAKE_CURRENT_BINARY_DIR}/run_wheel_seq
+    -DOUT=${CMAKE_CURRENT_BINARY_DIR}/run_wheel_out -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_run_wheel.cmake)
+  set_tests_properties(cli.run_wheel_speeds_start_a_moving_drive PROPERTIES FIXTURES_REQUIRED run_wheel_seq)
+  add_test(NAME cli.sim_wheel_on_a_flight_is_an_error COMMAND stagvio_cli sim --motion flight --wheel-sigma 0.05
+    --out ${CMAKE_CURRENT_BINARY_DIR}/x)
+  set_tests_properties(cli.sim_wheel_on_a_flight_is_an_error PROPERTIES PASS_REGULAR_EXPRESSION "wheel_speed_sigma_mps")
   if(STAGVIO_HAVE_ROSBAG)
     # The fixture sequence converted to a bag (tests/tools/euroc_to_bag.cpp):
     # the bag run must reproduce the folder run, oracle masks included.

@@ -81,6 +81,10 @@ class RecordingEstimator final : public estimation::IEstimator {
     log_->push_back("frame " + std::to_string(stamp) + " n=" + std::to_string(f.size()));
     return {};
   }
+  Status addWheelSpeed(const WheelSpeedSample& s) override {
+    log_->push_back("wheel " + std::to_string(s.stamp));
+    return Status::Ok();
+  }
   void reset() override {}
   std::string name() const override { return "recording"; }
 
@@ -207,6 +211,54 @@ TEST(AsyncPipeline, EstimatorSeesImuAndFramesInCallOrder) {
   }  // the destructor processes everything queued
   ASSERT_FALSE(sync_log.empty());
   EXPECT_EQ(async_log, sync_log);
+}
+
+// Frames with IMU at 200 Hz and wheel speeds at 50 Hz, interleaved in time.
+template <typename P>
+void feedWithWheels(P& p, int frames, const cv::Mat& bg) {
+  Timestamp t = 900'000'000;
+  for (int i = 0; i < frames; ++i) {
+    const ImageFrame f = frameAt(i, bg);
+    for (; t <= f.stamp; t += kImuNs) {
+      ASSERT_TRUE(p.onImu(imuAt(t)).ok());
+      if (t % (4 * kImuNs) == 0) {
+        ASSERT_TRUE(p.onWheelSpeed({t, 2.0}).ok());
+      }
+    }
+    ASSERT_TRUE(p.onImage(f).ok());
+  }
+}
+
+TEST(AsyncPipeline, WheelSpeedsReachTheEstimatorInCallOrderAndRefusalsAreCounted) {
+  const cv::Mat bg = test::texturedImage({kW, kH}, 10);
+  std::vector<std::string> sync_log, async_log;
+  {
+    PipelineStages s = stagesWith(std::make_unique<SlidingDetector>());
+    s.estimator = std::make_unique<RecordingEstimator>(&sync_log);
+    Pipeline p(asyncTestConfig().camera, asyncTestConfig().pipeline, std::move(s));
+    feedWithWheels(p, 4, bg);
+  }
+  {
+    PipelineStages s = stagesWith(std::make_unique<SlidingDetector>());
+    s.estimator = std::make_unique<RecordingEstimator>(&async_log);
+    AsyncPipeline p(asyncTestConfig().camera, asyncTestConfig().pipeline, std::move(s));
+    feedWithWheels(p, 4, bg);
+    EXPECT_EQ(p.onWheelSpeed({1, 2.0}).code(), StatusCode::kOutOfOrder);  // checked on the caller
+    EXPECT_EQ(p.onWheelSpeed({2'000'000'000, -1.0}).code(), StatusCode::kInvalidArgument);
+    p.flush();
+    EXPECT_EQ(p.stats().wheel_speed_rejected, 2u);
+  }
+  int wheels = 0;
+  for (const std::string& e : sync_log) wheels += e.rfind("wheel ", 0) == 0;
+  EXPECT_GT(wheels, 5);
+  EXPECT_EQ(async_log, sync_log);
+  // The strapdown estimator does not use wheel speeds: every sample is
+  // refused on the worker and counted, none dropped silently.
+  AsyncPipeline q(asyncTestConfig().camera, asyncTestConfig().pipeline, stagesWith(std::make_unique<SlidingDetector>()));
+  feedWithWheels(q, 2, bg);
+  q.flush();
+  EXPECT_EQ(q.stats().wheel_speed_accepted, 0u);
+  EXPECT_GT(q.stats().wheel_speed_rejected, 0u);
 }
 
 TEST(AsyncPipeline, TheFrontEndRunsAheadOfABusyEstimator) {
