@@ -485,7 +485,7 @@ int runDataset(const RunArgs& a) {
                 << ", \"max_imu_gap_s\": " << r.max_imu_gap_s << ", \"estimator_imu_rejected\": " << r.imu_rejected
                 << ", \"solves_time_limited\": " << r.solves_time_limited << ", \"solves\": " << r.solves
                 << ", \"solves_stalled\": " << r.solves_stalled << ", \"wheel_speed_samples\": " << wheel_fed
-                << ", \"wheel_speed_rejected\": " << wheel_rejected << ", \"wheel_speed_frames\": " << r.wheel_speed_frames
+                << ", \"wheel_speed_rejected\": " << ps.wheel_speed_rejected << ", \"wheel_speed_frames\": " << r.wheel_speed_frames
                 << ", \"last_failure\": \""
                 << estimation::toString(r.last_failure) << "\"";
     std::ostringstream os;
@@ -607,8 +607,13 @@ int runDataset(const RunArgs& a) {
               << " rejected IMU samples\n";
   }
   if (wheel_fed > 0) {
-    std::cout << "stagvio run: wheel speeds: " << wheel_fed << " samples fed, " << wheel_rejected << " rejected, "
-              << est_report.recovery.wheel_speed_frames << " frames with a speed factor\n";
+    // The pipeline's count: in async mode the estimator refuses on its worker.
+    std::cout << "stagvio run: wheel speeds: " << wheel_fed << " samples fed, " << ps.wheel_speed_rejected
+              << " rejected, " << est_report.recovery.wheel_speed_frames << " frames with a speed factor\n";
+    if (est_report.recovery.wheel_speed_frames == 0 && ps.wheel_speed_rejected < wheel_fed) {
+      std::cout << "stagvio run: warning: no frame got a wheel speed: samples further apart than "
+                   "wheel_speed.max_gap_s, or stamps outside the frames' (IMU clock)\n";
+    }
   } else if (a.no_wheel && ds->hasWheelSpeed()) {
     std::cout << "stagvio run: wheel speeds of the dataset ignored (--no-wheel)\n";
   }

@@ -641,9 +641,11 @@ Status SlidingWindowEstimator::addWheelSpeed(const WheelSpeedSample& sample) {
   d.wheel.add(sample);
   d.has_last_wheel = true;
   d.last_wheel_stamp = sample.stamp;
-  // Before any frame (or while the window is empty) keep only what the next
-  // frame can use.
-  if (d.w.frames.empty()) d.wheel.trimBefore(sample.stamp - fromSeconds(d.opt.wheel_speed.max_gap_s));
+  // Keep only what a frame can still use: samples from the oldest frame on
+  // (or, without frames, from max_gap_s before this one). Bounded also
+  // where no solve runs (a still hold, frames waiting for the IMU).
+  d.wheel.trimBefore(d.w.frames.empty() ? sample.stamp - fromSeconds(d.opt.wheel_speed.max_gap_s)
+                                        : d.w.frames.front()->stamp);
   return Status::Ok();
 }
 

@@ -194,7 +194,11 @@ SimulationSummary writeSimulation(const SimulationOptions& options, const std::s
 
   // Wheel speeds (optional), their own noise stream: the other files do not
   // change. A stale file from an earlier run into the same folder goes.
-  if (options.wheel_speed_sigma_mps == 0.0) fs::remove(mav0 / "wheel0" / "data.csv", ec);
+  if (options.wheel_speed_sigma_mps == 0.0 && fs::exists(mav0 / "wheel0" / "data.csv")) {
+    if (!fs::remove(mav0 / "wheel0" / "data.csv", ec) || ec) {
+      throw IoError("cannot remove the stale " + (mav0 / "wheel0" / "data.csv").string() + ": " + ec.message());
+    }
+  }
   if (options.wheel_speed_sigma_mps > 0.0) {
     fs::create_directories(mav0 / "wheel0", ec);
     if (ec) throw IoError("cannot create " + (mav0 / "wheel0").string() + ": " + ec.message());

@@ -243,8 +243,10 @@ struct STAGVIO_EXPORT WheelSpeedOptions {
   double sigma_mps = 0.05;
   /// A frame gets the speed interpolated between the samples around its
   /// stamp when they are at most this far apart, or the newest sample's
-  /// when that is at most this much older than the frame. s, > 0.
-  double max_gap_s = 0.05;
+  /// when that is at most this much older than the frame (replaced once a
+  /// later sample brackets it). So wheel rates below 1 / max_gap_s give no
+  /// factor at all (`stagvio run` says so). s, > 0.
+  double max_gap_s = 0.1;
   /// Below this speed the wheels are taken to stand: the factor holds the
   /// whole velocity at zero (sigma_mps per axis). m/s, >= 0.
   double zero_speed_mps = 0.05;

@@ -69,18 +69,20 @@ bool StillStart::tryStationary(const std::deque<ImuSample>& imu_buffer, const Wi
     *message = "still start: waiting for a second frame to check the parallax";
     return false;
   }
+  s.erase(s.begin(), s.end() - static_cast<std::ptrdiff_t>(n));
   // The wheels say the body moves: at constant velocity the IMU is as quiet
-  // as at rest, so its evidence alone must not start still.
+  // as at rest, so its evidence alone must not start still. Frames of the
+  // IMU's still interval only (a vehicle that drove, then stopped, may).
   for (const auto& f : window) {
-    if (f->wheel_factor && f->wheel_factor->speed() > opt.wheel_speed.max_still_speed_mps) {
+    if (f->stamp < s.front()->stamp || !f->wheel_factor) continue;
+    if (f->wheel_factor->speed() > opt.wheel_speed.max_still_speed_mps) {
       std::ostringstream os;
       os << "still start: wheel speed " << f->wheel_factor->speed() << " m/s > max_still_speed_mps "
-         << opt.wheel_speed.max_still_speed_mps << " in the buffer";
+         << opt.wheel_speed.max_still_speed_mps << " during the still interval";
       *message = os.str();
       return false;
     }
   }
-  s.erase(s.begin(), s.end() - static_cast<std::ptrdiff_t>(n));
   const StaticImuStats stats = staticImuStats(s);  // shared with StrapdownEstimator
   const Vector3d& mean_acc = stats.mean_accel;
   const Vector3d& mean_gyro = stats.mean_gyro;
@@ -217,7 +219,8 @@ bool alignWindow(Window& w, const SlidingWindowEstimatorOptions& opt, double g_n
     frames[k].stamp = window[k]->stamp;
     frames[k].preintegration = window[k]->preintegration.get();
     if (opt.wheel_speed.in_alignment && window[k]->wheel_factor) {
-      frames[k].wheel_speed_mps = window[k]->wheel_factor->speed();
+      // A standing frame (below zero_speed_mps) is v = 0 in the alignment too.
+      frames[k].wheel_speed_mps = window[k]->wheel_factor->zeroVelocity() ? 0.0 : window[k]->wheel_factor->speed();
       frames[k].wheel_sigma_mps = opt.wheel_speed.sigma_mps;
     }
   }

@@ -5,7 +5,8 @@
 
 namespace stagvio::estimation::sw {
 
-bool WheelSpeedBuffer::speedAt(Timestamp stamp, double max_gap_s, double* speed) const {
+bool WheelSpeedBuffer::speedAt(Timestamp stamp, double max_gap_s, double* speed, bool* held) const {
+  if (held != nullptr) *held = false;
   if (samples_.empty()) return false;
   const Duration max_gap = fromSeconds(max_gap_s);
   // First sample at or after the stamp.
@@ -21,6 +22,7 @@ bool WheelSpeedBuffer::speedAt(Timestamp stamp, double max_gap_s, double* speed)
     // The newest sample is older than the frame: hold it over a short gap.
     if (stamp - a.stamp > max_gap) return false;
     *speed = a.speed_mps;
+    if (held != nullptr) *held = true;
     return true;
   }
   const WheelSpeedSample& b = *it;
@@ -39,11 +41,14 @@ int attachWheelSpeeds(Window& w, const WheelSpeedBuffer& buffer, const WheelSpee
   if (buffer.empty()) return 0;
   int n = 0;
   for (auto& f : w.frames) {
-    if (f->wheel_factor) continue;
+    if (f->wheel_factor && !f->wheel_provisional) continue;
     double s = 0.0;
-    if (!buffer.speedAt(f->stamp, opt.max_gap_s, &s)) continue;
+    bool held = false;
+    if (!buffer.speedAt(f->stamp, opt.max_gap_s, &s, &held)) continue;
+    if (f->wheel_factor && held) continue;  // still no later sample
+    n += !f->wheel_factor;
     f->wheel_factor = std::make_unique<WheelSpeedFactor>(s, opt.sigma_mps, opt.zero_speed_mps);
-    ++n;
+    f->wheel_provisional = held;
   }
   rstats->wheel_speed_frames += n;
   return n;

@@ -37,8 +37,10 @@ struct Frame {
   double speed_bias[9];
   std::unique_ptr<ImuPreintegration> preintegration;  ///< previous frame -> this one (null for the first)
   std::unique_ptr<ImuFactor> imu_factor;
-  /// The wheel speed at the frame (sw::attachWheelSpeeds), null without one.
+  /// The wheel speed at the frame (sw::attachWheelSpeeds), null without one;
+  /// provisional while it is the newest sample held, not interpolated.
   std::unique_ptr<WheelSpeedFactor> wheel_factor;
+  bool wheel_provisional = false;
   /// pose / speed_bias when the frame first entered the marginalization
   /// prior (first_estimate_jacobians); unset before.
   bool has_first_estimate = false;

@@ -101,6 +101,34 @@ TEST(WheelSpeedBuffer, InterpolatesHoldsOverShortGapsAndRefusesLongOnes) {
   EXPECT_TRUE(b.speedAt(200 * ms, 0.05, &s));
 }
 
+TEST(WheelSpeedBuffer, AHeldSpeedIsProvisionalUntilALaterSampleBracketsTheFrame) {
+  // A host feeds wheel speeds up to the frame's time: the newest frame first
+  // gets the last sample held, then the interpolated speed.
+  estimation::sw::WheelSpeedBuffer b;
+  estimation::sw::Window w(0.1, 200.0);
+  const Timestamp ms = 1'000'000;
+  NavState s;
+  w.frames.push_back(w.makeFrame(30 * ms, s));
+  estimation::WheelSpeedOptions opt;
+  estimation::BackendRecoveryStats stats;
+  b.add({0, 2.0});
+  b.add({20 * ms, 3.0});
+  EXPECT_EQ(estimation::sw::attachWheelSpeeds(w, b, opt, &stats), 1);
+  ASSERT_TRUE(w.frames[0]->wheel_factor);
+  EXPECT_TRUE(w.frames[0]->wheel_provisional);
+  EXPECT_EQ(w.frames[0]->wheel_factor->speed(), 3.0);
+  EXPECT_EQ(estimation::sw::attachWheelSpeeds(w, b, opt, &stats), 0) << "no later sample yet";
+  EXPECT_TRUE(w.frames[0]->wheel_provisional);
+  b.add({40 * ms, 5.0});
+  EXPECT_EQ(estimation::sw::attachWheelSpeeds(w, b, opt, &stats), 0) << "replaced, not a new frame";
+  EXPECT_FALSE(w.frames[0]->wheel_provisional);
+  EXPECT_NEAR(w.frames[0]->wheel_factor->speed(), 4.0, 1e-12);
+  EXPECT_EQ(stats.wheel_speed_frames, 1);
+  b.add({60 * ms, 9.0});
+  estimation::sw::attachWheelSpeeds(w, b, opt, &stats);
+  EXPECT_NEAR(w.frames[0]->wheel_factor->speed(), 4.0, 1e-12) << "a final speed stays";
+}
+
 TEST(WheelSpeedOptions, ValidateNamesTheFieldAndYamlKeysParse) {
   SlidingWindowEstimatorOptions o;
   EXPECT_TRUE(o.validate().ok());

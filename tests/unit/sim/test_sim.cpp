@@ -368,7 +368,14 @@ TEST(Simulation, WheelSpeedsFollowTheTrueSpeedWithTheirNoiseAndChangeNothingElse
   o.wheel_speed_sigma_mps = 0.05;
   o.wheel_scale_error = 0.01;
   writeSimulation(o, wheel.string());
-  EXPECT_EQ(slurp(plain / "mav0/imu0/data.csv"), slurp(wheel / "mav0/imu0/data.csv"));
+  int compared = 0;
+  for (const auto& e : fs::recursive_directory_iterator(plain)) {
+    if (!e.is_regular_file()) continue;
+    const fs::path rel = fs::relative(e.path(), plain);
+    EXPECT_EQ(slurp(e.path()), slurp(wheel / rel)) << rel << " changed with the wheel speeds";
+    ++compared;
+  }
+  EXPECT_GT(compared, 5);
   const Trajectory traj(o.trajectory);
   std::ifstream f(wheel / "mav0/wheel0/data.csv");
   std::string line;
