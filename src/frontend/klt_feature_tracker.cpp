@@ -24,6 +24,8 @@ struct KltFeatureTracker::TemplateStore {
   };
   std::unordered_map<FeatureId, Entry> by_id;
   bool projective = false;
+  /// appearance_check: each feature's first patch (CV_32F, its side 2 h + 1).
+  std::unordered_map<FeatureId, cv::Mat> first_patch;
 
   // Takes (or retakes) the feature's template at `pixel` of `image`; a
   // feature whose template cannot be taken (border, no texture) is tracked
@@ -35,6 +37,29 @@ struct KltFeatureTracker::TemplateStore {
     e.tmpl.capture(image, pixel, half, projective);
   }
 };
+
+namespace {
+
+/// (2 half + 1)^2 patch of `image` centred on `pixel` (bilinear), CV_32F.
+cv::Mat patchAt(const cv::Mat& image, const Eigen::Vector2d& pixel, int half) {
+  cv::Mat patch;
+  cv::getRectSubPix(image, cv::Size(2 * half + 1, 2 * half + 1),
+                    cv::Point2f(static_cast<float>(pixel.x()), static_cast<float>(pixel.y())), patch, CV_32F);
+  return patch;
+}
+
+/// Zero-mean normalized cross-correlation of two equal-size CV_32F patches;
+/// -1 when either is flat (nothing to compare).
+double zncc(const cv::Mat& a, const cv::Mat& b) {
+  cv::Scalar ma, sa, mb, sb;
+  cv::meanStdDev(a, ma, sa);
+  cv::meanStdDev(b, mb, sb);
+  if (sa[0] < 1e-6 || sb[0] < 1e-6) return -1.0;
+  const cv::Mat da = a - ma[0], db = b - mb[0];
+  return da.dot(db) / (static_cast<double>(a.total()) * sa[0] * sb[0]);
+}
+
+}  // namespace
 
 Status KltFeatureTrackerOptions::validate() const {
   constexpr const char* kOwner = "KltFeatureTrackerOptions";
@@ -74,6 +99,10 @@ Status KltFeatureTrackerOptions::validate() const {
                         "in (0, 1]", template_min_scale);
   STAGVIO_REQUIRE_FIELD(std::isfinite(template_max_scale) && template_max_scale >= 1.0, kOwner,
                         "template_max_scale", ">= 1", template_max_scale);
+  STAGVIO_REQUIRE_FIELD(appearance_min_zncc >= -1.0 && appearance_min_zncc <= 1.0, kOwner, "appearance_min_zncc",
+                        "in [-1, 1]", appearance_min_zncc);
+  STAGVIO_REQUIRE_FIELD(appearance_half_px >= 1 && appearance_half_px <= 25, kOwner, "appearance_half_px",
+                        "in [1, 25] px", appearance_half_px);
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(noise_reference_dn), kOwner, "noise_reference_dn", "> 0 DN",
                         noise_reference_dn);
   STAGVIO_REQUIRE_FIELD(std::isfinite(noise_max_scale) && noise_max_scale >= 1.0, kOwner, "noise_max_scale", ">= 1",
@@ -305,6 +334,15 @@ const Features& KltFeatureTracker::track(const ImageFrame& frame) {
         ++stats_.lost_border;
         continue;
       }
+      if (options_.appearance_check) {
+        const auto first = templates_->first_patch.find(f.id);
+        if (first != templates_->first_patch.end() &&
+            zncc(first->second, patchAt(pyramid[0], f.pixel, options_.appearance_half_px)) <
+                options_.appearance_min_zncc) {
+          ++stats_.lost_appearance;
+          continue;
+        }
+      }
       prev_normalized.push_back(features_[i].normalized);
       f.velocity = dt > 0.0 ? Eigen::Vector2d((f.normalized - features_[i].normalized) / dt) : Eigen::Vector2d::Zero();
       ++f.track_length;
@@ -342,12 +380,14 @@ const Features& KltFeatureTracker::track(const ImageFrame& frame) {
       }
     }
     features_ = std::move(survivors);
-    if (options_.template_refinement) {
-      // Forget the templates of the features lost above.
+    if (options_.template_refinement || options_.appearance_check) {
+      // Forget the templates and first patches of the features lost above.
       std::unordered_set<FeatureId> alive;
       for (const Feature& f : features_) alive.insert(f.id);
       for (auto it = templates_->by_id.begin(); it != templates_->by_id.end();)
         it = alive.count(it->first) ? std::next(it) : templates_->by_id.erase(it);
+      for (auto it = templates_->first_patch.begin(); it != templates_->first_patch.end();)
+        it = alive.count(it->first) ? std::next(it) : templates_->first_patch.erase(it);
     }
   }
   stats_.output = static_cast<int>(features_.size());
@@ -360,7 +400,10 @@ const Features& KltFeatureTracker::track(const ImageFrame& frame) {
 void KltFeatureTracker::remove(const std::vector<FeatureId>& ids) {
   if (ids.empty()) return;
   const std::unordered_set<FeatureId> drop(ids.begin(), ids.end());
-  for (FeatureId id : ids) templates_->by_id.erase(id);
+  for (FeatureId id : ids) {
+    templates_->by_id.erase(id);
+    templates_->first_patch.erase(id);
+  }
   features_.erase(std::remove_if(features_.begin(), features_.end(),
                                  [&](const Feature& f) { return drop.count(f.id) > 0; }),
                   features_.end());
@@ -386,6 +429,8 @@ void KltFeatureTracker::add(const std::vector<cv::Point2f>& pixels) {
     f.velocity = Eigen::Vector2d::Zero();
     // The template is the feature's appearance in the frame it was added on.
     if (options_.template_refinement) templates_->take(f.id, prev_pyramid_[0], f.pixel, options_.template_half_px);
+    if (options_.appearance_check)
+      templates_->first_patch[f.id] = patchAt(prev_pyramid_[0], f.pixel, options_.appearance_half_px);
     features_.push_back(f);
   }
 }
@@ -396,6 +441,7 @@ void KltFeatureTracker::reset() {
   has_prediction_ = false;
   features_.clear();
   templates_->by_id.clear();
+  templates_->first_patch.clear();
   stats_ = KltTrackStats{};
   // next_id_ keeps counting: ids are never reused, even across resets.
 }

@@ -321,6 +321,9 @@ void registerFeatureTrackers(StageRegistry& r) {
         o.readDouble("template_max_shift_px", &k->template_max_shift_px);
         o.readDouble("template_min_scale", &k->template_min_scale);
         o.readDouble("template_max_scale", &k->template_max_scale);
+        o.readBool("appearance_check", &k->appearance_check);
+        o.readDouble("appearance_min_zncc", &k->appearance_min_zncc);
+        o.readInt("appearance_half_px", &k->appearance_half_px);
         o.readBool("noise_adaptive", &k->noise_adaptive);
         o.readDouble("noise_reference_dn", &k->noise_reference_dn);
         o.readDouble("noise_max_scale", &k->noise_max_scale);

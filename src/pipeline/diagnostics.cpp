@@ -4,6 +4,21 @@
 #include <sstream>
 
 namespace stagvio {
+namespace {
+
+/// RFC 4180 field: quoted (inner quotes doubled) when it holds a comma, a
+/// quote or a line break, so that the column count stays fixed.
+std::string csvField(const std::string& v) {
+  if (v.find_first_of(",\"\r\n") == std::string::npos) return v;
+  std::string q = "\"";
+  for (const char c : v) {
+    if (c == '"') q += '"';
+    q += c;
+  }
+  return q + '"';
+}
+
+}  // namespace
 
 std::string toString(const FrameDiagnostics& d) {
   std::ostringstream os;
@@ -29,7 +44,7 @@ std::string diagnosticsCsvHeader() {
          "features_dropped_by_mask,features_added,features_total,estimator_status,estimator_segment,estimator_reason,detect_ms,prompt_ms,"
          "encode_ms,decode_ms,refine_ms,track_features_ms,redistribute_ms,estimate_ms,total_ms,"
          "camera_motion,camera_rotation_deg,gt_visible,raw_matched,raw_iou,raw_false,prompt_matched,prompt_iou,"
-         "prompt_false,detector_missed,bridged";
+         "prompt_false,detector_missed,bridged,estimator_message";
 }
 
 std::string toCsvRow(const FrameDiagnostics& d) {
@@ -51,6 +66,7 @@ std::string toCsvRow(const FrameDiagnostics& d) {
   } else {
     os << ",,,,,,,,,";
   }
+  os << ',' << csvField(d.estimator_message);
   return os.str();
 }
 

@@ -441,6 +441,7 @@ void Pipeline::Impl::estimate(const ImageFrame& frame, detail::PerceptionResult&
   diag.estimator_status = toString(out.estimate.status);
   diag.estimator_segment = out.estimate.segment;
   diag.estimator_reason = out.estimate.reason;
+  diag.estimator_message = out.estimate.message;
 }
 
 detail::PerceptionResult detail::PipelineCore::perceive(Pipeline& pipeline, const ImageFrame& frame,

@@ -20,7 +20,21 @@
 // Usage: stagvio_track_drift [--env day|night|parking] [--seed N]
 //        [--duration S] [--refine HALF_PX] [--window PX] [--template 0|1]
 //        [--template-half H] [--template-zncc Z] [--level none|low|mid|high]
-//        [--near PX] [--homography 0|1]
+//        [--near PX] [--homography 0|1] [--wheel-sigma MPS] [--max-track N]
+//        [--drop-edges 0|1] [--oracle-gate PX] [--outlier-px PX]
+//        [--zncc-gate Z] [--zncc-half H]
+//
+// With --wheel-sigma S > 0 both estimator runs also get wheel speeds (the
+// true |v| at 50 Hz plus white noise of std S, as `stagvio sim
+// --wheel-sigma`): the length ratio then tells whether a scale bias is the
+// estimator's (exact pixels) or the front-end's (tracked pixels only).
+// Three ablations of the tracked pixels' cost (docs/frontend.md, "Where
+// the tracked pixels' cost comes from"): --max-track N makes a track a new
+// landmark every N frames (same pixels, new id) in both runs; --drop-edges 1
+// leaves out the tracks that start on a depth edge (where no single 3-D
+// point is tracked); --oracle-gate PX removes a track from the tracker as
+// soon as its pixel is off the truth by more than PX — what an ideal drift
+// check would do (the refill replaces it, as it would in the pipeline).
 
 #include <algorithm>
 #include <cmath>
@@ -41,6 +55,7 @@
 #include "stagvio/refinement/morphological_mask_refiner.hpp"
 #include "stagvio/sim/imu_simulator.hpp"
 #include "stagvio/sim/renderer.hpp"
+#include "stagvio/sim/rng.hpp"
 #include "stagvio/sim/scene.hpp"
 #include "stagvio/sim/simulation.hpp"
 #include "stagvio/sim/trajectory.hpp"
@@ -61,6 +76,13 @@ struct Args {
   std::string level = "none";
   int homography = -1;  // -1: the tracker's default, 0 affine, 1 homography templates
   double near_px = 20.0;  // "near the mask": closer than this to a masked pixel
+  double wheel_sigma_mps = 0.0;  // > 0: wheel speeds fed to the estimator
+  int max_track = 0;             // > 0: a track is a new landmark every this many frames
+  int drop_edges = 0;            // 1: tracks that start on a depth edge are left out of both runs
+  double oracle_gate_px = 0.0;   // > 0: a track whose pixel is off the truth by more is removed (an ideal check)
+  double outlier_px = 0.0;       // > 0: the estimator's outlier_reprojection_px
+  double zncc_gate = -2.0;       // >= -1: remove a track whose patch matches its first one worse (ZNCC)
+  int zncc_half_px = 5;          // patch half size of that check
 };
 
 bool parseArgs(int argc, char** argv, Args* a) {
@@ -79,9 +101,16 @@ bool parseArgs(int argc, char** argv, Args* a) {
     else if (k == "--level") a->level = v;
     else if (k == "--homography") a->homography = std::atoi(v);
     else if (k == "--near") a->near_px = std::atof(v);
+    else if (k == "--wheel-sigma") a->wheel_sigma_mps = std::atof(v);
+    else if (k == "--max-track") a->max_track = std::atoi(v);
+    else if (k == "--drop-edges") a->drop_edges = std::atoi(v);
+    else if (k == "--oracle-gate") a->oracle_gate_px = std::atof(v);
+    else if (k == "--outlier-px") a->outlier_px = std::atof(v);
+    else if (k == "--zncc-gate") a->zncc_gate = std::atof(v);
+    else if (k == "--zncc-half") a->zncc_half_px = std::atoi(v);
     else return false;
   }
-  return a->duration_s > 0.5 && a->seed >= 0 && a->near_px > 0.0;
+  return a->duration_s > 0.5 && a->seed >= 0 && a->near_px > 0.0 && a->wheel_sigma_mps >= 0.0 && a->max_track >= 0;
 }
 
 struct Frame {
@@ -95,8 +124,32 @@ struct Fit {
   double se3 = 0.0, sim3 = 0.0, scale = 1.0;
 };
 
-Fit runEstimator(const std::vector<Frame>& frames, bool exact, const std::vector<ImuSample>& imu,
-                 const sim::SimulationOptions& so, const NavState& init) {
+/// Zero-mean normalized cross-correlation of two equal-size float patches.
+double zncc(const cv::Mat& a, const cv::Mat& b) {
+  cv::Scalar ma, sa, mb, sb;
+  cv::meanStdDev(a, ma, sa);
+  cv::meanStdDev(b, mb, sb);
+  if (sa[0] < 1e-6 || sb[0] < 1e-6) return -1.0;
+  const cv::Mat da = a - ma[0], db = b - mb[0];
+  return da.dot(db) / (static_cast<double>(a.total()) * sa[0] * sb[0]);
+}
+
+/// With max_track > 0 a track becomes a new landmark every max_track
+/// frames (same pixels, a new id): the estimator never relates two pixels
+/// of one track further apart than that.
+Features rekey(Features fs, int max_track) {
+  if (max_track <= 0) return fs;
+  for (Feature& f : fs) {
+    const int part = (f.track_length - 1) / max_track;
+    f.id += static_cast<FeatureId>(part) * 100000000;
+    f.track_length = (f.track_length - 1) % max_track + 1;
+  }
+  return fs;
+}
+
+Fit runEstimator(const std::vector<Frame>& frames, bool exact, int max_track, double outlier_px,
+                 const std::vector<ImuSample>& imu,
+                 const std::vector<WheelSpeedSample>& wheel, const sim::SimulationOptions& so, const NavState& init) {
   ImuNoiseOptions noise;
   noise.g_norm = so.imu.gravity;
   noise.acc_n = so.imu.accel_noise_density;
@@ -105,13 +158,18 @@ Fit runEstimator(const std::vector<Frame>& frames, bool exact, const std::vector
   noise.gyr_w = so.imu.gyro_random_walk;
   estimation::SlidingWindowEstimatorOptions opt;
   opt.solver.max_solver_time_s = 0.0;  // iteration-bounded: deterministic
+  if (outlier_px > 0.0) opt.outlier_reprojection_px = outlier_px;
   estimation::SlidingWindowEstimator est(opt, noise, so.T_body_cam);
   if (!est.setInitialState(init).ok()) return {};
-  std::size_t k = 0;
+  std::size_t k = 0, kw = 0;
   std::vector<Eigen::Vector3d> gt, es;
   for (const Frame& f : frames) {
-    while (k < imu.size() && imu[k].stamp <= f.stamp) (void)est.addImu(imu[k++]);
-    const auto out = est.addFrame(f.stamp, exact ? f.exact : f.tracked);
+    while (k < imu.size() && imu[k].stamp <= f.stamp) {
+      // Wheel speeds in time order with the IMU, up to the IMU sample.
+      while (kw < wheel.size() && wheel[kw].stamp <= imu[k].stamp) (void)est.addWheelSpeed(wheel[kw++]);
+      (void)est.addImu(imu[k++]);
+    }
+    const auto out = est.addFrame(f.stamp, rekey(exact ? f.exact : f.tracked, max_track));
     if (out.status != estimation::EstimatorStatus::kTracking) continue;
     gt.push_back(f.T_world_body.translation());
     es.push_back(out.state.T_world_body.translation());
@@ -139,7 +197,7 @@ Fit runEstimator(const std::vector<Frame>& frames, bool exact, const std::vector
 int main(int argc, char** argv) {
   Args a;
   if (!parseArgs(argc, argv, &a)) {
-    std::fprintf(stderr, "usage: %s [--env day|night|parking] [--seed N] [--duration S] [--refine HALF_PX] [--window PX] [--template 0|1] [--template-half H] [--template-zncc Z] [--level none|low|mid|high] [--near PX] [--homography 0|1]\n",
+    std::fprintf(stderr, "usage: %s [--env day|night|parking] [--seed N] [--duration S] [--refine HALF_PX] [--window PX] [--template 0|1] [--template-half H] [--template-zncc Z] [--level none|low|mid|high] [--near PX] [--homography 0|1] [--wheel-sigma MPS] [--max-track N] [--drop-edges 0|1] [--oracle-gate PX] [--outlier-px PX] [--zncc-gate Z] [--zncc-half H]\n",
                  argv[0]);
     return 2;
   }
@@ -186,6 +244,18 @@ int main(int argc, char** argv) {
     const double t = static_cast<double>(k) / so.imu.rate_hz;
     imu.push_back(imu_sim.measure(traj.at(t), so.start_stamp + fromSeconds(t)));
   }
+  std::vector<WheelSpeedSample> wheel;
+  if (a.wheel_sigma_mps > 0.0) {
+    sim::Rng rng(so.scene.seed, sim::Rng::kWheel);
+    const double rate_hz = 50.0;
+    const auto n_wheel = static_cast<long>(std::floor(so.scene.duration_s * rate_hz + 1e-9));
+    for (long k = 0; k <= n_wheel; ++k) {
+      const double t = static_cast<double>(k) / rate_hz;
+      const double v = traj.at(t).v_world.norm();
+      const double speed = v < 1e-6 ? 0.0 : std::max(0.0, v + a.wheel_sigma_mps * rng.normal());
+      wheel.push_back({so.start_stamp + fromSeconds(t), speed});
+    }
+  }
 
   // Per track: the world point under its first pixel (depth is the ray
   // length), and whether that pixel sits on a depth edge (a silhouette,
@@ -204,7 +274,9 @@ int main(int argc, char** argv) {
   std::vector<Frame> frames;
   const int n_frames = static_cast<int>(std::floor(so.scene.duration_s * so.camera_rate_hz + 1e-9)) + 1;
   Pose3 last_T_wc;
-  long tmpl_refined = 0, tmpl_refused = 0, tmpl_retaken = 0;
+  long tmpl_refined = 0, tmpl_refused = 0, tmpl_retaken = 0, oracle_removed = 0;
+  long zncc_hit = 0, zncc_false = 0, zncc_miss = 0, zncc_ok = 0;
+  std::map<FeatureId, cv::Mat> first_patch;
   for (int i = 0; i < n_frames; ++i) {
     const double t = static_cast<double>(i) / so.camera_rate_hz;
     const sim::KinematicState s = traj.at(t);
@@ -216,6 +288,47 @@ int main(int argc, char** argv) {
     tmpl_refined += klt.lastStats().template_refined;
     tmpl_refused += klt.lastStats().template_refused;
     tmpl_retaken += klt.lastStats().template_retaken;
+    if (a.zncc_gate >= -1.0) {
+      // A realistic drift check: the patch under the tracked pixel against
+      // the feature's first patch (translation only). Scored against the
+      // truth: flagged tracks off by > 2 px are hits.
+      const cv::Size ps(2 * a.zncc_half_px + 1, 2 * a.zncc_half_px + 1);
+      cv::Mat imgf;
+      r.image.convertTo(imgf, CV_32F);
+      const Pose3 T_cw_now = T_wc.inverse();
+      std::vector<FeatureId> bad;
+      for (const Feature& f : klt.features()) {
+        const auto fp = first_patch.find(f.id);
+        if (fp == first_patch.end()) continue;
+        cv::Mat cur;
+        cv::getRectSubPix(imgf, ps, cv::Point2f(static_cast<float>(f.pixel.x()), static_cast<float>(f.pixel.y())), cur);
+        const bool flag = zncc(fp->second, cur) < a.zncc_gate;
+        bool off = false;
+        const auto p = point.find(f.id);
+        if (p != point.end() && !on_object.count(f.id)) {
+          Eigen::Vector2d px;
+          const Eigen::Vector3d pc = T_cw_now * p->second;
+          off = pc.z() > 0.1 && cam->project(pc, &px) && (f.pixel - px).norm() > 2.0;
+          (flag ? (off ? zncc_hit : zncc_false) : (off ? zncc_miss : zncc_ok)) += 1;
+        }
+        if (flag) bad.push_back(f.id);
+      }
+      klt.remove(bad);
+    }
+    if (a.oracle_gate_px > 0.0) {
+      // The ideal track check: what a perfect drift detector would remove.
+      const Pose3 T_cw_now = T_wc.inverse();
+      std::vector<FeatureId> bad;
+      for (const Feature& f : klt.features()) {
+        const auto p = point.find(f.id);
+        if (p == point.end() || on_object.count(f.id)) continue;
+        Eigen::Vector2d px;
+        const Eigen::Vector3d pc = T_cw_now * p->second;
+        if (pc.z() > 0.1 && cam->project(pc, &px) && (f.pixel - px).norm() > a.oracle_gate_px) bad.push_back(f.id);
+      }
+      oracle_removed += static_cast<long>(bad.size());
+      klt.remove(bad);
+    }
     cv::Mat mask, dist;
     if (traffic) {
       // The oracle's masks: every moving object's true silhouette, refined.
@@ -227,6 +340,20 @@ int main(int argc, char** argv) {
       cv::distanceTransform(mask == 0, dist, cv::DIST_L2, 3);
     }
     klt.add(anms.propose(r.image, mask, klt.features()));
+    if (a.zncc_gate >= -1.0) {
+      const cv::Size ps(2 * a.zncc_half_px + 1, 2 * a.zncc_half_px + 1);
+      cv::Mat imgf;
+      r.image.convertTo(imgf, CV_32F);
+      std::set<FeatureId> alive;
+      for (const Feature& f : klt.features()) {
+        alive.insert(f.id);
+        if (first_patch.count(f.id)) continue;
+        cv::Mat patch;
+        cv::getRectSubPix(imgf, ps, cv::Point2f(static_cast<float>(f.pixel.x()), static_cast<float>(f.pixel.y())), patch);
+        first_patch[f.id] = patch;
+      }
+      for (auto it = first_patch.begin(); it != first_patch.end();) it = alive.count(it->first) ? std::next(it) : first_patch.erase(it);
+    }
     Frame fr;
     fr.stamp = so.start_stamp + fromSeconds(t);
     fr.T_world_body = s.T_world_body();
@@ -251,6 +378,7 @@ int main(int argc, char** argv) {
         first_px[f.id] = f.pixel;
       }
       if (on_object.count(f.id)) continue;  // no static point to compare with
+      if (a.drop_edges != 0 && on_edge[f.id]) continue;
       Feature e = f;
       Eigen::Vector2d px;
       const Eigen::Vector3d pc = T_cw * point[f.id];
@@ -279,7 +407,9 @@ int main(int argc, char** argv) {
       fr.exact.push_back(e);
     }
     fr.tracked.erase(std::remove_if(fr.tracked.begin(), fr.tracked.end(),
-                                    [&](const Feature& f) { return on_object.count(f.id) > 0; }),
+                                    [&](const Feature& f) {
+                                      return on_object.count(f.id) > 0 || (a.drop_edges != 0 && on_edge[f.id]);
+                                    }),
                      fr.tracked.end());
     frames.push_back(std::move(fr));
   }
@@ -306,6 +436,11 @@ int main(int argc, char** argv) {
   if (ko.template_refinement)
     std::printf("affine templates: %ld alignments accepted, %ld refused, %ld retaken for scale\n", tmpl_refined,
                 tmpl_refused, tmpl_retaken);
+  if (a.zncc_gate >= -1.0)
+    std::printf("zncc gate %.2f (half %d px): flagged %ld off by > 2 px + %ld not; missed %ld off, passed %ld\n",
+                a.zncc_gate, a.zncc_half_px, zncc_hit, zncc_false, zncc_miss, zncc_ok);
+  if (a.oracle_gate_px > 0.0)
+    std::printf("oracle gate %.2f px: %ld tracks removed\n", a.oracle_gate_px, oracle_removed);
   std::printf("mean error by track length (frames):");
   for (const auto& [len, v] : by_length) {
     if (len == 2 || len == 4 || len == 6 || len == 8 || len == 12 || len == 16 || len == 21) {
@@ -320,7 +455,7 @@ int main(int argc, char** argv) {
   init.bias_accel = so.imu.initial_accel_bias;
   init.bias_gyro = so.imu.initial_gyro_bias;
   for (const bool exact : {false, true}) {
-    const Fit f = runEstimator(frames, exact, imu, so, init);
+    const Fit f = runEstimator(frames, exact, a.max_track, a.outlier_px, imu, wheel, so, init);
     std::printf("estimator on %-8s pixels: %ld poses, ATE SE3 %.3f m, Sim3 %.3f m, length ratio %.4f\n",
                 exact ? "exact" : "tracked", f.poses, f.se3, f.sim3, f.scale);
   }

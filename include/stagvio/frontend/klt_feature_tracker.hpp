@@ -79,6 +79,21 @@ struct STAGVIO_EXPORT KltFeatureTrackerOptions {
   /// (docs/frontend.md, "Templates re-measured"). Off by default.
   bool template_homography = false;
 
+  /// Appearance check: every feature keeps the (2 h + 1)^2 patch of its
+  /// first appearance, and a tracked pixel whose patch correlates below
+  /// `appearance_min_zncc` with it (zero-mean normalized cross-correlation,
+  /// translation only, so gain and bias changes pass) is dropped. It
+  /// catches what the frame-to-frame checks above cannot: a track that slid
+  /// off its point a fraction of a pixel per frame (along an edge, on a
+  /// silhouette whose background moves) until it follows another point. On
+  /// the simulator's drive such tracks cost most of what the tracked pixels
+  /// lose against exact ones (docs/frontend.md, "Drifting tracks and the
+  /// appearance check"). A false alarm only shortens a track (the
+  /// redistributor refills the budget). Off by default.
+  bool appearance_check = false;
+  double appearance_min_zncc = 0.8;  ///< in [-1, 1]
+  int appearance_half_px = 5;        ///< patch side 2 h + 1, px; h in [1, 25]
+
   /// Noise-adaptive gates. The forward-backward and RANSAC thresholds above
   /// are tuned on clean images (about 1 DN of noise): LK's own position
   /// noise grows with the image noise over the patch's gradients, so on a
@@ -115,6 +130,7 @@ struct KltTrackStats {
   int lost_fb = 0;          ///< forward-backward check failed
   int lost_border = 0;      ///< out of the image or not unprojectable
   int lost_ransac = 0;      ///< fundamental-matrix outliers
+  int lost_appearance = 0;  ///< patch no longer like the first appearance (appearance_check)
   int output = 0;           ///< survivors
   bool predicted = false;   ///< a rotation prediction was used
   int prediction_retracked = 0;  ///< predicted features re-tracked without the prediction
@@ -157,7 +173,7 @@ class STAGVIO_EXPORT KltFeatureTracker final : public IFeatureTracker {
   void refineWithTemplates(const cv::Mat& image, std::vector<cv::Point2f>* cur_pts,
                            const std::vector<unsigned char>& status);
 
-  struct TemplateStore;  // per-feature affine templates (src/frontend/affine_template.hpp)
+  struct TemplateStore;  // per-feature affine templates (src/frontend/affine_template.hpp) and first patches
   std::unique_ptr<TemplateStore> templates_;
 
   KltFeatureTrackerOptions options_;

@@ -43,6 +43,11 @@ struct FrameDiagnostics {
   std::string estimator_status;
   int estimator_segment = 0;       ///< estimation::EstimatorOutput::segment
   std::string estimator_reason;    ///< estimation::EstimatorOutput::reason ("" when nominal)
+  /// estimation::EstimatorOutput::message: why the frame is not tracking
+  /// (while initializing: every refusal, e.g. "visual-inertial: scale not
+  /// observable ..."), or a degraded / restart note; "" when nominal. The
+  /// last CSV column, quoted when it holds a comma or a quote (RFC 4180).
+  std::string estimator_message;
   /// Camera-motion hint given to the trackers: "none", "gyro" or "image".
   std::string camera_motion = "none";
   double camera_rotation_deg = 0.0;  ///< angle of the gyro hint's R_cam_prev_cam_cur, deg

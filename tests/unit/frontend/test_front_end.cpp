@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -226,6 +227,77 @@ TEST(FrontEndKlt, AffineTemplatesStopDriftOnAnApproachingPlane) {
   bad = {};
   bad.template_min_scale = 0.0;
   EXPECT_NE(bad.validate().message().find("template_min_scale"), std::string::npos);
+}
+
+// A track can follow a change of its patch frame by frame — each step is
+// small enough for LK and its forward-backward check — until it sits on
+// other content than it started on. The appearance check compares with the
+// first appearance instead: the left half of the image cross-fades to
+// another texture over 10 frames; its features must go, the right half's
+// stay, and a gain and bias change must not count as a change of content.
+TEST(FrontEndKlt, AppearanceCheckDropsTracksWhosePatchChangedAndKeepsTheRest) {
+  const cv::Mat a = smoothTexture({320, 240}, 31), b = smoothTexture({320, 240}, 77);
+  const auto run = [&](bool check, int* lost_appearance) {
+    KltFeatureTrackerOptions ko;
+    ko.appearance_check = check;
+    KltFeatureTracker tracker(ko, camera320());
+    tracker.track({0, 0, a});
+    VinsRedistributorOptions ro;
+    ro.min_distance_px = 12.0;
+    tracker.add(VinsRedistributor(ro).propose(a, cv::Mat(), {}));
+    const auto first = byId(tracker.features());
+    *lost_appearance = 0;
+    for (int k = 1; k <= 10; ++k) {
+      cv::Mat img = a.clone();
+      const cv::Rect left(0, 0, 160, 240);
+      cv::addWeighted(a(left), 1.0 - 0.1 * k, b(left), 0.1 * k, 0.0, img(left));
+      tracker.track({k * 50'000'000LL, static_cast<std::uint64_t>(k), img});
+      *lost_appearance += tracker.lastStats().lost_appearance;
+    }
+    // Then the same image with another gain and bias: the content is unchanged.
+    cv::Mat last = a.clone();
+    const cv::Rect left(0, 0, 160, 240);
+    b(left).copyTo(last(left));
+    cv::Mat dimmer;
+    last.convertTo(dimmer, -1, 0.9, 10.0);
+    tracker.track({11 * 50'000'000LL, 11, dimmer});
+    *lost_appearance += tracker.lastStats().lost_appearance;
+    int left_kept = 0, left_total = 0, right_kept = 0, right_total = 0;
+    const auto now = byId(tracker.features());
+    for (const auto& [id, px] : first) {
+      if (px.x() < 150.0) {
+        ++left_total;
+        left_kept += now.count(id) ? 1 : 0;
+      } else if (px.x() > 170.0) {
+        ++right_total;
+        right_kept += now.count(id) ? 1 : 0;
+      }
+    }
+    return std::array<int, 4>{left_kept, left_total, right_kept, right_total};
+  };
+  int lost_off = 0, lost_on = 0;
+  const auto off = run(false, &lost_off);
+  const auto on = run(true, &lost_on);
+  std::printf("cross-fade: left kept %d / %d without the check, %d / %d with it (%d dropped); right %d / %d, %d / %d\n",
+              off[0], off[1], on[0], on[1], lost_on, off[2], off[3], on[2], on[3]);
+  ASSERT_GT(off[1], 20);
+  ASSERT_GT(off[3], 20);
+  EXPECT_EQ(lost_off, 0);
+  // The frame-to-frame checks keep 20 of the 70 faded tracks; the check
+  // leaves 4, tracks that LK slid 1.5-4 px to where the new texture looks
+  // like their first patch (nothing local tells them from true tracks).
+  EXPECT_GE(off[0], 3 * std::max(on[0], 1));
+  EXPECT_LE(on[0], on[1] / 10);
+  EXPECT_GE(lost_on, off[0] - on[0]) << "every track the check removed is counted";
+  EXPECT_GE(on[2], off[2]) << "the check dropped unchanged tracks";
+  EXPECT_GT(on[2], on[3] * 9 / 10);
+  KltFeatureTrackerOptions bad;
+  bad.appearance_half_px = 0;
+  EXPECT_NE(bad.validate().message().find("appearance_half_px"), std::string::npos);
+  bad = {};
+  bad.appearance_min_zncc = 1.5;
+  EXPECT_NE(bad.validate().message().find("appearance_min_zncc"), std::string::npos);
+  EXPECT_FALSE(KltFeatureTrackerOptions{}.appearance_check);
 }
 
 TEST(FrontEndKlt, RotationPredictionRecoversMotionBeyondThePyramid) {
@@ -694,7 +766,8 @@ F_threshold: 1.5
   Config c = parseConfig(head + R"(stagvio:
   feature_tracker:
     klt: { ransac_focal_px: 400, use_rotation_prediction: false, clahe_tile_grid: 4, noise_adaptive: false, noise_smoothing_px: 0.5,
-           template_refinement: true, template_homography: true }
+           template_refinement: true, template_homography: true, appearance_check: true, appearance_min_zncc: 0.7,
+           appearance_half_px: 4 }
   redistributor:
     type: anms
     anms: { min_distance_px: 20, fast_threshold: 15, max_candidates: 0 }
@@ -714,6 +787,9 @@ F_threshold: 1.5
   EXPECT_TRUE(c.klt_feature_tracker.template_refinement);
   EXPECT_TRUE(c.klt_feature_tracker.template_homography);
   EXPECT_FALSE(KltFeatureTrackerOptions{}.template_homography);
+  EXPECT_TRUE(c.klt_feature_tracker.appearance_check);
+  EXPECT_DOUBLE_EQ(c.klt_feature_tracker.appearance_min_zncc, 0.7);
+  EXPECT_EQ(c.klt_feature_tracker.appearance_half_px, 4);
   try {
     (void)parseConfig(head + "stagvio:\n  redistributor:\n    anms: { d_min: 3 }\n", "t.yaml");
     FAIL() << "expected ConfigError";

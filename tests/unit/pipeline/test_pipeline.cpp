@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <gtest/gtest.h>
 
 #include "stagvio/estimation/sliding_window_estimator.hpp"
@@ -181,7 +182,11 @@ class ScriptedEstimator final : public estimation::IEstimator {
     estimation::EstimatorOutput out;
     out.state.stamp = stamp;
     std::tie(out.status, out.segment) = script_[std::min(k_++, script_.size() - 1)];
-    if (out.status == estimation::EstimatorStatus::kLost) out.reason = "speed";
+    if (out.status == estimation::EstimatorStatus::kLost) {
+      out.reason = "speed";
+      out.message = "lost: speed 61 m/s > max_speed_mps 50, \"restart\" pending";
+    }
+    if (out.status == estimation::EstimatorStatus::kInitializing) out.message = "waiting for IMU samples";
     return out;
   }
   void reset() override {}
@@ -219,6 +224,20 @@ TEST_F(Fixture, CountsTimeInitializingTrackingAndLostAndSegments) {
   EXPECT_EQ(outputs[8].diagnostics.estimator_segment, 1);
   EXPECT_NE(toCsvRow(outputs[5].diagnostics).find(",lost,0,speed,"), std::string::npos) << toCsvRow(outputs[5].diagnostics);
   EXPECT_NE(diagnosticsCsvHeader().find("estimator_status,estimator_segment,estimator_reason"), std::string::npos);
+  // The estimator's message is the last column, quoted (RFC 4180) when it
+  // holds a comma or a quote, empty when nominal: the column count is fixed.
+  EXPECT_EQ(outputs[0].diagnostics.estimator_message, "waiting for IMU samples");
+  const std::string header = diagnosticsCsvHeader();
+  EXPECT_EQ(header.substr(header.rfind(',') + 1), "estimator_message");
+  const std::string lost = toCsvRow(outputs[5].diagnostics);
+  const std::string quoted = ",\"lost: speed 61 m/s > max_speed_mps 50, \"\"restart\"\" pending\"";
+  ASSERT_GE(lost.size(), quoted.size());
+  EXPECT_EQ(lost.substr(lost.size() - quoted.size()), quoted) << lost;
+  const std::string nominal = toCsvRow(outputs[2].diagnostics);
+  EXPECT_EQ(nominal.back(), ',') << nominal;
+  EXPECT_EQ(std::count(nominal.begin(), nominal.end(), ','), std::count(header.begin(), header.end(), ','));
+  EXPECT_EQ(toCsvRow(outputs[0].diagnostics).substr(toCsvRow(outputs[0].diagnostics).rfind(',') + 1),
+            "waiting for IMU samples");
 }
 
 TEST(Pipeline, PaperDefaultsEncodeEveryKFramesAndDilateTheMask) {
