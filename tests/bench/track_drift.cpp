@@ -28,13 +28,16 @@
 // true |v| at 50 Hz plus white noise of std S, as `stagvio sim
 // --wheel-sigma`): the length ratio then tells whether a scale bias is the
 // estimator's (exact pixels) or the front-end's (tracked pixels only).
-// Three ablations of the tracked pixels' cost (docs/frontend.md, "Where
-// the tracked pixels' cost comes from"): --max-track N makes a track a new
+// Ablations of the tracked pixels' cost (docs/frontend.md, "Drifting
+// tracks and the appearance check"): --max-track N makes a track a new
 // landmark every N frames (same pixels, new id) in both runs; --drop-edges 1
 // leaves out the tracks that start on a depth edge (where no single 3-D
 // point is tracked); --oracle-gate PX removes a track from the tracker as
 // soon as its pixel is off the truth by more than PX — what an ideal drift
-// check would do (the refill replaces it, as it would in the pipeline).
+// check would do (the refill replaces it, as it would in the pipeline);
+// --zncc-gate Z removes a track whose patch correlates below Z with its
+// first patch (the tracker's appearance_check, scored against the truth);
+// --outlier-px sets the estimator's outlier_reprojection_px.
 
 #include <algorithm>
 #include <cmath>
