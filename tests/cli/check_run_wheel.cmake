@@ -1,7 +1,8 @@
 # Runs `stagvio run` on a simulated drive moving from t = 0 that carries
 # wheel speeds (`stagvio sim --wheel-sigma`), with and without them
 # (--no-wheel): with them the run feeds every sample, initializes within
-# 3 s and gives frames speed factors; without them it says it ignored them.
+# 3 s and gives frames speed factors; without them it says it ignored them,
+# and diagnostics.csv names the refusals of the moving start per frame.
 file(REMOVE_RECURSE "${OUT}")
 execute_process(COMMAND "${STAGVIO}" run "${SEQ}" --out "${OUT}/wheel" --quiet
                 RESULT_VARIABLE rc OUTPUT_VARIABLE stdout ERROR_VARIABLE stderr)
@@ -39,6 +40,22 @@ execute_process(COMMAND "${STAGVIO}" run "${OUT}/seq_nowheel" --out "${OUT}/plai
                 RESULT_VARIABLE rc OUTPUT_VARIABLE stdout3 ERROR_VARIABLE stderr3)
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "stagvio run on the copy without wheel0 failed (${rc}):\n${stdout3}\n${stderr3}")
+endif()
+# Without wheel speeds the moving start is refused for a while: every refusal
+# is in diagnostics.csv's last column (estimator_message), per frame.
+file(STRINGS "${OUT}/nowheel/diagnostics.csv" diag_rows)
+list(GET diag_rows 0 diag_header)
+if(NOT diag_header MATCHES ",estimator_message$")
+  message(FATAL_ERROR "diagnostics.csv does not end with estimator_message:\n${diag_header}")
+endif()
+set(refusals 0)
+foreach(row IN LISTS diag_rows)
+  if(row MATCHES ",initializing,.*visual-inertial")
+    math(EXPR refusals "${refusals} + 1")
+  endif()
+endforeach()
+if(refusals LESS 2)
+  message(FATAL_ERROR "--no-wheel: ${refusals} initializing rows name a visual-inertial refusal in diagnostics.csv")
 endif()
 file(READ "${OUT}/nowheel/trajectory.tum" t_nowheel)
 file(READ "${OUT}/plain/trajectory.tum" t_plain)
