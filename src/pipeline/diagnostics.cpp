@@ -6,12 +6,16 @@
 namespace stagvio {
 namespace {
 
-/// RFC 4180 field: quoted (inner quotes doubled) when it holds a comma, a
-/// quote or a line break, so that the column count stays fixed.
+/// RFC 4180 field: quoted (inner quotes doubled) when it holds a comma or a
+/// quote, so that the column count stays fixed; a line break becomes a
+/// space, so that every frame stays one line for line-based readers.
 std::string csvField(const std::string& v) {
-  if (v.find_first_of(",\"\r\n") == std::string::npos) return v;
+  std::string flat = v;
+  for (char& c : flat)
+    if (c == '\r' || c == '\n') c = ' ';
+  if (flat.find_first_of(",\"") == std::string::npos) return flat;
   std::string q = "\"";
-  for (const char c : v) {
+  for (const char c : flat) {
     if (c == '"') q += '"';
     q += c;
   }

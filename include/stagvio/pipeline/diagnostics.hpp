@@ -46,7 +46,8 @@ struct FrameDiagnostics {
   /// estimation::EstimatorOutput::message: why the frame is not tracking
   /// (while initializing: every refusal, e.g. "visual-inertial: scale not
   /// observable ..."), or a degraded / restart note; "" when nominal. The
-  /// last CSV column, quoted when it holds a comma or a quote (RFC 4180).
+  /// last CSV column, quoted when it holds a comma or a quote (RFC 4180),
+  /// line breaks written as spaces (one line per frame).
   std::string estimator_message;
   /// Camera-motion hint given to the trackers: "none", "gyro" or "image".
   std::string camera_motion = "none";

@@ -184,7 +184,7 @@ class ScriptedEstimator final : public estimation::IEstimator {
     std::tie(out.status, out.segment) = script_[std::min(k_++, script_.size() - 1)];
     if (out.status == estimation::EstimatorStatus::kLost) {
       out.reason = "speed";
-      out.message = "lost: speed 61 m/s > max_speed_mps 50, \"restart\" pending";
+      out.message = "lost: speed 61 m/s > max_speed_mps 50, \"restart\"\npending";
     }
     if (out.status == estimation::EstimatorStatus::kInitializing) out.message = "waiting for IMU samples";
     return out;
@@ -225,7 +225,8 @@ TEST_F(Fixture, CountsTimeInitializingTrackingAndLostAndSegments) {
   EXPECT_NE(toCsvRow(outputs[5].diagnostics).find(",lost,0,speed,"), std::string::npos) << toCsvRow(outputs[5].diagnostics);
   EXPECT_NE(diagnosticsCsvHeader().find("estimator_status,estimator_segment,estimator_reason"), std::string::npos);
   // The estimator's message is the last column, quoted (RFC 4180) when it
-  // holds a comma or a quote, empty when nominal: the column count is fixed.
+  // holds a comma or a quote, a line break as a space, empty when nominal:
+  // the column count is fixed and every frame is one line.
   EXPECT_EQ(outputs[0].diagnostics.estimator_message, "waiting for IMU samples");
   const std::string header = diagnosticsCsvHeader();
   EXPECT_EQ(header.substr(header.rfind(',') + 1), "estimator_message");
