@@ -24,8 +24,24 @@ struct KltFeatureTracker::TemplateStore {
   };
   std::unordered_map<FeatureId, Entry> by_id;
   bool projective = false;
-  /// appearance_check: each feature's first patch (CV_32F, its side 2 h + 1).
-  std::unordered_map<FeatureId, cv::Mat> first_patch;
+  /// appearance_check: each feature's first patch (CV_32F, its side 2 h + 1),
+  /// where it was taken and the camera's orientation then.
+  struct FirstPatch {
+    cv::Mat patch;
+    Eigen::Vector2d pixel = Eigen::Vector2d::Zero();
+    Eigen::Matrix3d R_ref_cam = Eigen::Matrix3d::Identity();
+    double noise_dn = 0.0;  // the image noise sigma of the frame it was taken from
+  };
+  std::unordered_map<FeatureId, FirstPatch> first_patch;
+  /// The camera's orientation in the frame of the first image after the last
+  /// reset, chained from the per-frame rotation hints (a frame without a hint
+  /// counts as no rotation).
+  Eigen::Matrix3d R_ref_cam = Eigen::Matrix3d::Identity();
+  /// appearance_check: the last tracked frame as given (the check compares
+  /// raw images: smoothing and CLAHE change with the noise level) and its
+  /// noise sigma, DN; new features take their first patch from it.
+  cv::Mat prev_raw;
+  double prev_noise_dn = 0.0;
 
   // Takes (or retakes) the feature's template at `pixel` of `image`; a
   // feature whose template cannot be taken (border, no texture) is tracked
@@ -40,23 +56,70 @@ struct KltFeatureTracker::TemplateStore {
 
 namespace {
 
-/// (2 half + 1)^2 patch of `image` centred on `pixel` (bilinear), CV_32F.
-cv::Mat patchAt(const cv::Mat& image, const Eigen::Vector2d& pixel, int half) {
-  cv::Mat patch;
-  cv::getRectSubPix(image, cv::Size(2 * half + 1, 2 * half + 1),
-                    cv::Point2f(static_cast<float>(pixel.x()), static_cast<float>(pixel.y())), patch, CV_32F);
+/// (2 half + 1)^2 patch of the CV_8UC1 `image` sampled (bilinear, edge
+/// pixels replicated) at `centre + A (u, v)` for u, v in [-half, half],
+/// CV_32F. With A = I it is the patch centred on `centre`.
+cv::Mat patchAt(const cv::Mat& image, const Eigen::Vector2d& centre, int half,
+                const Eigen::Matrix2d& A = Eigen::Matrix2d::Identity()) {
+  const int side = 2 * half + 1;
+  cv::Mat patch(side, side, CV_32F);
+  const int w = image.cols, h = image.rows;
+  auto at = [&](int x, int y) {
+    return static_cast<float>(image.at<unsigned char>(std::clamp(y, 0, h - 1), std::clamp(x, 0, w - 1)));
+  };
+  for (int v = -half; v <= half; ++v) {
+    for (int u = -half; u <= half; ++u) {
+      const Eigen::Vector2d q = centre + A * Eigen::Vector2d(u, v);
+      const double fx = std::floor(q.x()), fy = std::floor(q.y());
+      const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
+      const float ax = static_cast<float>(q.x() - fx), ay = static_cast<float>(q.y() - fy);
+      patch.at<float>(v + half, u + half) =
+          (1.0f - ay) * ((1.0f - ax) * at(x0, y0) + ax * at(x0 + 1, y0)) +
+          ay * ((1.0f - ax) * at(x0, y0 + 1) + ax * at(x0 + 1, y0 + 1));
+    }
+  }
   return patch;
 }
 
-/// Zero-mean normalized cross-correlation of two equal-size CV_32F patches;
-/// -1 when either is flat (nothing to compare).
-double zncc(const cv::Mat& a, const cv::Mat& b) {
+/// Local linear map (2x2, px per px) that a pure camera rotation induces
+/// around `pixel`: the Jacobian of p -> project(R_cur_first unproject(p)),
+/// by central differences of 1 px. Identity where the model cannot map the
+/// neighbourhood (then the check is translation-only for that feature).
+Eigen::Matrix2d rotationWarp(const CameraModel& camera, const Eigen::Vector2d& pixel,
+                             const Eigen::Matrix3d& R_cur_first) {
+  Eigen::Matrix2d A;
+  for (int k = 0; k < 2; ++k) {
+    const Eigen::Vector2d d = Eigen::Vector2d::Unit(k);
+    Eigen::Vector3d bp, bm;
+    Eigen::Vector2d qp, qm;
+    if (!camera.unproject(pixel + d, &bp) || !camera.unproject(pixel - d, &bm) ||
+        !camera.project(R_cur_first * bp, &qp) || !camera.project(R_cur_first * bm, &qm))
+      return Eigen::Matrix2d::Identity();
+    A.col(k) = 0.5 * (qp - qm);
+  }
+  return A.allFinite() ? A : Eigen::Matrix2d::Identity();
+}
+
+/// Zero-mean normalized cross-correlation of two equal-size CV_32F patches
+/// whose pixels carry independent noise of sigma `noise_a` and `noise_b`
+/// (DN), corrected for that noise: with a = s + n_a, b = s' + n_b the
+/// measured ZNCC is the signals' one times sqrt(rho_a rho_b), rho = 1 -
+/// sigma^2 / var (the share of a patch's variance that is signal), so it is
+/// divided by that factor (capped at 1). Without the correction two views of
+/// the same faint patch at night correlate at 0.5 and every track would be
+/// "drifted". 1 (no evidence against the track) when either patch is less
+/// than 10 % signal: noise cannot tell a drift; -1 when either is flat.
+double znccNoiseCorrected(const cv::Mat& a, const cv::Mat& b, double noise_a, double noise_b) {
   cv::Scalar ma, sa, mb, sb;
   cv::meanStdDev(a, ma, sa);
   cv::meanStdDev(b, mb, sb);
   if (sa[0] < 1e-6 || sb[0] < 1e-6) return -1.0;
   const cv::Mat da = a - ma[0], db = b - mb[0];
-  return da.dot(db) / (static_cast<double>(a.total()) * sa[0] * sb[0]);
+  const double z = da.dot(db) / (static_cast<double>(a.total()) * sa[0] * sb[0]);
+  const double rho_a = 1.0 - noise_a * noise_a / (sa[0] * sa[0]);
+  const double rho_b = 1.0 - noise_b * noise_b / (sb[0] * sb[0]);
+  if (rho_a < 0.1 || rho_b < 0.1) return 1.0;
+  return std::min(1.0, z / std::sqrt(rho_a * rho_b));
 }
 
 }  // namespace
@@ -216,6 +279,9 @@ const Features& KltFeatureTracker::track(const ImageFrame& frame) {
   }
   stats_ = KltTrackStats{};
   const bool predict = has_prediction_ && options_.use_rotation_prediction;
+  // The appearance check compares against first patches taken under other
+  // orientations: chain the hints (whether or not they seed LK).
+  if (has_prediction_ && has_prev_) templates_->R_ref_cam = templates_->R_ref_cam * R_prev_cur_;
   has_prediction_ = false;  // a hint is for one frame only
 
   double noise_scale = 1.0;
@@ -223,6 +289,9 @@ const Features& KltFeatureTracker::track(const ImageFrame& frame) {
     stats_.noise_sigma_dn = estimateImageNoiseDn(frame.image);
     noise_scale = std::clamp(stats_.noise_sigma_dn / options_.noise_reference_dn, 1.0, options_.noise_max_scale);
   }
+  const double noise_dn = !options_.appearance_check ? 0.0
+                          : options_.noise_adaptive  ? stats_.noise_sigma_dn
+                                                     : estimateImageNoiseDn(frame.image);
   stats_.threshold_scale = noise_scale;
 
   cv::Mat image = frame.image;
@@ -336,11 +405,20 @@ const Features& KltFeatureTracker::track(const ImageFrame& frame) {
       }
       if (options_.appearance_check) {
         const auto first = templates_->first_patch.find(f.id);
-        if (first != templates_->first_patch.end() &&
-            zncc(first->second, patchAt(pyramid[0], f.pixel, options_.appearance_half_px)) <
-                options_.appearance_min_zncc) {
-          ++stats_.lost_appearance;
-          continue;
+        if (first != templates_->first_patch.end()) {
+          // Sample the current patch under the warp the camera's rotation since
+          // the first patch induces (the roll about the optical axis turns the
+          // patch; translation-only, a rolling view fails correct tracks).
+          const TemplateStore::FirstPatch& fp = first->second;
+          const Eigen::Matrix3d R_cur_first = templates_->R_ref_cam.transpose() * fp.R_ref_cam;
+          const Eigen::Matrix2d A = R_cur_first.isIdentity(1e-12)
+                                        ? Eigen::Matrix2d::Identity()
+                                        : rotationWarp(*camera_, fp.pixel, R_cur_first);
+          if (znccNoiseCorrected(fp.patch, patchAt(frame.image, f.pixel, options_.appearance_half_px, A),
+                                 fp.noise_dn, noise_dn) < options_.appearance_min_zncc) {
+            ++stats_.lost_appearance;
+            continue;
+          }
         }
       }
       prev_normalized.push_back(features_[i].normalized);
@@ -391,6 +469,10 @@ const Features& KltFeatureTracker::track(const ImageFrame& frame) {
     }
   }
   stats_.output = static_cast<int>(features_.size());
+  if (options_.appearance_check) {
+    frame.image.copyTo(templates_->prev_raw);  // the host may reuse its buffer
+    templates_->prev_noise_dn = noise_dn;
+  }
   prev_pyramid_ = std::move(pyramid);
   prev_stamp_ = frame.stamp;
   has_prev_ = true;
@@ -430,7 +512,8 @@ void KltFeatureTracker::add(const std::vector<cv::Point2f>& pixels) {
     // The template is the feature's appearance in the frame it was added on.
     if (options_.template_refinement) templates_->take(f.id, prev_pyramid_[0], f.pixel, options_.template_half_px);
     if (options_.appearance_check)
-      templates_->first_patch[f.id] = patchAt(prev_pyramid_[0], f.pixel, options_.appearance_half_px);
+      templates_->first_patch[f.id] = {patchAt(templates_->prev_raw, f.pixel, options_.appearance_half_px), f.pixel,
+                                       templates_->R_ref_cam, templates_->prev_noise_dn};
     features_.push_back(f);
   }
 }
@@ -442,6 +525,8 @@ void KltFeatureTracker::reset() {
   features_.clear();
   templates_->by_id.clear();
   templates_->first_patch.clear();
+  templates_->R_ref_cam.setIdentity();
+  templates_->prev_raw.release();
   stats_ = KltTrackStats{};
   // next_id_ keeps counting: ids are never reused, even across resets.
 }

@@ -35,8 +35,8 @@
 // point is tracked); --oracle-gate PX removes a track from the tracker as
 // soon as its pixel is off the truth by more than PX — what an ideal drift
 // check would do (the refill replaces it, as it would in the pipeline);
-// --zncc-gate Z removes a track whose patch correlates below Z with its
-// first patch (the tracker's appearance_check, scored against the truth);
+// --zncc-gate Z turns on the tracker's appearance_check at Z (patch half
+// size --zncc-half) and counts the tracks it drops;
 // --outlier-px sets the estimator's outlier_reprojection_px.
 
 #include <algorithm>
@@ -127,16 +127,6 @@ struct Fit {
   double se3 = 0.0, sim3 = 0.0, scale = 1.0;
 };
 
-/// Zero-mean normalized cross-correlation of two equal-size float patches.
-double zncc(const cv::Mat& a, const cv::Mat& b) {
-  cv::Scalar ma, sa, mb, sb;
-  cv::meanStdDev(a, ma, sa);
-  cv::meanStdDev(b, mb, sb);
-  if (sa[0] < 1e-6 || sb[0] < 1e-6) return -1.0;
-  const cv::Mat da = a - ma[0], db = b - mb[0];
-  return da.dot(db) / (static_cast<double>(a.total()) * sa[0] * sb[0]);
-}
-
 /// With max_track > 0 a track becomes a new landmark every max_track
 /// frames (same pixels, a new id): the estimator never relates two pixels
 /// of one track further apart than that.
@@ -226,6 +216,11 @@ int main(int argc, char** argv) {
   if (a.template_half_px > 0) ko.template_half_px = a.template_half_px;
   if (a.template_min_zncc >= -1.0) ko.template_min_zncc = a.template_min_zncc;
   if (a.homography >= 0) ko.template_homography = a.homography != 0;
+  if (a.zncc_gate >= -1.0) {
+    ko.appearance_check = true;
+    ko.appearance_min_zncc = a.zncc_gate;
+    ko.appearance_half_px = a.zncc_half_px;
+  }
   if (const Status st = ko.validate(); !st.ok()) {
     std::fprintf(stderr, "%s\n", st.message().c_str());
     return 2;
@@ -278,8 +273,7 @@ int main(int argc, char** argv) {
   const int n_frames = static_cast<int>(std::floor(so.scene.duration_s * so.camera_rate_hz + 1e-9)) + 1;
   Pose3 last_T_wc;
   long tmpl_refined = 0, tmpl_refused = 0, tmpl_retaken = 0, oracle_removed = 0;
-  long zncc_hit = 0, zncc_false = 0, zncc_miss = 0, zncc_ok = 0;
-  std::map<FeatureId, cv::Mat> first_patch;
+  long appearance_dropped = 0;
   for (int i = 0; i < n_frames; ++i) {
     const double t = static_cast<double>(i) / so.camera_rate_hz;
     const sim::KinematicState s = traj.at(t);
@@ -291,33 +285,7 @@ int main(int argc, char** argv) {
     tmpl_refined += klt.lastStats().template_refined;
     tmpl_refused += klt.lastStats().template_refused;
     tmpl_retaken += klt.lastStats().template_retaken;
-    if (a.zncc_gate >= -1.0) {
-      // A realistic drift check: the patch under the tracked pixel against
-      // the feature's first patch (translation only). Scored against the
-      // truth: flagged tracks off by > 2 px are hits.
-      const cv::Size ps(2 * a.zncc_half_px + 1, 2 * a.zncc_half_px + 1);
-      cv::Mat imgf;
-      r.image.convertTo(imgf, CV_32F);
-      const Pose3 T_cw_now = T_wc.inverse();
-      std::vector<FeatureId> bad;
-      for (const Feature& f : klt.features()) {
-        const auto fp = first_patch.find(f.id);
-        if (fp == first_patch.end()) continue;
-        cv::Mat cur;
-        cv::getRectSubPix(imgf, ps, cv::Point2f(static_cast<float>(f.pixel.x()), static_cast<float>(f.pixel.y())), cur);
-        const bool flag = zncc(fp->second, cur) < a.zncc_gate;
-        bool off = false;
-        const auto p = point.find(f.id);
-        if (p != point.end() && !on_object.count(f.id)) {
-          Eigen::Vector2d px;
-          const Eigen::Vector3d pc = T_cw_now * p->second;
-          off = pc.z() > 0.1 && cam->project(pc, &px) && (f.pixel - px).norm() > 2.0;
-          (flag ? (off ? zncc_hit : zncc_false) : (off ? zncc_miss : zncc_ok)) += 1;
-        }
-        if (flag) bad.push_back(f.id);
-      }
-      klt.remove(bad);
-    }
+    appearance_dropped += klt.lastStats().lost_appearance;
     if (a.oracle_gate_px > 0.0) {
       // The ideal track check: what a perfect drift detector would remove.
       const Pose3 T_cw_now = T_wc.inverse();
@@ -343,20 +311,6 @@ int main(int argc, char** argv) {
       cv::distanceTransform(mask == 0, dist, cv::DIST_L2, 3);
     }
     klt.add(anms.propose(r.image, mask, klt.features()));
-    if (a.zncc_gate >= -1.0) {
-      const cv::Size ps(2 * a.zncc_half_px + 1, 2 * a.zncc_half_px + 1);
-      cv::Mat imgf;
-      r.image.convertTo(imgf, CV_32F);
-      std::set<FeatureId> alive;
-      for (const Feature& f : klt.features()) {
-        alive.insert(f.id);
-        if (first_patch.count(f.id)) continue;
-        cv::Mat patch;
-        cv::getRectSubPix(imgf, ps, cv::Point2f(static_cast<float>(f.pixel.x()), static_cast<float>(f.pixel.y())), patch);
-        first_patch[f.id] = patch;
-      }
-      for (auto it = first_patch.begin(); it != first_patch.end();) it = alive.count(it->first) ? std::next(it) : first_patch.erase(it);
-    }
     Frame fr;
     fr.stamp = so.start_stamp + fromSeconds(t);
     fr.T_world_body = s.T_world_body();
@@ -440,8 +394,8 @@ int main(int argc, char** argv) {
     std::printf("affine templates: %ld alignments accepted, %ld refused, %ld retaken for scale\n", tmpl_refined,
                 tmpl_refused, tmpl_retaken);
   if (a.zncc_gate >= -1.0)
-    std::printf("zncc gate %.2f (half %d px): flagged %ld off by > 2 px + %ld not; missed %ld off, passed %ld\n",
-                a.zncc_gate, a.zncc_half_px, zncc_hit, zncc_false, zncc_miss, zncc_ok);
+    std::printf("appearance check (zncc %.2f, half %d px, rotation-compensated): %ld tracks dropped\n", a.zncc_gate,
+                a.zncc_half_px, appearance_dropped);
   if (a.oracle_gate_px > 0.0)
     std::printf("oracle gate %.2f px: %ld tracks removed\n", a.oracle_gate_px, oracle_removed);
   std::printf("mean error by track length (frames):");

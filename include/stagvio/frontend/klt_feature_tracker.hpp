@@ -82,13 +82,19 @@ struct STAGVIO_EXPORT KltFeatureTrackerOptions {
   /// Appearance check: every feature keeps the (2 h + 1)^2 patch of its
   /// first appearance, and a tracked pixel whose patch correlates below
   /// `appearance_min_zncc` with it (zero-mean normalized cross-correlation,
-  /// translation only, so gain and bias changes pass) is dropped. It
-  /// catches what the frame-to-frame checks above cannot: a track that slid
-  /// off its point a fraction of a pixel per frame (along an edge, on a
-  /// silhouette whose background moves) until it follows another point. On
-  /// the simulator's drive such tracks cost most of what the tracked pixels
-  /// lose against exact ones (docs/frontend.md, "Drifting tracks and the
-  /// appearance check"). A false alarm only shortens a track (the
+  /// so gain and bias changes pass) is dropped. It catches what the
+  /// frame-to-frame checks above cannot: a track that slid off its point a
+  /// fraction of a pixel per frame (along an edge, on a silhouette whose
+  /// background moves) until it follows another point. On the simulator's
+  /// drive such tracks cost most of what the tracked pixels lose against
+  /// exact ones (docs/frontend.md, "Drifting tracks and the appearance
+  /// check"). Two corrections keep correct tracks: the current patch is
+  /// sampled under the warp that the camera's rotation since the first patch
+  /// induces (chained from the `setPredictedRotation` hints; a frame without
+  /// a hint counts as no rotation), and the correlation is corrected for
+  /// each frame's image noise (`estimateImageNoiseDn`), which at night
+  /// alone halves it. Patches are taken from the images as given (before
+  /// smoothing or CLAHE). A false alarm only shortens a track (the
   /// redistributor refills the budget). Off by default.
   bool appearance_check = false;
   double appearance_min_zncc = 0.8;  ///< in [-1, 1]

@@ -300,6 +300,63 @@ TEST(FrontEndKlt, AppearanceCheckDropsTracksWhosePatchChangedAndKeepsTheRest) {
   EXPECT_FALSE(KltFeatureTrackerOptions{}.appearance_check);
 }
 
+// A camera that rolls about its optical axis turns every patch in the image
+// (the flight's multirotor does): compared translation-only, the first patch
+// stops matching a correct track after some 20 degrees. The check warps the
+// current patch by the rotation chained from the per-frame hints, so a
+// rolling view keeps its tracks; without hints it cannot, and drops them
+// (the behaviour documented for hint-less frames). The affine templates
+// keep the tracks exact: translational LK alone drifts by about 0.1 px per
+// degree of roll (2.5 px median after these 36 degrees), and the check
+// rightly drops such tracks, which would blur what is tested here.
+TEST(FrontEndKlt, AppearanceCheckFollowsTheRollGivenByTheRotationHints) {
+  const cv::Mat img = smoothTexture({320, 240}, 53);
+  double max_err = 0.0;  // of any kept track against the truth, over all runs and frames
+  const auto run = [&](bool check, bool hints, int* lost_appearance) {
+    KltFeatureTrackerOptions ko;
+    ko.appearance_check = check;
+    ko.template_refinement = true;
+    KltFeatureTracker tracker(ko, camera320());
+    tracker.track({0, 0, img});
+    VinsRedistributorOptions ro;
+    ro.min_distance_px = 12.0;
+    std::vector<cv::Point2f> pts;
+    for (const cv::Point2f& p : VinsRedistributor(ro).propose(img, cv::Mat(), {}))
+      if (std::hypot(p.x - 160.0, p.y - 120.0) < 90.0) pts.push_back(p);  // stays in view while rolling
+    tracker.add(pts);
+    const auto first0 = byId(tracker.features());
+    const std::size_t n0 = tracker.features().size();
+    *lost_appearance = 0;
+    const Eigen::Matrix3d R_step = so3::exp(Eigen::Vector3d(0.0, 0.0, 1.5 * M_PI / 180.0)).toRotationMatrix();
+    Eigen::Matrix3d R_first_cur = Eigen::Matrix3d::Identity();
+    for (int k = 1; k <= 24; ++k) {  // 36 degrees of roll, 1.5 per frame
+      R_first_cur = R_first_cur * R_step;
+      if (hints) tracker.setPredictedRotation(R_step);
+      const Eigen::Matrix3d H = intrinsics() * R_first_cur.transpose() * intrinsics().inverse();
+      tracker.track({k * 50'000'000LL, static_cast<std::uint64_t>(k), warp(img, H)});
+      *lost_appearance += tracker.lastStats().lost_appearance;
+      for (const Feature& f : tracker.features())
+        max_err = std::max(max_err, (f.pixel - apply(H, first0.at(f.id))).norm());
+    }
+    return std::pair<std::size_t, std::size_t>{tracker.features().size(), n0};
+  };
+  int lost_plain = 0, lost_hinted = 0, lost_blind = 0;
+  const auto plain = run(false, true, &lost_plain);
+  const auto hinted = run(true, true, &lost_hinted);
+  const auto blind = run(true, false, &lost_blind);
+  std::printf("36 deg roll: kept %zu / %zu without the check, %zu with it and hints (%d dropped), %zu without hints (%d)\n",
+              plain.first, plain.second, hinted.first, lost_hinted, blind.first, lost_blind);
+  ASSERT_GT(plain.second, 40u);
+  ASSERT_GT(plain.first, plain.second * 9 / 10) << "the tracker follows the roll";
+  EXPECT_EQ(lost_plain, 0);
+  // With the hints the check keeps what LK keeps; translation-only it
+  // drops most of these correct tracks.
+  EXPECT_GE(hinted.first, plain.first * 95 / 100);
+  EXPECT_LE(blind.first, plain.first / 2);
+  EXPECT_GT(lost_blind, lost_hinted + static_cast<int>(plain.first) / 2);
+  EXPECT_LT(max_err, 0.5) << "the tracks the check judged were not correct";
+}
+
 TEST(FrontEndKlt, RotationPredictionRecoversMotionBeyondThePyramid) {
   const cv::Mat img = test::texturedImage({320, 240}, 32);
   // Yaw by 8 degrees: about 28 px of flow, out of reach of LK without a
@@ -474,16 +531,17 @@ cv::Mat darkNoisyFrame(const cv::Mat& clean, int k, double noise_dn) {
 }
 
 struct NoisyRun {
-  int initial = 0, survivors = 0;
+  int initial = 0, survivors = 0, lost_appearance = 0;
   double median_error_px = 0.0;
   KltTrackStats last;
 };
 
-NoisyRun trackDarkNoisy(bool adaptive, int frames, double noise_dn) {
+NoisyRun trackDarkNoisy(bool adaptive, int frames, double noise_dn, bool appearance_check = false) {
   cv::Mat clean;
   smoothTexture({320, 240}, 41).convertTo(clean, CV_32F);
   KltFeatureTrackerOptions ko;
   ko.noise_adaptive = adaptive;
+  ko.appearance_check = appearance_check;
   KltFeatureTracker t(ko, camera320());
   const cv::Mat first = darkNoisyFrame(clean, 0, noise_dn);
   t.track({0, 0, first});
@@ -491,7 +549,10 @@ NoisyRun trackDarkNoisy(bool adaptive, int frames, double noise_dn) {
   const auto start = byId(t.features());
   NoisyRun r;
   r.initial = static_cast<int>(start.size());
-  for (int k = 1; k < frames; ++k) t.track({50'000'000LL * k, static_cast<std::uint64_t>(k), darkNoisyFrame(clean, k, noise_dn)});
+  for (int k = 1; k < frames; ++k) {
+    t.track({50'000'000LL * k, static_cast<std::uint64_t>(k), darkNoisyFrame(clean, k, noise_dn)});
+    r.lost_appearance += t.lastStats().lost_appearance;
+  }
   r.last = t.lastStats();
   std::vector<double> err;
   for (const Feature& f : t.features()) {
@@ -531,6 +592,40 @@ TEST(FrontEndKlt, DarkNoisyTracksSurviveWithNoiseAdaptiveGates) {
   // The tracks kept are still the right ones: a random walk of LK's
   // per-frame noise, not jumps.
   EXPECT_LT(on.median_error_px, 1.0);
+}
+
+// At night two views of the same faint patch correlate poorly: with 3 DN of
+// noise on a texture of a few DN, the ZNCC of a correct track against its
+// first patch is about 0.5. The appearance check divides out the share of
+// each patch's variance that the frame's noise explains, so on this dark
+// plane (every track correct) it drops next to nothing.
+TEST(FrontEndKlt, AppearanceCheckCorrectsForImageNoise) {
+  const NoisyRun plain = trackDarkNoisy(true, 20, 3.0);
+  const NoisyRun checked = trackDarkNoisy(true, 20, 3.0, true);
+  // What an uncorrected ZNCC sees: the same patch in two noisy frames.
+  cv::Mat clean;
+  smoothTexture({320, 240}, 41).convertTo(clean, CV_32F);
+  cv::Mat a0, a1, raw;
+  darkNoisyFrame(clean, 0, 3.0).copyTo(a0);
+  cv::Mat noise(clean.size(), CV_32F);
+  cv::RNG rng(77);
+  rng.fill(noise, cv::RNG::NORMAL, 0.0, 3.0);
+  cv::Mat(clean * 0.2 + 8.0 + noise).convertTo(a1, CV_8U);  // the same frame, other noise
+  std::vector<double> raw_z;
+  for (const cv::Point2f& p : gridPoints(16, 24, {320, 240})) {
+    const cv::Rect r(static_cast<int>(p.x) - 5, static_cast<int>(p.y) - 5, 11, 11);
+    cv::matchTemplate(a0(r), a1(r), raw, cv::TM_CCOEFF_NORMED);
+    raw_z.push_back(raw.at<float>(0, 0));
+  }
+  std::sort(raw_z.begin(), raw_z.end());
+  std::printf("dark noisy plane: uncorrected ZNCC of one patch in two frames, median %.2f; tracks kept %d of %d "
+              "without the check, %d with it (%d dropped)\n",
+              raw_z[raw_z.size() / 2], plain.survivors, plain.initial, checked.survivors, checked.lost_appearance);
+  EXPECT_LT(raw_z[raw_z.size() / 2], 0.8) << "the uncorrected check would drop most of these tracks";
+  ASSERT_GT(plain.survivors, 100);
+  EXPECT_GE(checked.survivors, plain.survivors * 9 / 10);
+  EXPECT_LE(checked.lost_appearance, plain.survivors / 10);
+  EXPECT_LT(checked.median_error_px, 1.0);
 }
 
 TEST(FrontEndKlt, NoiseAdaptiveGatesDoNotChangeCleanImages) {
