@@ -235,13 +235,27 @@ TEST(FrontEndKlt, AffineTemplatesStopDriftOnAnApproachingPlane) {
 // first appearance instead: the left half of the image cross-fades to
 // another texture over 10 frames; its features must go, the right half's
 // stay, and a gain and bias change must not count as a change of content.
-TEST(FrontEndKlt, AppearanceCheckDropsTracksWhosePatchChangedAndKeepsTheRest) {
+/// The cross-fade of the appearance-check tests: the left half of the image
+/// fades to another texture over 10 frames, then a frame with another gain
+/// and bias. With `noise_dn` > 0 every frame is dark and noisy as at night
+/// (texture x 0.2 + 8 DN, white noise of that sigma). Returns the left
+/// half's tracks kept / started and the right half's.
+std::array<int, 4> crossFade(bool check, double noise_dn, int* lost_appearance) {
   const cv::Mat a = smoothTexture({320, 240}, 31), b = smoothTexture({320, 240}, 77);
-  const auto run = [&](bool check, int* lost_appearance) {
+  cv::RNG rng(5);
+  const auto look = [&](const cv::Mat& img) {
+    if (noise_dn <= 0.0) return img;
+    cv::Mat f, noise(img.size(), CV_32F), out;
+    img.convertTo(f, CV_32F, 0.2, 8.0);
+    rng.fill(noise, cv::RNG::NORMAL, 0.0, noise_dn);
+    cv::Mat(f + noise).convertTo(out, CV_8U);
+    return out;
+  };
+  {
     KltFeatureTrackerOptions ko;
     ko.appearance_check = check;
     KltFeatureTracker tracker(ko, camera320());
-    tracker.track({0, 0, a});
+    tracker.track({0, 0, look(a)});
     VinsRedistributorOptions ro;
     ro.min_distance_px = 12.0;
     tracker.add(VinsRedistributor(ro).propose(a, cv::Mat(), {}));
@@ -251,7 +265,7 @@ TEST(FrontEndKlt, AppearanceCheckDropsTracksWhosePatchChangedAndKeepsTheRest) {
       cv::Mat img = a.clone();
       const cv::Rect left(0, 0, 160, 240);
       cv::addWeighted(a(left), 1.0 - 0.1 * k, b(left), 0.1 * k, 0.0, img(left));
-      tracker.track({k * 50'000'000LL, static_cast<std::uint64_t>(k), img});
+      tracker.track({k * 50'000'000LL, static_cast<std::uint64_t>(k), look(img)});
       *lost_appearance += tracker.lastStats().lost_appearance;
     }
     // Then the same image with another gain and bias: the content is unchanged.
@@ -260,7 +274,7 @@ TEST(FrontEndKlt, AppearanceCheckDropsTracksWhosePatchChangedAndKeepsTheRest) {
     b(left).copyTo(last(left));
     cv::Mat dimmer;
     last.convertTo(dimmer, -1, 0.9, 10.0);
-    tracker.track({11 * 50'000'000LL, 11, dimmer});
+    tracker.track({11 * 50'000'000LL, 11, look(dimmer)});
     *lost_appearance += tracker.lastStats().lost_appearance;
     int left_kept = 0, left_total = 0, right_kept = 0, right_total = 0;
     const auto now = byId(tracker.features());
@@ -274,10 +288,13 @@ TEST(FrontEndKlt, AppearanceCheckDropsTracksWhosePatchChangedAndKeepsTheRest) {
       }
     }
     return std::array<int, 4>{left_kept, left_total, right_kept, right_total};
-  };
+  }
+}
+
+TEST(FrontEndKlt, AppearanceCheckDropsTracksWhosePatchChangedAndKeepsTheRest) {
   int lost_off = 0, lost_on = 0;
-  const auto off = run(false, &lost_off);
-  const auto on = run(true, &lost_on);
+  const auto off = crossFade(false, 0.0, &lost_off);
+  const auto on = crossFade(true, 0.0, &lost_on);
   std::printf("cross-fade: left kept %d / %d without the check, %d / %d with it (%d dropped); right %d / %d, %d / %d\n",
               off[0], off[1], on[0], on[1], lost_on, off[2], off[3], on[2], on[3]);
   ASSERT_GT(off[1], 20);
@@ -298,6 +315,25 @@ TEST(FrontEndKlt, AppearanceCheckDropsTracksWhosePatchChangedAndKeepsTheRest) {
   bad.appearance_min_zncc = 1.5;
   EXPECT_NE(bad.validate().message().find("appearance_min_zncc"), std::string::npos);
   EXPECT_FALSE(KltFeatureTrackerOptions{}.appearance_check);
+}
+
+// The noise correction must not blind the check: the same cross-fade, dark
+// and noisy as at night, where an uncorrected ZNCC of a correct track is
+// about 0.5 (AppearanceCheckCorrectsForImageNoise).
+TEST(FrontEndKlt, AppearanceCheckStillDropsChangedPatchesAtNight) {
+  int lost_off = 0, lost_on = 0;
+  const auto off = crossFade(false, 3.0, &lost_off);
+  const auto on = crossFade(true, 3.0, &lost_on);
+  std::printf("dark cross-fade: left kept %d / %d without the check, %d / %d with it (%d dropped); right %d / %d, %d / %d\n",
+              off[0], off[1], on[0], on[1], lost_on, off[2], off[3], on[2], on[3]);
+  ASSERT_GT(off[1], 20);
+  ASSERT_GT(off[3], 20);
+  // It drops half of what the frame-to-frame checks let through (31 -> 15;
+  // by day 20 -> 4: noise hides part of the change) and keeps the unchanged
+  // half as without it.
+  EXPECT_LE(on[0], off[0] * 6 / 10);
+  EXPECT_GE(lost_on, off[0] - on[0]);
+  EXPECT_GE(on[2], off[2] - off[3] / 20) << "the check dropped unchanged tracks at night";
 }
 
 // A camera that rolls about its optical axis turns every patch in the image
