@@ -30,18 +30,27 @@ struct KltFeatureTracker::TemplateStore {
     cv::Mat patch;
     Eigen::Vector2d pixel = Eigen::Vector2d::Zero();
     Eigen::Matrix3d R_ref_cam = Eigen::Matrix3d::Identity();
-    double noise_dn = 0.0;  // the image noise sigma of the frame it was taken from
+    double noise_var = 0.0;  // its samples' noise variance, DN^2 (the frame's sigma^2 x interpolation gain)
+    int failures = 0;        // consecutive frames below appearance_min_zncc
   };
   std::unordered_map<FeatureId, FirstPatch> first_patch;
   /// The camera's orientation in the frame of the first image after the last
-  /// reset, chained from the per-frame rotation hints (a frame without a hint
-  /// counts as no rotation).
+  /// reset, chained from the per-frame rotation hints.
   Eigen::Matrix3d R_ref_cam = Eigen::Matrix3d::Identity();
+  /// Whether a hint has been given since the last reset: from then on a frame
+  /// without one leaves the rotation unknown, and every survivor's first
+  /// patch is retaken on it (a tracker never given hints stays
+  /// translation-only).
+  bool hinted = false;
   /// appearance_check: the last tracked frame as given (the check compares
   /// raw images: smoothing and CLAHE change with the noise level) and its
   /// noise sigma, DN; new features take their first patch from it.
   cv::Mat prev_raw;
   double prev_noise_dn = 0.0;
+
+  /// appearance_check: (re)takes the feature's first patch from the last
+  /// tracked frame, under the current orientation.
+  void takeFirstPatch(FeatureId id, const Eigen::Vector2d& pixel, int half);
 
   // Takes (or retakes) the feature's template at `pixel` of `image`; a
   // feature whose template cannot be taken (border, no texture) is tracked
@@ -58,15 +67,19 @@ namespace {
 
 /// (2 half + 1)^2 patch of the CV_8UC1 `image` sampled (bilinear, edge
 /// pixels replicated) at `centre + A (u, v)` for u, v in [-half, half],
-/// CV_32F. With A = I it is the patch centred on `centre`.
+/// CV_32F. With A = I it is the patch centred on `centre`. `noise_gain`
+/// (optional) gets the mean over the samples of the sum of the squared
+/// bilinear weights: the factor by which interpolation shrinks the variance
+/// of white pixel noise (1 at whole pixels, 1/4 half-way in both axes).
 cv::Mat patchAt(const cv::Mat& image, const Eigen::Vector2d& centre, int half,
-                const Eigen::Matrix2d& A = Eigen::Matrix2d::Identity()) {
+                const Eigen::Matrix2d& A = Eigen::Matrix2d::Identity(), double* noise_gain = nullptr) {
   const int side = 2 * half + 1;
   cv::Mat patch(side, side, CV_32F);
   const int w = image.cols, h = image.rows;
   auto at = [&](int x, int y) {
     return static_cast<float>(image.at<unsigned char>(std::clamp(y, 0, h - 1), std::clamp(x, 0, w - 1)));
   };
+  double gain = 0.0;
   for (int v = -half; v <= half; ++v) {
     for (int u = -half; u <= half; ++u) {
       const Eigen::Vector2d q = centre + A * Eigen::Vector2d(u, v);
@@ -76,8 +89,10 @@ cv::Mat patchAt(const cv::Mat& image, const Eigen::Vector2d& centre, int half,
       patch.at<float>(v + half, u + half) =
           (1.0f - ay) * ((1.0f - ax) * at(x0, y0) + ax * at(x0 + 1, y0)) +
           ay * ((1.0f - ax) * at(x0, y0 + 1) + ax * at(x0 + 1, y0 + 1));
+      gain += static_cast<double>(((1.0f - ax) * (1.0f - ax) + ax * ax) * ((1.0f - ay) * (1.0f - ay) + ay * ay));
     }
   }
+  if (noise_gain) *noise_gain = gain / static_cast<double>(side * side);
   return patch;
 }
 
@@ -101,24 +116,27 @@ Eigen::Matrix2d rotationWarp(const CameraModel& camera, const Eigen::Vector2d& p
 }
 
 /// Zero-mean normalized cross-correlation of two equal-size CV_32F patches
-/// whose pixels carry independent noise of sigma `noise_a` and `noise_b`
-/// (DN), corrected for that noise: with a = s + n_a, b = s' + n_b the
-/// measured ZNCC is the signals' one times sqrt(rho_a rho_b), rho = 1 -
-/// sigma^2 / var (the share of a patch's variance that is signal), so it is
-/// divided by that factor (capped at 1). Without the correction two views of
-/// the same faint patch at night correlate at 0.5 and every track would be
-/// "drifted". 1 (no evidence against the track) when either patch is less
-/// than 10 % signal: noise cannot tell a drift; -1 when either is flat.
-double znccNoiseCorrected(const cv::Mat& a, const cv::Mat& b, double noise_a, double noise_b) {
+/// whose samples carry independent noise of variance `noise_var_a` and
+/// `noise_var_b` (DN^2), corrected for that noise: with a = s + n_a,
+/// b = s' + n_b the measured ZNCC is the signals' one times
+/// sqrt(rho_a rho_b), rho = 1 - noise_var / var (the share of a patch's
+/// variance that is signal), so it is divided by that factor (capped at 1).
+/// Without the correction two views of the same faint patch at night
+/// correlate at 0.5 and every track would look drifted. A first patch
+/// under 10 % signal cannot tell a drift: 1 (kept). The current patch's rho
+/// is floored at 0.1 instead, so a track that slid from texture onto a
+/// flat, noisy background (z near 0) is still dropped. -1 when either patch
+/// is flat.
+double znccNoiseCorrected(const cv::Mat& a, const cv::Mat& b, double noise_var_a, double noise_var_b) {
   cv::Scalar ma, sa, mb, sb;
   cv::meanStdDev(a, ma, sa);
   cv::meanStdDev(b, mb, sb);
   if (sa[0] < 1e-6 || sb[0] < 1e-6) return -1.0;
   const cv::Mat da = a - ma[0], db = b - mb[0];
   const double z = da.dot(db) / (static_cast<double>(a.total()) * sa[0] * sb[0]);
-  const double rho_a = 1.0 - noise_a * noise_a / (sa[0] * sa[0]);
-  const double rho_b = 1.0 - noise_b * noise_b / (sb[0] * sb[0]);
-  if (rho_a < 0.1 || rho_b < 0.1) return 1.0;
+  const double rho_a = 1.0 - noise_var_a / (sa[0] * sa[0]);
+  if (rho_a < 0.1) return 1.0;
+  const double rho_b = std::max(0.1, 1.0 - noise_var_b / (sb[0] * sb[0]));
   return std::min(1.0, z / std::sqrt(rho_a * rho_b));
 }
 
@@ -166,6 +184,8 @@ Status KltFeatureTrackerOptions::validate() const {
                         "in [-1, 1]", appearance_min_zncc);
   STAGVIO_REQUIRE_FIELD(appearance_half_px >= 1 && appearance_half_px <= 25, kOwner, "appearance_half_px",
                         "in [1, 25] px", appearance_half_px);
+  STAGVIO_REQUIRE_FIELD(appearance_failures >= 1 && appearance_failures <= 100, kOwner, "appearance_failures",
+                        "in [1, 100] frames", appearance_failures);
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(noise_reference_dn), kOwner, "noise_reference_dn", "> 0 DN",
                         noise_reference_dn);
   STAGVIO_REQUIRE_FIELD(std::isfinite(noise_max_scale) && noise_max_scale >= 1.0, kOwner, "noise_max_scale", ">= 1",
@@ -208,6 +228,15 @@ double estimateImageNoiseDn(const cv::Mat& image) {
                             : 0.5;
   const double m = std::max(0.0, median - 0.5 + within);
   return m / (0.6745 * 6.0);
+}
+
+void KltFeatureTracker::TemplateStore::takeFirstPatch(FeatureId id, const Eigen::Vector2d& pixel, int half) {
+  double gain = 1.0;
+  FirstPatch& fp = first_patch[id];
+  fp.patch = patchAt(prev_raw, pixel, half, Eigen::Matrix2d::Identity(), &gain);
+  fp.pixel = pixel;
+  fp.R_ref_cam = R_ref_cam;
+  fp.noise_var = prev_noise_dn * prev_noise_dn * gain;
 }
 
 KltFeatureTracker::KltFeatureTracker(const KltFeatureTrackerOptions& options,
@@ -281,7 +310,13 @@ const Features& KltFeatureTracker::track(const ImageFrame& frame) {
   const bool predict = has_prediction_ && options_.use_rotation_prediction;
   // The appearance check compares against first patches taken under other
   // orientations: chain the hints (whether or not they seed LK).
-  if (has_prediction_ && has_prev_) templates_->R_ref_cam = templates_->R_ref_cam * R_prev_cur_;
+  bool rebase_first_patches = false;
+  if (has_prev_ && has_prediction_) {
+    templates_->R_ref_cam = templates_->R_ref_cam * R_prev_cur_;
+    templates_->hinted = true;
+  } else if (has_prev_ && templates_->hinted) {
+    rebase_first_patches = options_.appearance_check;
+  }
   has_prediction_ = false;  // a hint is for one frame only
 
   double noise_scale = 1.0;
@@ -409,15 +444,22 @@ const Features& KltFeatureTracker::track(const ImageFrame& frame) {
           // Sample the current patch under the warp the camera's rotation since
           // the first patch induces (the roll about the optical axis turns the
           // patch; translation-only, a rolling view fails correct tracks).
-          const TemplateStore::FirstPatch& fp = first->second;
+          TemplateStore::FirstPatch& fp = first->second;
           const Eigen::Matrix3d R_cur_first = templates_->R_ref_cam.transpose() * fp.R_ref_cam;
-          const Eigen::Matrix2d A = R_cur_first.isIdentity(1e-12)
+          const Eigen::Matrix2d A = rebase_first_patches || R_cur_first.isIdentity(1e-12)
                                         ? Eigen::Matrix2d::Identity()
                                         : rotationWarp(*camera_, fp.pixel, R_cur_first);
-          if (znccNoiseCorrected(fp.patch, patchAt(frame.image, f.pixel, options_.appearance_half_px, A),
-                                 fp.noise_dn, noise_dn) < options_.appearance_min_zncc) {
-            ++stats_.lost_appearance;
-            continue;
+          double gain = 1.0;
+          const cv::Mat cur = patchAt(frame.image, f.pixel, options_.appearance_half_px, A, &gain);
+          // Without this frame's rotation the warp is unknown: judge nothing on it.
+          if (!rebase_first_patches) {
+            const bool fails = znccNoiseCorrected(fp.patch, cur, fp.noise_var, noise_dn * noise_dn * gain) <
+                               options_.appearance_min_zncc;
+            fp.failures = fails ? fp.failures + 1 : 0;
+            if (fp.failures >= options_.appearance_failures) {
+              ++stats_.lost_appearance;
+              continue;
+            }
           }
         }
       }
@@ -472,6 +514,9 @@ const Features& KltFeatureTracker::track(const ImageFrame& frame) {
   if (options_.appearance_check) {
     frame.image.copyTo(templates_->prev_raw);  // the host may reuse its buffer
     templates_->prev_noise_dn = noise_dn;
+    if (rebase_first_patches) {
+      for (const Feature& f : features_) templates_->takeFirstPatch(f.id, f.pixel, options_.appearance_half_px);
+    }
   }
   prev_pyramid_ = std::move(pyramid);
   prev_stamp_ = frame.stamp;
@@ -511,9 +556,7 @@ void KltFeatureTracker::add(const std::vector<cv::Point2f>& pixels) {
     f.velocity = Eigen::Vector2d::Zero();
     // The template is the feature's appearance in the frame it was added on.
     if (options_.template_refinement) templates_->take(f.id, prev_pyramid_[0], f.pixel, options_.template_half_px);
-    if (options_.appearance_check)
-      templates_->first_patch[f.id] = {patchAt(templates_->prev_raw, f.pixel, options_.appearance_half_px), f.pixel,
-                                       templates_->R_ref_cam, templates_->prev_noise_dn};
+    if (options_.appearance_check) templates_->takeFirstPatch(f.id, f.pixel, options_.appearance_half_px);
     features_.push_back(f);
   }
 }
@@ -526,6 +569,7 @@ void KltFeatureTracker::reset() {
   templates_->by_id.clear();
   templates_->first_patch.clear();
   templates_->R_ref_cam.setIdentity();
+  templates_->hinted = false;
   templates_->prev_raw.release();
   stats_ = KltTrackStats{};
   // next_id_ keeps counting: ids are never reused, even across resets.

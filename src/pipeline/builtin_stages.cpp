@@ -324,6 +324,7 @@ void registerFeatureTrackers(StageRegistry& r) {
         o.readBool("appearance_check", &k->appearance_check);
         o.readDouble("appearance_min_zncc", &k->appearance_min_zncc);
         o.readInt("appearance_half_px", &k->appearance_half_px);
+        o.readInt("appearance_failures", &k->appearance_failures);
         o.readBool("noise_adaptive", &k->noise_adaptive);
         o.readDouble("noise_reference_dn", &k->noise_reference_dn);
         o.readDouble("noise_max_scale", &k->noise_max_scale);

@@ -90,15 +90,23 @@ struct STAGVIO_EXPORT KltFeatureTrackerOptions {
   /// exact ones (docs/frontend.md, "Drifting tracks and the appearance
   /// check"). Two corrections keep correct tracks: the current patch is
   /// sampled under the warp that the camera's rotation since the first patch
-  /// induces (chained from the `setPredictedRotation` hints; a frame without
-  /// a hint counts as no rotation), and the correlation is corrected for
-  /// each frame's image noise (`estimateImageNoiseDn`), which at night
-  /// alone halves it. Patches are taken from the images as given (before
-  /// smoothing or CLAHE). A false alarm only shortens a track (the
+  /// induces (chained from the `setPredictedRotation` hints; once hints have
+  /// been given, a frame without one leaves the rotation unknown, so nothing
+  /// is judged on it and every feature's first patch is retaken there; a
+  /// tracker never given hints compares translation-only), and the
+  /// correlation is corrected for the image noise (`estimateImageNoiseDn`,
+  /// scaled by what bilinear sampling leaves of it), which at night alone
+  /// halves it; a first patch under 10 % signal is not judged. Patches are
+  /// taken from the images as given (before smoothing or CLAHE). A false alarm only shortens a track (the
   /// redistributor refills the budget). Off by default.
   bool appearance_check = false;
   double appearance_min_zncc = 0.8;  ///< in [-1, 1]
   int appearance_half_px = 5;        ///< patch side 2 h + 1, px; h in [1, 25]
+  /// Consecutive frames a track must fail before it is dropped, in [1, 100].
+  /// A drifted track fails on every frame from then on, while a correct one
+  /// at night fails now and then by noise alone (11 x 11 samples of a faint
+  /// patch): 2 squares that chance for one frame of delay.
+  int appearance_failures = 2;
 
   /// Noise-adaptive gates. The forward-backward and RANSAC thresholds above
   /// are tuned on clean images (about 1 DN of noise): LK's own position

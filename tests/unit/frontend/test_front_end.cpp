@@ -301,7 +301,7 @@ TEST(FrontEndKlt, AppearanceCheckDropsTracksWhosePatchChangedAndKeepsTheRest) {
   ASSERT_GT(off[3], 20);
   EXPECT_EQ(lost_off, 0);
   // The frame-to-frame checks keep 20 of the 70 faded tracks; the check
-  // leaves 4, tracks that LK slid 1.5-4 px to where the new texture looks
+  // leaves 3-4, tracks that LK slid 1.5-4 px to where the new texture looks
   // like their first patch (nothing local tells them from true tracks).
   EXPECT_GE(off[0], 3 * std::max(on[0], 1));
   EXPECT_LE(on[0], on[1] / 10);
@@ -314,6 +314,9 @@ TEST(FrontEndKlt, AppearanceCheckDropsTracksWhosePatchChangedAndKeepsTheRest) {
   bad = {};
   bad.appearance_min_zncc = 1.5;
   EXPECT_NE(bad.validate().message().find("appearance_min_zncc"), std::string::npos);
+  bad = {};
+  bad.appearance_failures = 0;
+  EXPECT_NE(bad.validate().message().find("appearance_failures"), std::string::npos);
   EXPECT_FALSE(KltFeatureTrackerOptions{}.appearance_check);
 }
 
@@ -328,27 +331,29 @@ TEST(FrontEndKlt, AppearanceCheckStillDropsChangedPatchesAtNight) {
               off[0], off[1], on[0], on[1], lost_on, off[2], off[3], on[2], on[3]);
   ASSERT_GT(off[1], 20);
   ASSERT_GT(off[3], 20);
-  // It drops half of what the frame-to-frame checks let through (31 -> 15;
-  // by day 20 -> 4: noise hides part of the change) and keeps the unchanged
-  // half as without it.
-  EXPECT_LE(on[0], off[0] * 6 / 10);
+  // It drops most of what the frame-to-frame checks let through (31 -> 6;
+  // by day 20 -> 3) and keeps most of the unchanged half (57 of 64 over 11
+  // frames: at this noise a correct track's corrected ZNCC still falls
+  // below 0.8 on two frames running now and then).
+  EXPECT_LE(on[0], off[0] / 3);
   EXPECT_GE(lost_on, off[0] - on[0]);
-  EXPECT_GE(on[2], off[2] - off[3] / 20) << "the check dropped unchanged tracks at night";
+  EXPECT_GE(on[2], off[2] * 85 / 100) << "the check dropped unchanged tracks at night";
 }
 
 // A camera that rolls about its optical axis turns every patch in the image
 // (the flight's multirotor does): compared translation-only, the first patch
 // stops matching a correct track after some 20 degrees. The check warps the
 // current patch by the rotation chained from the per-frame hints, so a
-// rolling view keeps its tracks; without hints it cannot, and drops them
-// (the behaviour documented for hint-less frames). The affine templates
+// rolling view keeps its tracks; never given hints it cannot, and drops
+// them; one frame without a hint retakes the first patches. The affine templates
 // keep the tracks exact: translational LK alone drifts by about 0.1 px per
 // degree of roll (2.5 px median after these 36 degrees), and the check
 // rightly drops such tracks, which would blur what is tested here.
 TEST(FrontEndKlt, AppearanceCheckFollowsTheRollGivenByTheRotationHints) {
   const cv::Mat img = smoothTexture({320, 240}, 53);
   double max_err = 0.0;  // of any kept track against the truth, over all runs and frames
-  const auto run = [&](bool check, bool hints, int* lost_appearance) {
+  // hints: 0 none, 1 every frame, 2 every frame but the 12th.
+  const auto run = [&](bool check, int hints, int* lost_appearance) {
     KltFeatureTrackerOptions ko;
     ko.appearance_check = check;
     ko.template_refinement = true;
@@ -363,11 +368,13 @@ TEST(FrontEndKlt, AppearanceCheckFollowsTheRollGivenByTheRotationHints) {
     const auto first0 = byId(tracker.features());
     const std::size_t n0 = tracker.features().size();
     *lost_appearance = 0;
-    const Eigen::Matrix3d R_step = so3::exp(Eigen::Vector3d(0.0, 0.0, 1.5 * M_PI / 180.0)).toRotationMatrix();
+    // Roll with some pan and tilt, so that the order in which the hints are
+    // chained matters.
+    const Eigen::Matrix3d R_step = so3::exp(Eigen::Vector3d(0.003, -0.004, 1.5 * M_PI / 180.0)).toRotationMatrix();
     Eigen::Matrix3d R_first_cur = Eigen::Matrix3d::Identity();
     for (int k = 1; k <= 24; ++k) {  // 36 degrees of roll, 1.5 per frame
       R_first_cur = R_first_cur * R_step;
-      if (hints) tracker.setPredictedRotation(R_step);
+      if (hints == 1 || (hints == 2 && k != 12)) tracker.setPredictedRotation(R_step);
       const Eigen::Matrix3d H = intrinsics() * R_first_cur.transpose() * intrinsics().inverse();
       tracker.track({k * 50'000'000LL, static_cast<std::uint64_t>(k), warp(img, H)});
       *lost_appearance += tracker.lastStats().lost_appearance;
@@ -376,12 +383,14 @@ TEST(FrontEndKlt, AppearanceCheckFollowsTheRollGivenByTheRotationHints) {
     }
     return std::pair<std::size_t, std::size_t>{tracker.features().size(), n0};
   };
-  int lost_plain = 0, lost_hinted = 0, lost_blind = 0;
-  const auto plain = run(false, true, &lost_plain);
-  const auto hinted = run(true, true, &lost_hinted);
-  const auto blind = run(true, false, &lost_blind);
-  std::printf("36 deg roll: kept %zu / %zu without the check, %zu with it and hints (%d dropped), %zu without hints (%d)\n",
-              plain.first, plain.second, hinted.first, lost_hinted, blind.first, lost_blind);
+  int lost_plain = 0, lost_hinted = 0, lost_blind = 0, lost_gap = 0;
+  const auto plain = run(false, 1, &lost_plain);
+  const auto hinted = run(true, 1, &lost_hinted);
+  const auto blind = run(true, 0, &lost_blind);
+  const auto gap = run(true, 2, &lost_gap);
+  std::printf("36 deg roll: kept %zu / %zu without the check, %zu with it and hints (%d dropped), %zu without hints (%d), "
+              "%zu with one hint missing (%d)\n",
+              plain.first, plain.second, hinted.first, lost_hinted, blind.first, lost_blind, gap.first, lost_gap);
   ASSERT_GT(plain.second, 40u);
   ASSERT_GT(plain.first, plain.second * 9 / 10) << "the tracker follows the roll";
   EXPECT_EQ(lost_plain, 0);
@@ -390,6 +399,9 @@ TEST(FrontEndKlt, AppearanceCheckFollowsTheRollGivenByTheRotationHints) {
   EXPECT_GE(hinted.first, plain.first * 95 / 100);
   EXPECT_LE(blind.first, plain.first / 2);
   EXPECT_GT(lost_blind, lost_hinted + static_cast<int>(plain.first) / 2);
+  // A frame without a hint leaves the rotation unknown: the first patches
+  // are retaken there, and the rest of the roll is judged from them.
+  EXPECT_GE(gap.first, plain.first * 95 / 100);
   EXPECT_LT(max_err, 0.5) << "the tracks the check judged were not correct";
 }
 
@@ -898,7 +910,7 @@ F_threshold: 1.5
   feature_tracker:
     klt: { ransac_focal_px: 400, use_rotation_prediction: false, clahe_tile_grid: 4, noise_adaptive: false, noise_smoothing_px: 0.5,
            template_refinement: true, template_homography: true, appearance_check: true, appearance_min_zncc: 0.7,
-           appearance_half_px: 4 }
+           appearance_half_px: 4, appearance_failures: 3 }
   redistributor:
     type: anms
     anms: { min_distance_px: 20, fast_threshold: 15, max_candidates: 0 }
@@ -921,6 +933,7 @@ F_threshold: 1.5
   EXPECT_TRUE(c.klt_feature_tracker.appearance_check);
   EXPECT_DOUBLE_EQ(c.klt_feature_tracker.appearance_min_zncc, 0.7);
   EXPECT_EQ(c.klt_feature_tracker.appearance_half_px, 4);
+  EXPECT_EQ(c.klt_feature_tracker.appearance_failures, 3);
   try {
     (void)parseConfig(head + "stagvio:\n  redistributor:\n    anms: { d_min: 3 }\n", "t.yaml");
     FAIL() << "expected ConfigError";
