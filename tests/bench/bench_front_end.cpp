@@ -82,10 +82,16 @@ double msSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
-void frontEnd(benchmark::State& state, frontend::IFeatureRedistributor& red) {
+void frontEnd(benchmark::State& state, frontend::IFeatureRedistributor& red, int mask_percent,
+              const frontend::KltFeatureTrackerOptions& klt = {}, bool hint = false) {
   const FrameSet& fs = frames();
-  const cv::Mat mask = bandMask(static_cast<int>(state.range(0)));
-  frontend::KltFeatureTracker tracker({}, makeCamera(eurocCamera()));
+  const cv::Mat mask = bandMask(mask_percent);
+  frontend::KltFeatureTracker tracker(klt, makeCamera(eurocCamera()));
+  // A per-frame hint (the pipeline gives the gyro's) of a tiny roll, its
+  // sign alternating so that the chained rotation stays within 1e-5 rad of
+  // the (still) camera's: the appearance check then samples under a warp
+  // without being fed a wrong rotation.
+  const Eigen::Matrix3d R_hint = so3::exp(Eigen::Vector3d(0.0, 0.0, 1e-5)).toRotationMatrix();
   double track_ms = 0, gate_ms = 0, red_ms = 0, coverage = 0, spread = 0, count = 0, dropped = 0, leaked = 0;
   std::int64_t frame = 0;
   const int n = static_cast<int>(fs.images.size());
@@ -95,6 +101,7 @@ void frontEnd(benchmark::State& state, frontend::IFeatureRedistributor& red) {
     const cv::Mat& img = fs.images[static_cast<std::size_t>(k < n ? k : 2 * n - 2 - k)];
     const ImageFrame f{frame * 50'000'000LL, static_cast<std::uint64_t>(frame), img};
     auto t0 = std::chrono::steady_clock::now();
+    if (hint && frame > 0) tracker.setPredictedRotation(frame % 2 ? R_hint : Eigen::Matrix3d(R_hint.transpose()));
     tracker.track(f);
     track_ms += msSince(t0);
     t0 = std::chrono::steady_clock::now();
@@ -122,20 +129,31 @@ void frontEnd(benchmark::State& state, frontend::IFeatureRedistributor& red) {
   state.counters["coverage12x8"] = C(coverage, C::kAvgIterations);
   state.counters["spread_e3"] = C(1e3 * spread, C::kAvgIterations);  // min eigenvalue x 1000
   state.counters["leaked"] = C(leaked, C::kAvgIterations);
-  state.SetLabel(fs.source + ", " + std::to_string(state.range(0)) + "% masked");
+  state.SetLabel(fs.source + ", " + std::to_string(mask_percent) + "% masked");
 }
 
 void BM_FrontEnd_Anms(benchmark::State& state) {
   frontend::AnmsRedistributor red;
-  frontEnd(state, red);
+  frontEnd(state, red, static_cast<int>(state.range(0)));
 }
 BENCHMARK(BM_FrontEnd_Anms)->Arg(0)->Arg(50)->Arg(70)->Arg(90)->Unit(benchmark::kMillisecond);
 
 void BM_FrontEnd_Vins(benchmark::State& state) {
   frontend::VinsRedistributor red;
-  frontEnd(state, red);
+  frontEnd(state, red, static_cast<int>(state.range(0)));
 }
 BENCHMARK(BM_FrontEnd_Vins)->Arg(0)->Arg(50)->Arg(70)->Arg(90)->Unit(benchmark::kMillisecond);
+
+/// The KLT appearance check's cost (docs/frontend.md, "Drifting tracks and
+/// the appearance check"): the ANMS front-end unmasked with a rotation hint
+/// per frame, check off (0) and on (1); compare track_ms within one run.
+void BM_FrontEnd_AppearanceCheck(benchmark::State& state) {
+  frontend::AnmsRedistributor red;
+  frontend::KltFeatureTrackerOptions klt;
+  klt.appearance_check = state.range(0) != 0;
+  frontEnd(state, red, 0, klt, true);
+}
+BENCHMARK(BM_FrontEnd_AppearanceCheck)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 /// Where KLT's time goes (issue 20): the calls KltFeatureTracker::track makes
 /// with its default options (window 21, 4 levels, forward-backward check,
