@@ -237,6 +237,7 @@ void KltFeatureTracker::TemplateStore::takeFirstPatch(FeatureId id, const Eigen:
   fp.pixel = pixel;
   fp.R_ref_cam = R_ref_cam;
   fp.noise_var = prev_noise_dn * prev_noise_dn * gain;
+  fp.failures = 0;
 }
 
 KltFeatureTracker::KltFeatureTracker(const KltFeatureTrackerOptions& options,
@@ -440,26 +441,23 @@ const Features& KltFeatureTracker::track(const ImageFrame& frame) {
       }
       if (options_.appearance_check) {
         const auto first = templates_->first_patch.find(f.id);
-        if (first != templates_->first_patch.end()) {
+        // Without this frame's rotation the warp is unknown: judge nothing on it.
+        if (first != templates_->first_patch.end() && !rebase_first_patches) {
           // Sample the current patch under the warp the camera's rotation since
           // the first patch induces (the roll about the optical axis turns the
           // patch; translation-only, a rolling view fails correct tracks).
           TemplateStore::FirstPatch& fp = first->second;
           const Eigen::Matrix3d R_cur_first = templates_->R_ref_cam.transpose() * fp.R_ref_cam;
-          const Eigen::Matrix2d A = rebase_first_patches || R_cur_first.isIdentity(1e-12)
-                                        ? Eigen::Matrix2d::Identity()
-                                        : rotationWarp(*camera_, fp.pixel, R_cur_first);
+          const Eigen::Matrix2d A = R_cur_first.isIdentity(1e-12) ? Eigen::Matrix2d::Identity()
+                                                                  : rotationWarp(*camera_, fp.pixel, R_cur_first);
           double gain = 1.0;
           const cv::Mat cur = patchAt(frame.image, f.pixel, options_.appearance_half_px, A, &gain);
-          // Without this frame's rotation the warp is unknown: judge nothing on it.
-          if (!rebase_first_patches) {
-            const bool fails = znccNoiseCorrected(fp.patch, cur, fp.noise_var, noise_dn * noise_dn * gain) <
-                               options_.appearance_min_zncc;
-            fp.failures = fails ? fp.failures + 1 : 0;
-            if (fp.failures >= options_.appearance_failures) {
-              ++stats_.lost_appearance;
-              continue;
-            }
+          const bool fails = znccNoiseCorrected(fp.patch, cur, fp.noise_var, noise_dn * noise_dn * gain) <
+                             options_.appearance_min_zncc;
+          fp.failures = fails ? fp.failures + 1 : 0;
+          if (fp.failures >= options_.appearance_failures) {
+            ++stats_.lost_appearance;
+            continue;
           }
         }
       }

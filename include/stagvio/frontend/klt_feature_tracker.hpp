@@ -97,8 +97,10 @@ struct STAGVIO_EXPORT KltFeatureTrackerOptions {
   /// correlation is corrected for the image noise (`estimateImageNoiseDn`,
   /// scaled by what bilinear sampling leaves of it), which at night alone
   /// halves it; a first patch under 10 % signal is not judged. Patches are
-  /// taken from the images as given (before smoothing or CLAHE). A false alarm only shortens a track (the
-  /// redistributor refills the budget). Off by default.
+  /// taken from the images as given (before smoothing or CLAHE). A false
+  /// alarm only shortens a track (the redistributor refills the budget).
+  /// Off by default: it pays with wheel speeds, not on flights
+  /// (docs/frontend.md, "The check with rotation and noise corrections").
   bool appearance_check = false;
   double appearance_min_zncc = 0.8;  ///< in [-1, 1]
   int appearance_half_px = 5;        ///< patch side 2 h + 1, px; h in [1, 25]
