@@ -176,6 +176,14 @@ if(STAGVIO_BUILD_CLI)
     --duration 0.5 --width 188 --height 120 --seed 4 --quiet --out ${CMAKE_CURRENT_BINARY_DIR}/cli_sim_flight)
   set_tests_properties(cli.sim_flight_writes_a_sequence PROPERTIES
     PASS_REGULAR_EXPRESSION "wrote .*cli_sim_flight: env=day level=high seed=4 frames=11 .*motion=flight")
+  add_test(NAME cli.sim_rejects_unknown_scenario COMMAND stagvio_cli sim --scenario close_pass,stampede
+    --out ${CMAKE_CURRENT_BINARY_DIR}/x)
+  set_tests_properties(cli.sim_rejects_unknown_scenario PROPERTIES
+    PASS_REGULAR_EXPRESSION "--scenario must be close_pass, departure, follow or cross_traffic \\(got 'stampede'\\)")
+  add_test(NAME cli.sim_writes_a_scenario COMMAND stagvio_cli sim --motion flight --level none --scenario close_pass,follow
+    --duration 9 --no-images --seed 4 --quiet --out ${CMAKE_CURRENT_BINARY_DIR}/cli_sim_scenario)
+  set_tests_properties(cli.sim_writes_a_scenario PROPERTIES
+    PASS_REGULAR_EXPRESSION "level=none scenario=close_pass,follow seed=4 .* dynamic_fraction mean=0\\.[0-9]*[1-9]")
   add_test(NAME cli.sim_rejects_unknown_motion COMMAND stagvio_cli sim --motion hover --out ${CMAKE_CURRENT_BINARY_DIR}/x)
   set_tests_properties(cli.sim_rejects_unknown_motion PROPERTIES PASS_REGULAR_EXPRESSION "--motion must be drive or flight")
   # The benchmark suite's quick mode (one Table 1 cell, 6 s at 376x240, four modes): sim, run, eval, rows, reducer.

@@ -151,7 +151,9 @@ int runDataset(const RunArgs& a) {
   std::ofstream states_file(staged.add(out / "states.csv"));
   const std::string summary_tmp = staged.add(out / "summary.json");
   if (!diag_file || !states_file) throw IoError("cannot write into " + a.out);
-  RunRecorder recorder(&states_file, &diag_file, std::move(gt_boxes), a.visualize);
+  const fs::path instances_dir = fs::path(a.dataset) / "mav0" / "cam0" / "instances";
+  RunRecorder recorder(&states_file, &diag_file, std::move(gt_boxes),
+                       fs::is_directory(instances_dir) ? instances_dir.string() : std::string(), a.visualize);
   pipeline->setOutputCallback([&](const PipelineOutput& o) { recorder.onOutput(o); });
   // On every path, an AsyncPipeline's workers drain into the recorder while
   // it and its streams still exist (they are destroyed after this guard).

@@ -58,8 +58,8 @@ Visualizer::~Visualizer() {
 }
 
 RunRecorder::RunRecorder(std::ostream* states, std::ostream* diagnostics, std::optional<GroundTruthBoxes> gt_boxes,
-                         const std::string& visualize)
-    : states_(states), diagnostics_(diagnostics) {
+                         std::string instances_dir, const std::string& visualize)
+    : states_(states), diagnostics_(diagnostics), instances_dir_(std::move(instances_dir)) {
   if (gt_boxes) {
     gt_boxes_ = std::move(*gt_boxes);
     has_gt_boxes_ = true;
@@ -96,6 +96,22 @@ void RunRecorder::onOutput(const PipelineOutput& o) {
     row.prompt_false = prompt_quality_.lastPrompts().unmatched;
     row.detector_missed = prompt_quality_.lastDetectorMissed();
     row.bridged = prompt_quality_.lastBridged();
+  }
+  if (!instances_dir_.empty()) {
+    const std::string path = instances_dir_ + "/" + std::to_string(o.stamp) + ".png";
+    const cv::Mat ids = cv::imread(path, cv::IMREAD_UNCHANGED);
+    if (ids.empty() || ids.type() != CV_16UC1) {
+      throw IoError("cannot read instance image " + path + " (a 16-bit single-channel PNG)");
+    }
+    int on = 0;
+    for (const Feature& f : o.features) {
+      const int x = static_cast<int>(std::lround(f.pixel.x())), y = static_cast<int>(std::lround(f.pixel.y()));
+      if (x >= 0 && y >= 0 && x < ids.cols && y < ids.rows && ids.at<std::uint16_t>(y, x) != 0) ++on;
+    }
+    row.has_dynamic_truth = true;
+    row.features_on_dynamic = on;
+    totals_.features_with_truth += static_cast<long>(o.features.size());
+    totals_.features_on_dynamic += on;
   }
   *diagnostics_ << toCsvRow(row) << '\n';
   totals_.sums.timings += o.diagnostics.timings;

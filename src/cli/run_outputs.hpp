@@ -41,6 +41,7 @@ class Visualizer {
 struct RunTotals {
   long frames = 0, tracked = 0;
   FrameDiagnostics sums;  ///< timings, features and mask coverage summed
+  long features_with_truth = 0, features_on_dynamic = 0;  ///< frames with instance images
   bool has_first = false;
   NavState first_tracked;  ///< the state at initialization
 };
@@ -52,10 +53,11 @@ class RunRecorder {
  public:
   using GroundTruthBoxes = std::map<Timestamp, std::vector<tracking::GroundTruthBox>>;
   /// `states` and `diagnostics` are open streams (staged files); `gt_boxes`
-  /// the simulator's boxes (none: no prompt quality); `visualize` an
-  /// overlay target or "".
+  /// the simulator's boxes (none: no prompt quality); `instances_dir` the
+  /// simulator's instance images (<stamp>.png, 16-bit ids, 0 = static) or
+  /// "" (no features_on_dynamic); `visualize` an overlay target or "".
   RunRecorder(std::ostream* states, std::ostream* diagnostics, std::optional<GroundTruthBoxes> gt_boxes,
-              const std::string& visualize);
+              std::string instances_dir, const std::string& visualize);
   void onOutput(const PipelineOutput& o);
   /// The image of frame `seq`, for its overlay (no-op without --visualize).
   void keepImage(std::uint64_t seq, const cv::Mat& image);
@@ -64,6 +66,7 @@ class RunRecorder {
   const RunTotals& totals() const { return totals_; }
   const eval::Trajectory& trajectory() const { return trajectory_; }
   bool hasPromptQuality() const { return has_gt_boxes_; }
+  bool hasDynamicTruth() const { return !instances_dir_.empty(); }
   tracking::PromptQualityComparisonResult promptQuality() const { return prompt_quality_.result(); }
 
  private:
@@ -74,6 +77,7 @@ class RunRecorder {
   std::vector<Eigen::Vector3d> positions_;
   bool has_gt_boxes_ = false;
   GroundTruthBoxes gt_boxes_;
+  std::string instances_dir_;
   tracking::PromptQualityComparison prompt_quality_;
   std::unique_ptr<Visualizer> vis_;
   std::mutex vis_mutex_;

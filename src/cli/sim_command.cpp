@@ -15,6 +15,7 @@ struct SimArgs {
   std::string env = "day";
   std::string level = "mid";
   std::string motion = "drive";
+  std::vector<std::string> scenarios;
   bool launch_given = false;  // --still/--launch passed: the flight keeps them
   std::string out;
   sim::SimulationOptions options;
@@ -42,6 +43,14 @@ int runSim(SimArgs& a) {
       o.trajectory.launch_s = 3.0;
     }
   }
+  for (const std::string& name : a.scenarios) {
+    sim::Scenario sc;
+    if (!sim::parseScenario(name, &sc)) {
+      throw InvalidArgumentError("--scenario must be close_pass, departure, follow or cross_traffic (got '" + name +
+                                 "')");
+    }
+    o.scene.scenarios.push_back(sc);
+  }
   o.scene.seed = a.seed;
   // Resolution: keep the field of view, scale the intrinsics.
   const double sx = static_cast<double>(a.width) / o.camera.image_width;
@@ -60,7 +69,9 @@ int runSim(SimArgs& a) {
   const sim::SimulationSummary s = sim::writeSimulation(o, a.out, progress);
   if (!a.quiet) std::cerr << '\n';
   std::cout << std::fixed << std::setprecision(3) << "stagvio sim: wrote " << a.out << ": env=" << a.env
-            << " level=" << a.level << " seed=" << a.seed << " frames=" << s.frames << " imu=" << s.imu_samples
+            << " level=" << a.level;
+  for (const std::string& name : a.scenarios) std::cout << (&name == &a.scenarios.front() ? " scenario=" : ",") << name;
+  std::cout << " seed=" << a.seed << " frames=" << s.frames << " imu=" << s.imu_samples
             << " path=" << std::setprecision(1) << s.path_length_m << " m"
             << " dynamic_fraction mean=" << std::setprecision(3) << s.dynamic_fraction_mean
             << " max=" << s.dynamic_fraction_max << " detections=" << s.detections << std::setprecision(1)
@@ -77,6 +88,11 @@ void registerSimCommand(CLI::App& app, int* exit_code) {
   CLI::App* cmd = app.add_subcommand("sim", "Generate a simulated dynamic-scene sequence with ground truth (EuRoC layout)");
   cmd->add_option("--env", a->env, "Environment: day, night or parking")->capture_default_str();
   cmd->add_option("--level", a->level, "Dynamic level: none, low, mid or high")->capture_default_str();
+  cmd->add_option("--scenario", a->scenarios,
+                  "Dynamic-scene mechanisms on top of the level, comma-separated: close_pass (a bus and a truck "
+                  "cross close ahead), departure (a standing queue drives off), follow (vehicles keep the camera's "
+                  "pace), cross_traffic (cars cross at an intersection ahead); docs/simulator.md, \"Scenarios\"")
+      ->delimiter(',');
   cmd->add_option("--duration", o.scene.duration_s, "Duration, s")->check(finiteRange(0.05, 3600.0))->capture_default_str();
   cmd->add_option("--seed", a->seed, "Seed: the output is a pure function of the options and the seed")
       ->capture_default_str();

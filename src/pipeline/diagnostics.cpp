@@ -48,7 +48,7 @@ std::string diagnosticsCsvHeader() {
          "features_dropped_by_mask,features_added,features_total,estimator_status,estimator_segment,estimator_reason,detect_ms,prompt_ms,"
          "encode_ms,decode_ms,refine_ms,track_features_ms,redistribute_ms,estimate_ms,total_ms,"
          "camera_motion,camera_rotation_deg,gt_visible,raw_matched,raw_iou,raw_false,prompt_matched,prompt_iou,"
-         "prompt_false,detector_missed,bridged,estimator_message";
+         "prompt_false,detector_missed,bridged,features_on_dynamic,estimator_message";
 }
 
 std::string toCsvRow(const FrameDiagnostics& d) {
@@ -70,6 +70,8 @@ std::string toCsvRow(const FrameDiagnostics& d) {
   } else {
     os << ",,,,,,,,,";
   }
+  os << ',';
+  if (d.has_dynamic_truth) os << d.features_on_dynamic;
   os << ',' << csvField(d.estimator_message);
   return os.str();
 }

@@ -1,5 +1,6 @@
 #include "stagvio/sim/scene.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "internal/validation.hpp"
@@ -46,6 +47,49 @@ bool parseDynamicLevel(const std::string& s, DynamicLevel* l) {
   return false;
 }
 
+const char* toString(Scenario s) {
+  switch (s) {
+    case Scenario::kClosePass: return "close_pass";
+    case Scenario::kDeparture: return "departure";
+    case Scenario::kFollow: return "follow";
+    case Scenario::kCrossTraffic: return "cross_traffic";
+  }
+  return "unknown";
+}
+
+bool parseScenario(const std::string& s, Scenario* out) {
+  for (Scenario c : {Scenario::kClosePass, Scenario::kDeparture, Scenario::kFollow, Scenario::kCrossTraffic}) {
+    if (s == toString(c)) {
+      *out = c;
+      return true;
+    }
+  }
+  return false;
+}
+
+std::vector<double> scenarioEventTimes(const Trajectory& traj, double duration_s) {
+  constexpr double kStep = 0.05, kMargin = 4.0, kSpacing = 10.0, kMaxScore = 4.5;
+  const auto score = [&](double t) {
+    const KinematicState k = traj.at(t);
+    return k.p_world.z() + 0.5 * k.v_world.norm();
+  };
+  // Local minima of the score, best first, then greedily spaced.
+  std::vector<std::pair<double, double>> minima;
+  for (double t = kMargin; t <= duration_s - kMargin + 1e-9; t += kStep) {
+    const double f = score(t);
+    if (f < kMaxScore && f <= score(t - kStep) && f < score(t + kStep)) minima.emplace_back(f, t);
+  }
+  std::sort(minima.begin(), minima.end());
+  std::vector<double> times;
+  for (const auto& m : minima) {
+    bool far = true;
+    for (double t : times) far = far && std::abs(t - m.second) >= kSpacing;
+    if (far) times.push_back(m.second);
+  }
+  std::sort(times.begin(), times.end());
+  return times;
+}
+
 Status SceneOptions::validate() const {
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(duration_s), "SceneOptions", "duration_s", "> 0 s", duration_s);
   return Status::Ok();
@@ -76,6 +120,27 @@ SceneBox placeAlong(const Trajectory& traj, double theta, double offset, const E
 double localRadius(const Trajectory& traj, double theta) {
   const double a = traj.options().semi_axis_x_m, b = traj.options().semi_axis_y_m;
   return std::hypot(a * std::sin(theta), b * std::cos(theta));
+}
+
+// |d/dtheta| of the lane `offset` m outside the road's centre line.
+double laneRadius(const Trajectory& traj, double theta, double offset) {
+  constexpr double kEps = 1e-4;
+  Eigen::Vector2d p0, n0, t0, p1, n1, t1;
+  traj.frameAtPhase(theta - kEps, &p0, &n0, &t0);
+  traj.frameAtPhase(theta + kEps, &p1, &n1, &t1);
+  return ((p1 + offset * n1) - (p0 + offset * n0)).norm() / (2.0 * kEps);
+}
+
+// The phase `s` metres along the lane from theta0 (midpoint steps of at most 0.5 m).
+double advanceAlongLane(const Trajectory& traj, double theta0, double offset, double s) {
+  const int steps = static_cast<int>(std::ceil(s / 0.5));
+  const double ds = steps > 0 ? s / steps : 0.0;
+  double theta = theta0;
+  for (int i = 0; i < steps; ++i) {
+    const double mid = theta + 0.5 * ds / laneRadius(traj, theta, offset);
+    theta += ds / laneRadius(traj, mid, offset);
+  }
+  return theta;
 }
 
 struct Builder {
@@ -217,6 +282,93 @@ struct Builder {
     o.follow_drift = 0.6 / r;  // 0.6 m/s^2 of relative acceleration away from the window
     scene.objects.push_back(o);
   }
+
+  // --- Scenarios (scene.hpp): placed relative to the camera at event time t_e.
+
+  // The camera's ground position and horizontal viewing direction (body x)
+  // and speed at t.
+  void cameraOnGround(double t, Eigen::Vector2d* pos, Eigen::Vector2d* ahead, double* speed) const {
+    const KinematicState k = traj.at(t);
+    *pos = k.p_world.head<2>();
+    const Eigen::Vector3d fwd = k.q_world_body * Eigen::Vector3d::UnitX();
+    *ahead = fwd.head<2>().normalized();
+    *speed = k.v_world.head<2>().norm();
+  }
+
+  // Opens a side street: drops the static boxes whose footprint reaches
+  // into the band of half-width `half_width_m` around the line through
+  // `origin` along `direction`.
+  void carveStreet(const Eigen::Vector2d& origin, const Eigen::Vector2d& direction, double half_width_m) {
+    const Eigen::Vector2d across(-direction.y(), direction.x());
+    std::vector<SceneBox> kept;
+    for (const SceneBox& b : scene.static_boxes) {
+      const double reach = std::hypot(b.half_extents.x(), b.half_extents.y());
+      if (std::abs((b.center.head<2>() - origin).dot(across)) >= half_width_m + reach) kept.push_back(b);
+    }
+    scene.static_boxes.swap(kept);
+  }
+
+  DynamicObject straight(int class_id, const Eigen::Vector2d& origin, const Eigen::Vector2d& dir, double speed,
+                         double pass_time) {
+    DynamicObject o = vehicle(class_id);
+    o.motion = DynamicObject::Motion::kStraight;
+    o.line_origin = origin;
+    o.line_direction = dir;
+    o.speed_mps = speed;
+    o.pass_time_s = pass_time;
+    return o;
+  }
+
+  // A two-lane side street crossing the camera's path `near_m` ahead of it
+  // at t_e: the near lane's traffic moves along +side, the far lane's (3.5 m
+  // further) along -side.
+  struct SideStreet {
+    Eigen::Vector2d near_origin, far_origin, side;
+  };
+  SideStreet sideStreet(double t_e, double min_near_m, double time_to_line_s) {
+    Eigen::Vector2d c, ahead;
+    double speed;
+    cameraOnGround(t_e, &c, &ahead, &speed);
+    const double near = std::max(min_near_m, time_to_line_s * speed);
+    SideStreet st;
+    st.side = Eigen::Vector2d(-ahead.y(), ahead.x()) * (rng.bernoulli(0.5) ? 1.0 : -1.0);
+    st.near_origin = c + near * ahead;
+    st.far_origin = c + (near + 3.5) * ahead;
+    carveStreet(c + (near + 1.75) * ahead, st.side, 6.0);
+    return st;
+  }
+
+  void closePass(double t_e) {
+    const SideStreet st = sideStreet(t_e, 4.5, 2.2);
+    scene.objects.push_back(straight(kCocoBus, st.near_origin, st.side, 7.0, t_e));
+    scene.objects.push_back(straight(kCocoTruck, st.far_origin, -st.side, 7.0, t_e + 0.3));
+  }
+
+  void crossTraffic(double t_e) {
+    const SideStreet st = sideStreet(t_e, 6.0, 2.5);
+    for (int i = 0; i < 8; ++i) {
+      const bool near = i % 2 == 0;
+      const double pass = t_e - 1.5 + 2.5 * (i + rng.uniform(0.0, 0.8)) / 8.0;
+      scene.objects.push_back(straight(kCocoCar, near ? st.near_origin : st.far_origin, near ? st.side : -st.side,
+                                       rng.uniform(6.0, 9.0), pass));
+    }
+  }
+
+  void departure(double t_e) {
+    const double theta_cam = traj.phase(t_e);
+    const int classes[3] = {kCocoCar, kCocoTruck, kCocoCar};
+    const double ahead_m[3] = {14.0, 22.0, 30.0};
+    for (int i = 0; i < 3; ++i) {
+      DynamicObject o = vehicle(classes[i]);
+      o.motion = DynamicObject::Motion::kStopGo;
+      o.lane_offset_m = kOuterLane;
+      o.theta0 = advanceAlongLane(traj, theta_cam, 0.0, ahead_m[i]);
+      o.speed_mps = 9.0;
+      o.accel_mps2 = 2.5;
+      o.go_s = t_e + (2 - i) * 1.0;  // the queue discharges from its head
+      scene.objects.push_back(o);
+    }
+  }
 };
 
 }  // namespace
@@ -239,6 +391,23 @@ SceneBox DynamicObject::boxAt(double t, const Trajectory& traj) const {
       if (u < 0.0) u += 4.0 * w;
       offset = u < 2.0 * w ? -w + u : 3.0 * w - u;
       yaw_extra = u < 2.0 * w ? -M_PI / 2.0 : M_PI / 2.0;  // facing the way it walks
+      break;
+    }
+    case Motion::kStraight: {
+      SceneBox b;
+      const Eigen::Vector2d c = line_origin + line_direction * speed_mps * (t - pass_time_s);
+      b.center = Eigen::Vector3d(c.x(), c.y(), half_extents.z());
+      b.yaw = std::atan2(line_direction.y(), line_direction.x());
+      b.half_extents = half_extents;
+      b.material = material;
+      b.uv_offset = uv_offset;
+      b.albedo = albedo;
+      return b;
+    }
+    case Motion::kStopGo: {
+      const double T = speed_mps / accel_mps2, u = std::max(0.0, t - go_s);
+      const double s = u < T ? 0.5 * accel_mps2 * u * u : 0.5 * accel_mps2 * T * T + speed_mps * (u - T);
+      theta = advanceAlongLane(traj, theta0, offset, s);
       break;
     }
   }
@@ -303,6 +472,26 @@ Scene buildScene(const SceneOptions& options, const Trajectory& traj) {
       b.crossing(6, 0.55 * D, 6.0);
       b.crossing(4, 0.9 * D, 3.0);
       break;
+  }
+
+  const std::vector<double> events =
+      options.scenarios.empty() ? std::vector<double>() : scenarioEventTimes(traj, D);
+  for (Scenario sc : options.scenarios) {
+    switch (sc) {
+      case Scenario::kClosePass:
+        for (double t : events) b.closePass(t);
+        break;
+      case Scenario::kCrossTraffic:
+        for (double t : events) b.crossTraffic(t);
+        break;
+      case Scenario::kDeparture:
+        for (double t : events) b.departure(t);
+        break;
+      case Scenario::kFollow:
+        b.follower(kCocoTruck, 0.0, 7.5, 0.15 * D, 0.15 * D + std::min(8.0, 0.4 * D));
+        b.follower(kCocoBus, kOuterLane, 2.0, 0.25 * D, 0.25 * D + std::min(5.0, 0.25 * D));
+        break;
+    }
   }
   return b.scene;
 }

@@ -124,6 +124,9 @@ void writeConfig(const SimulationOptions& o, const fs::path& path) {
   f << "%YAML:1.0\n# Written by stagvio sim: the true calibration of this sequence.\n"
     << "# environment " << toString(o.scene.environment) << ", dynamic level " << toString(o.scene.level)
     << ", seed " << o.scene.seed;
+  for (std::size_t i = 0; i < o.scene.scenarios.size(); ++i) {
+    f << (i == 0 ? ", scenarios " : ",") << toString(o.scene.scenarios[i]);
+  }
   if (o.trajectory.still_s > 0.0 || o.trajectory.launch_s > 0.0) {
     f << ", still start " << fmt(o.trajectory.still_s, 3) << " s, launch " << fmt(o.trajectory.launch_s, 3) << " s";
   }

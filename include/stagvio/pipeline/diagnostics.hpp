@@ -81,6 +81,11 @@ struct FrameDiagnostics {
   int prompt_false = 0;        ///< prompts matched to no visible object
   int detector_missed = 0;     ///< visible objects no detection matched
   int bridged = 0;             ///< of them, matched by a prompt
+
+  /// Features on moving objects against ground-truth instance images, filled
+  /// by hosts that have them; the CSV cell is empty when false.
+  bool has_dynamic_truth = false;
+  int features_on_dynamic = 0;  ///< of features_total, on a moving object's pixel
 };
 
 /// One line, key=value pairs, for logs.

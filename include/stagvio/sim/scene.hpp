@@ -17,12 +17,37 @@ namespace stagvio::sim {
 enum class Environment { kDay, kNight, kParking };
 enum class DynamicLevel { kNone, kLow, kMid, kHigh };
 
+/// A dynamic-scene mechanism placed on top of the level's traffic, alone or
+/// with others (docs/simulator.md, "Scenarios"). Each one is timed at the
+/// trajectory's *event times*: the local minima of camera height + 0.5 s x
+/// speed below 4.5 m, at least 10 s apart and 4 s from either end of the
+/// sequence, so that the camera is low and slow when it happens.
+enum class Scenario {
+  /// A bus, then a truck, cross the camera's path on a side street close
+  /// ahead (4.5 m on a flight, 9 m on a drive) at 7 m/s: moving pixels are
+  /// the majority of the view for 1-2 s.
+  kClosePass,
+  /// A queue of three vehicles stands in the lane beside the camera's from
+  /// the start, so their features become long-lived landmarks, and drives
+  /// off (2.5 m/s^2 to 9 m/s) while the camera is 12-30 m behind them.
+  kDeparture,
+  /// A truck 7.5 m ahead in the camera's lane and a bus beside it keep the
+  /// camera's pace for 8 and 5 s (the followers of level `high`, alone).
+  kFollow,
+  /// Cross traffic at an intersection 10 m ahead: eight cars from both
+  /// sides at 6-9 m/s over 4 s while the camera passes.
+  kCrossTraffic,
+};
+
 STAGVIO_EXPORT const char* toString(Environment e);
 STAGVIO_EXPORT const char* toString(DynamicLevel l);
 /// "day" | "night" | "parking"; false for anything else.
 STAGVIO_EXPORT bool parseEnvironment(const std::string& s, Environment* e);
 /// "none" | "low" | "mid" | "high"; false for anything else.
 STAGVIO_EXPORT bool parseDynamicLevel(const std::string& s, DynamicLevel* l);
+STAGVIO_EXPORT const char* toString(Scenario s);
+/// "close_pass" | "departure" | "follow" | "cross_traffic"; false for anything else.
+STAGVIO_EXPORT bool parseScenario(const std::string& s, Scenario* out);
 
 /// Surface materials; each has a procedural texture in the renderer.
 enum class Material : int { kAsphalt = 0, kBrick, kWindows, kConcrete, kCarPaint, kPerson, kPole, kCount };
@@ -49,9 +74,14 @@ enum CocoClass : int { kCocoPerson = 0, kCocoCar = 2, kCocoBus = 5, kCocoTruck =
 ///   during [follow_start_s, follow_end_s] and drifts away quadratically
 ///   outside it, so the object moves *with* the camera for that window;
 /// - kCrossing: stands at theta0 and walks across the road, back and forth
-///   between offsets +-cross_half_width_m at cross_speed_mps.
+///   between offsets +-cross_half_width_m at cross_speed_mps;
+/// - kStraight: drives a straight line on the ground (a side street),
+///   centre = line_origin + line_direction * speed_mps * (t - pass_time_s);
+/// - kStopGo: stands at theta0 (lane_offset_m) until go_s, then accelerates
+///   at accel_mps2 to speed_mps along the road (the direction of increasing
+///   theta; both measured along its lane).
 struct DynamicObject {
-  enum class Motion { kLane, kFollow, kCrossing };
+  enum class Motion { kLane, kFollow, kCrossing, kStraight, kStopGo };
   int id = 0;  ///< instance id in the rendered id image, >= 1
   int class_id = kCocoCar;
   Motion motion = Motion::kLane;
@@ -67,6 +97,11 @@ struct DynamicObject {
   double follow_start_s = 0.0, follow_end_s = 0.0;
   double follow_drift = 0.02;  ///< rad/s^2 of gap change outside the window
   double cross_half_width_m = 7.0, cross_speed_mps = 1.4, cross_time_offset_s = 0.0;
+  Eigen::Vector2d line_origin = Eigen::Vector2d::Zero();     ///< kStraight, world m
+  Eigen::Vector2d line_direction = Eigen::Vector2d::UnitX(); ///< kStraight, unit
+  double pass_time_s = 0.0;                                   ///< kStraight
+  double speed_mps = 0.0;                                     ///< kStraight, kStopGo
+  double go_s = 0.0, accel_mps2 = 2.5;                        ///< kStopGo
 
   /// The object's box at time t.
   STAGVIO_EXPORT SceneBox boxAt(double t, const Trajectory& trajectory) const;
@@ -77,8 +112,14 @@ struct STAGVIO_EXPORT SceneOptions {
   DynamicLevel level = DynamicLevel::kMid;
   double duration_s = 60.0;  ///< events (following objects, crossings) are placed inside it, s, > 0
   std::uint64_t seed = 1;
+  /// Mechanisms added on top of the level (any level, `none` included);
+  /// empty: the level's traffic only.
+  std::vector<Scenario> scenarios;
   Status validate() const;
 };
+
+/// The times the scenarios happen at (see Scenario), s, in increasing order.
+STAGVIO_EXPORT std::vector<double> scenarioEventTimes(const Trajectory& trajectory, double duration_s);
 
 struct Scene {
   Environment environment = Environment::kDay;

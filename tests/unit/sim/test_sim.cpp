@@ -497,6 +497,17 @@ TEST(SimulatedDetector, FalsePositiveAndDuplicateRatesMatch) {
 
 // --- Dynamic levels ---------------------------------------------------------
 
+// The simulator's camera at a quarter of its resolution.
+CameraOptions quarterCamera() {
+  CameraOptions cam = defaultSimCamera();
+  cam.image_width = 188;
+  cam.image_height = 120;
+  cam.fx = cam.fy = 94.0;
+  cam.cx = 94.0;
+  cam.cy = 60.0;
+  return cam;
+}
+
 double meanDynamicFraction(DynamicLevel level, double* max_fraction) {
   SceneOptions so;
   so.level = level;
@@ -504,13 +515,7 @@ double meanDynamicFraction(DynamicLevel level, double* max_fraction) {
   so.seed = 1;
   const Trajectory traj;
   const Scene scene = buildScene(so, traj);
-  CameraOptions cam = defaultSimCamera();
-  cam.image_width = 188;
-  cam.image_height = 120;
-  cam.fx = cam.fy = 94.0;
-  cam.cx = 94.0;
-  cam.cy = 60.0;
-  const Renderer r(cam, scene, traj, 1);
+  const Renderer r(quarterCamera(), scene, traj, 1);
   double sum = 0;
   *max_fraction = 0;
   int n = 0;
@@ -539,6 +544,22 @@ TEST(Scene, DynamicFractionIsZeroAtNoneAndOrderedByLevel) {
   EXPECT_GT(mx_high, 0.4) << "high must cover well over 40% of the view at its peaks";
 }
 
+// Closest approach of any moving object to the camera platform over [0, D].
+double closestApproach(const Scene& scene, const Trajectory& traj, double D) {
+  double closest = 1e9;
+  for (double t = 0; t < D; t += 0.05) {
+    const Eigen::Vector3d cam = traj.at(t).p_world;
+    for (const DynamicObject& o : scene.objects) {
+      const SceneBox b = o.boxAt(t, traj);
+      const Eigen::Vector3d rel = cam - b.center;
+      const double c = std::cos(b.yaw), s = std::sin(b.yaw);
+      const Eigen::Vector3d local(c * rel.x() + s * rel.y(), -s * rel.x() + c * rel.y(), rel.z());
+      closest = std::min(closest, (local.cwiseAbs() - b.half_extents).cwiseMax(0.0).norm());
+    }
+  }
+  return closest;
+}
+
 TEST(Scene, ParsesNamesAndKeepsTheCameraLaneClearOfTraffic) {
   Environment e;
   DynamicLevel l;
@@ -553,21 +574,118 @@ TEST(Scene, ParsesNamesAndKeepsTheCameraLaneClearOfTraffic) {
     const Trajectory traj(to);
     SceneOptions so;
     so.level = DynamicLevel::kHigh;
-    const Scene scene = buildScene(so, traj);
-    double closest = 1e9;
-    for (double t = 0; t < 60.0; t += 0.1) {
-      const Eigen::Vector3d cam = traj.at(t).p_world;
-      for (const DynamicObject& o : scene.objects) {
-        const SceneBox b = o.boxAt(t, traj);
-        // Distance from the camera to the box (in its frame).
-        const Eigen::Vector3d rel = cam - b.center;
-        const double c = std::cos(b.yaw), s = std::sin(b.yaw);
-        const Eigen::Vector3d local(c * rel.x() + s * rel.y(), -s * rel.x() + c * rel.y(), rel.z());
-        const Eigen::Vector3d outside = (local.cwiseAbs() - b.half_extents).cwiseMax(0.0);
-        closest = std::min(closest, outside.norm());
+    EXPECT_GT(closestApproach(buildScene(so, traj), traj, 60.0), 1.0) << "still_s " << to.still_s;
+  }
+}
+
+// --- Scenarios ----------------------------------------------------------------
+
+// The flight `stagvio sim --motion flight` flies (its lap and take-off).
+TrajectoryOptions flightOptions() {
+  TrajectoryOptions to;
+  to.motion = Motion::kFlight;
+  to.lap_time_s = 85.0;
+  to.still_s = 1.0;
+  to.launch_s = 3.0;
+  return to;
+}
+
+// Peak share of moving pixels at 188x120 in [t0, t1].
+double peakDynamicFraction(const Scene& scene, const Trajectory& traj, double t0, double t1) {
+  const Renderer r(quarterCamera(), scene, traj, 1);
+  double peak = 0.0;
+  int n = 0;
+  for (double t = t0; t <= t1; t += 0.1, ++n) {
+    peak = std::max(peak, r.render(t, traj.at(t).T_world_body() * defaultBodyTCam(), n).dynamicFraction());
+  }
+  return peak;
+}
+
+TEST(Scene, ScenarioEventTimesAreLowSlowAndSpaced) {
+  for (const TrajectoryOptions& to : {flightOptions(), TrajectoryOptions()}) {
+    const Trajectory traj(to);
+    const std::vector<double> times = scenarioEventTimes(traj, 40.0);
+    ASSERT_FALSE(times.empty()) << toString(to.motion);
+    for (std::size_t i = 0; i < times.size(); ++i) {
+      const KinematicState k = traj.at(times[i]);
+      EXPECT_LT(k.p_world.z() + 0.5 * k.v_world.norm(), 4.5) << toString(to.motion) << " t " << times[i];
+      EXPECT_GE(times[i], 4.0);
+      EXPECT_LE(times[i], 36.0);
+      if (i > 0) {
+        EXPECT_GE(times[i] - times[i - 1], 10.0);
       }
     }
-    EXPECT_GT(closest, 1.0) << "still_s " << to.still_s;
+  }
+  // A flight that never comes low has no events.
+  EXPECT_TRUE(scenarioEventTimes(Trajectory(flightOptions()), 8.0).empty());
+}
+
+TEST(Scene, ScenariosAddToTheLevelAndKeepClearOfTheCamera) {
+  Scenario sc;
+  EXPECT_TRUE(parseScenario("cross_traffic", &sc));
+  EXPECT_EQ(sc, Scenario::kCrossTraffic);
+  EXPECT_FALSE(parseScenario("stampede", &sc));
+  for (const TrajectoryOptions& to : {flightOptions(), TrajectoryOptions()}) {
+    const Trajectory traj(to);
+    SceneOptions base;
+    base.level = DynamicLevel::kLow;
+    base.duration_s = 40.0;
+    const Scene level_only = buildScene(base, traj);
+    for (Scenario s : {Scenario::kClosePass, Scenario::kDeparture, Scenario::kFollow, Scenario::kCrossTraffic}) {
+      SceneOptions so = base;
+      so.scenarios = {s};
+      const Scene scene = buildScene(so, traj);
+      const std::string what = std::string(toString(to.motion)) + " " + toString(s);
+      // The level's own traffic comes first and is unchanged.
+      ASSERT_GT(scene.objects.size(), level_only.objects.size()) << what;
+      for (std::size_t i = 0; i < level_only.objects.size(); ++i) {
+        EXPECT_EQ(scene.objects[i].id, level_only.objects[i].id);
+        EXPECT_EQ(scene.objects[i].boxAt(7.0, traj).center, level_only.objects[i].boxAt(7.0, traj).center) << what;
+      }
+      for (std::size_t i = 0; i < scene.objects.size(); ++i) EXPECT_EQ(scene.objects[i].id, static_cast<int>(i) + 1);
+      EXPECT_GT(closestApproach(scene, traj, 40.0), 1.0) << what;
+    }
+  }
+}
+
+TEST(Scene, ClosePassFillsMostOfTheViewOnAFlight) {
+  const Trajectory traj(flightOptions());
+  SceneOptions so;
+  so.level = DynamicLevel::kNone;
+  so.duration_s = 40.0;
+  so.scenarios = {Scenario::kClosePass};
+  const Scene scene = buildScene(so, traj);
+  const std::vector<double> times = scenarioEventTimes(traj, 40.0);
+  ASSERT_FALSE(times.empty());
+  for (double t : times) {
+    const double peak = peakDynamicFraction(scene, traj, t - 1.0, t + 2.0);
+    std::cout << "[ measured ] close_pass at t=" << t << " s: peak dynamic fraction " << peak << "\n";
+    EXPECT_GT(peak, 0.5) << "t " << t;
+  }
+  // The side street is open: no static box reaches into it.
+  SceneOptions plain = so;
+  plain.scenarios.clear();
+  EXPECT_LT(scene.static_boxes.size(), buildScene(plain, traj).static_boxes.size());
+}
+
+TEST(Scene, DepartingQueueStandsThenDrivesOffAtItsSpeed) {
+  const Trajectory traj(flightOptions());
+  SceneOptions so;
+  so.level = DynamicLevel::kNone;
+  so.duration_s = 40.0;
+  so.scenarios = {Scenario::kDeparture};
+  const Scene scene = buildScene(so, traj);
+  const std::vector<double> times = scenarioEventTimes(traj, 40.0);
+  ASSERT_EQ(scene.objects.size(), 3 * times.size());
+  for (const DynamicObject& o : scene.objects) {
+    ASSERT_EQ(o.motion, DynamicObject::Motion::kStopGo);
+    EXPECT_EQ((o.boxAt(0.0, traj).center - o.boxAt(o.go_s, traj).center).norm(), 0.0) << "stands until go_s";
+    // Accelerates at accel_mps2 (distance after 1 s) and reaches speed_mps along its lane.
+    const double moved_1s = (o.boxAt(o.go_s + 1.0, traj).center - o.boxAt(o.go_s, traj).center).norm();
+    EXPECT_NEAR(moved_1s, 0.5 * o.accel_mps2, 0.02);
+    const double t_cruise = o.go_s + o.speed_mps / o.accel_mps2 + 1.0;
+    const double v = (o.boxAt(t_cruise + 0.5, traj).center - o.boxAt(t_cruise, traj).center).norm() / 0.5;
+    EXPECT_NEAR(v, o.speed_mps, 0.05);
   }
 }
 

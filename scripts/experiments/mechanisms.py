@@ -1,0 +1,163 @@
+#!/usr/bin/python3
+"""What each dynamic-scene mechanism does to unmasked and masked VIO.
+
+  mechanisms.py BIN WORK [--motion flight] [--env day] [--seeds 11,12,13] [--duration 40]
+                [--imu datasheet|vibration] [--modes baseline,stag] [--peer]
+
+For every scenario of `stagvio sim --scenario` (and `none`, the reference),
+alone on level `none`, and every seed: simulates the sequence, runs each mode
+with the benchmark suite's per-job config (no wall-clock solver budget, so the
+figures do not depend on the machine's load), evaluates SE3 ATE, and prints a
+Markdown table: dynamic-pixel fraction (mean / max over frames), the share of
+the estimator's features that sit on moving objects in `baseline` (mean /
+peak frame), and each mode's SE3 ATE as mean over seeds (min-max) with the
+ratio to its own `none` figure.
+
+--imu vibration simulates (and declares) the IMU of a multirotor without
+vibration damping (accel 0.08 m/s^2/sqrt(Hz), gyro 0.004 rad/s/sqrt(Hz),
+VINS-Mono's tuning for EuRoC) instead of the datasheet IMU.
+
+--peer adds OpenVINS (GPL-3, never part of stagvio) through the shared peer
+harness: set OV_ROOT to the folder its build.sh used and PEER_DIR to the
+harness (default: ../shared/peers/openvins next to the repository); config F,
+the harness's flight config. Runs are cached in WORK; a failed run prints
+"failed" in its cell. Standard library only.
+"""
+
+import argparse
+import csv
+import json
+import os
+import statistics
+import subprocess
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(os.path.dirname(HERE))
+BENCH = os.path.join(REPO, "scripts", "benchmarks", "bench.py")
+SCENARIOS = ["none", "close_pass", "departure", "follow", "cross_traffic"]
+IMU = {"datasheet": [], "vibration": ["--accel-noise", "0.08", "--gyro-noise", "0.004"]}
+
+
+def sh(cmd, log):
+    with open(log, "w") as f:
+        return subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT).returncode == 0
+
+
+def sequence(a, scenario, seed):
+    name = "%s-%s-%s-s%d-%gs-%s" % (a.motion, a.env, scenario, seed, a.duration, a.imu)
+    d = os.path.join(a.work, "seq", name)
+    if not os.path.exists(os.path.join(d, ".done")):
+        os.makedirs(d, exist_ok=True)
+        cmd = [a.bin, "sim", "--motion", a.motion, "--env", a.env, "--level", "none", "--duration", str(a.duration),
+               "--seed", str(seed), "--quiet", "--out", d] + IMU[a.imu]
+        if scenario != "none":
+            cmd += ["--scenario", scenario]
+        if not sh(cmd, d + ".log"):
+            sys.exit("stagvio sim failed, see " + d + ".log")
+        subprocess.run(["/usr/bin/python3", BENCH, "config", "--seq", d, "--out", os.path.join(d, "bench.yaml")],
+                       check=True)
+        open(os.path.join(d, ".done"), "w").close()
+    return name, d
+
+
+def frames_fraction(seq):
+    with open(os.path.join(seq, "mav0", "stagvio", "frames.csv")) as f:
+        fr = [float(r[1]) for r in csv.reader(f) if r and not r[0].startswith("#")]
+    return statistics.mean(fr), max(fr)
+
+
+def run(a, name, seq, mode):
+    out = os.path.join(a.work, "runs", name + "-" + mode)
+    ev = os.path.join(out, "se3.json")
+    if not os.path.exists(ev):
+        os.makedirs(out, exist_ok=True)
+        if mode == "openvins":
+            peer = os.environ.get("PEER_DIR") or os.path.join(os.path.dirname(REPO), "shared", "peers", "openvins")
+            ok = sh(["bash", os.path.join(peer, "run.sh"), seq, out, "F"], out + ".log")
+        else:
+            ok = sh([a.bin, "run", seq, "--config", os.path.join(seq, "bench.yaml"), "--mode", mode, "--out", out,
+                     "--quiet"], out + ".log")
+        gt = os.path.join(seq, "mav0", "state_groundtruth_estimate0", "data.csv")
+        est = os.path.join(out, "trajectory.tum")
+        if not ok or not os.path.exists(est) or not sh(
+                [a.bin, "eval", "--gt", gt, "--est", est, "--align", "se3", "--max-diff", "0.02", "--quiet", "--json",
+                 ev], out + ".eval.log"):
+            return None
+    res = {"se3": json.load(open(ev))["results"][0]["ate_m"]["rmse"]}
+    diag = os.path.join(out, "diagnostics.csv")
+    if os.path.exists(diag):
+        on = tot = 0
+        peak = 0.0
+        for r in csv.DictReader(open(diag)):
+            if r.get("features_on_dynamic"):
+                n, k = int(r["features_total"]), int(r["features_on_dynamic"])
+                on, tot = on + k, tot + n
+                peak = max(peak, k / n if n else 0.0)
+        res["dfs"], res["dfs_peak"] = (on / tot if tot else 0.0), peak
+    return res
+
+
+def cell(values, ref):
+    v = [x for x in values if x is not None]
+    if not v:
+        return "failed"
+    m = statistics.mean(v)
+    s = "%.3f (%.3f–%.3f)" % (m, min(v), max(v)) if len(v) > 1 else "%.3f" % m
+    if len(v) < len(values):
+        s += ", %d failed" % (len(values) - len(v))
+    if ref:
+        s += " ×%.1f" % (m / ref)
+    return s
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("bin")
+    ap.add_argument("work")
+    ap.add_argument("--motion", default="flight")
+    ap.add_argument("--env", default="day")
+    ap.add_argument("--seeds", default="11,12,13")
+    ap.add_argument("--duration", type=float, default=40.0)
+    ap.add_argument("--imu", choices=sorted(IMU), default="datasheet")
+    ap.add_argument("--modes", default="baseline,stag")
+    ap.add_argument("--scenarios", default=",".join(SCENARIOS))
+    ap.add_argument("--peer", action="store_true", help="add OpenVINS (needs OV_ROOT)")
+    a = ap.parse_args()
+    a.bin = os.path.abspath(a.bin)
+    seeds = [int(s) for s in a.seeds.split(",")]
+    modes = a.modes.split(",") + (["openvins"] if a.peer else [])
+    if a.peer and not os.environ.get("OV_ROOT"):
+        sys.exit("--peer needs OV_ROOT (the folder the peer's build.sh used)")
+    rows, ref = [], {}
+    for sc in a.scenarios.split(","):
+        per = {m: [] for m in modes}
+        frac, dfs = [], []
+        for seed in seeds:
+            name, seq = sequence(a, sc, seed)
+            frac.append(frames_fraction(seq))
+            for m in modes:
+                r = run(a, name, seq, m)
+                per[m].append(r["se3"] if r else None)
+                if m == "baseline" and r and "dfs" in r:
+                    dfs.append((r["dfs"], r["dfs_peak"]))
+            print("done %s seed %d: %s" % (sc, seed, " ".join("%s %s" % (m, per[m][-1]) for m in modes)),
+                  file=sys.stderr, flush=True)
+        if sc == "none":
+            ref = {m: statistics.mean([x for x in per[m] if x is not None] or [0]) for m in modes}
+        rows.append((sc, frac, dfs, per))
+    print("%s %s, %g s, level none + scenario, IMU %s, seeds %s; SE3 ATE m, mean (min–max) ×ratio to none"
+          % (a.motion, a.env, a.duration, a.imu, a.seeds))
+    print()
+    print("| scenario | dynamic pixels mean / max | baseline features on moving objects mean / peak | "
+          + " | ".join(modes) + " |")
+    print("|---|---|---|" + "---|" * len(modes))
+    for sc, frac, dfs, per in rows:
+        fm = "%.3f / %.3f" % (statistics.mean(f[0] for f in frac), max(f[1] for f in frac))
+        dm = "%.3f / %.2f" % (statistics.mean(d[0] for d in dfs), max(d[1] for d in dfs)) if dfs else "—"
+        print("| %s | %s | %s | %s |" % (sc, fm, dm, " | ".join(
+            cell(per[m], None if sc == "none" else ref.get(m)) for m in modes)))
+
+
+if __name__ == "__main__":
+    main()
