@@ -2,10 +2,10 @@
 """What each dynamic-scene mechanism does to unmasked and masked VIO.
 
   mechanisms.py BIN WORK [--motion flight] [--env day] [--seeds 11,12,13] [--duration 40]
-                [--imu datasheet|vibration] [--modes baseline,stag] [--peer]
+                [--imu datasheet|vibration] [--modes baseline,stag] [--peer] [--sim-args "..."]
 
 For every scenario of `stagvio sim --scenario` (and `none`, the reference),
-alone on level `none`, and every seed: simulates the sequence, runs each mode
+alone on level `none` (or --level), and every seed: simulates the sequence, runs each mode
 with the benchmark suite's per-job config (no wall-clock solver budget, so the
 figures do not depend on the machine's load), evaluates SE3 ATE, and prints a
 Markdown table: dynamic-pixel fraction (mean / max over frames), the share of
@@ -17,10 +17,14 @@ ratio to its own `none` figure.
 vibration damping (accel 0.08 m/s^2/sqrt(Hz), gyro 0.004 rad/s/sqrt(Hz),
 VINS-Mono's tuning for EuRoC) instead of the datasheet IMU.
 
+--sim-args passes more `stagvio sim` options (e.g. "--still 3 --launch 3
+--wheel-sigma 0.05" for a drive with wheel speeds); they become part of the
+cached sequence's name.
+
 --peer adds OpenVINS (GPL-3, never part of stagvio) through the shared peer
 harness: set OV_ROOT to the folder its build.sh used and PEER_DIR to the
-harness (default: ../shared/peers/openvins next to the repository); config F,
-the harness's flight config. Runs are cached in WORK; a failed run prints
+harness (default: ../shared/peers/openvins next to the repository); the
+harness's config F on flights, A on drives. Runs are cached in WORK; a failed run prints
 "failed" in its cell. Standard library only.
 """
 
@@ -45,14 +49,16 @@ def sh(cmd, log):
 
 
 def sequence(a, scenario, seed):
-    name = "%s-%s-%s-s%d-%gs-%s" % (a.motion, a.env, scenario, seed, a.duration, a.imu)
+    extra = a.sim_args.split()
+    name = "%s-%s-%s-%s-s%d-%gs-%s%s" % (a.motion, a.env, a.level, scenario, seed, a.duration, a.imu,
+                                     "".join(x.lstrip("-") for x in extra))
     d = os.path.join(a.work, "seq", name)
     if not os.path.exists(os.path.join(d, ".done")):
         os.makedirs(d, exist_ok=True)
-        cmd = [a.bin, "sim", "--motion", a.motion, "--env", a.env, "--level", "none", "--duration", str(a.duration),
-               "--seed", str(seed), "--quiet", "--out", d] + IMU[a.imu]
+        cmd = [a.bin, "sim", "--motion", a.motion, "--env", a.env, "--level", a.level, "--duration", str(a.duration),
+               "--seed", str(seed), "--quiet", "--out", d] + IMU[a.imu] + extra
         if scenario != "none":
-            cmd += ["--scenario", scenario]
+            cmd += ["--scenario", scenario.replace("+", ",")]
         if not sh(cmd, d + ".log"):
             sys.exit("stagvio sim failed, see " + d + ".log")
         subprocess.run(["/usr/bin/python3", BENCH, "config", "--seq", d, "--out", os.path.join(d, "bench.yaml")],
@@ -74,7 +80,9 @@ def run(a, name, seq, mode):
         os.makedirs(out, exist_ok=True)
         if mode == "openvins":
             peer = os.environ.get("PEER_DIR") or os.path.join(os.path.dirname(REPO), "shared", "peers", "openvins")
-            ok = sh(["bash", os.path.join(peer, "run.sh"), seq, out, "F"], out + ".log")
+            # The harness's configs: F for flights (a 1 s rest before take-off), A for drives.
+            ok = sh(["bash", os.path.join(peer, "run.sh"), seq, out, "F" if a.motion == "flight" else "A"],
+                    out + ".log")
         else:
             ok = sh([a.bin, "run", seq, "--config", os.path.join(seq, "bench.yaml"), "--mode", mode, "--out", out,
                      "--quiet"], out + ".log")
@@ -121,8 +129,11 @@ def main():
     ap.add_argument("--duration", type=float, default=40.0)
     ap.add_argument("--imu", choices=sorted(IMU), default="datasheet")
     ap.add_argument("--modes", default="baseline,stag")
-    ap.add_argument("--scenarios", default=",".join(SCENARIOS))
+    ap.add_argument("--scenarios", default=",".join(SCENARIOS),
+                    help="comma-separated; a+b runs scenarios a and b together")
+    ap.add_argument("--level", default="none", help="the level the scenarios are added to")
     ap.add_argument("--peer", action="store_true", help="add OpenVINS (needs OV_ROOT)")
+    ap.add_argument("--sim-args", default="", help="more stagvio sim options")
     a = ap.parse_args()
     a.bin = os.path.abspath(a.bin)
     seeds = [int(s) for s in a.seeds.split(",")]
@@ -146,8 +157,8 @@ def main():
         if sc == "none":
             ref = {m: statistics.mean([x for x in per[m] if x is not None] or [0]) for m in modes}
         rows.append((sc, frac, dfs, per))
-    print("%s %s, %g s, level none + scenario, IMU %s, seeds %s; SE3 ATE m, mean (min–max) ×ratio to none"
-          % (a.motion, a.env, a.duration, a.imu, a.seeds))
+    print("%s %s, %g s, level %s + scenario, IMU %s%s, seeds %s; SE3 ATE m, mean (min–max) ×ratio to none"
+          % (a.motion, a.env, a.duration, a.level, a.imu, (", " + a.sim_args) if a.sim_args else "", a.seeds))
     print()
     print("| scenario | dynamic pixels mean / max | baseline features on moving objects mean / peak | "
           + " | ".join(modes) + " |")
