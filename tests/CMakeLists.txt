@@ -186,6 +186,18 @@ if(STAGVIO_BUILD_CLI)
     PASS_REGULAR_EXPRESSION "level=none scenario=close_pass,follow seed=4 .* dynamic_fraction mean=0\\.[0-9]*[1-9]")
   add_test(NAME cli.sim_rejects_unknown_motion COMMAND stagvio_cli sim --motion hover --out ${CMAKE_CURRENT_BINARY_DIR}/x)
   set_tests_properties(cli.sim_rejects_unknown_motion PROPERTIES PASS_REGULAR_EXPRESSION "--motion must be drive or flight")
+  add_test(NAME cli.sim_stereo_writes_cam1 COMMAND stagvio_cli sim --stereo --stereo-baseline 0.2 --level high
+    --duration 0.5 --width 188 --height 120 --seed 4 --quiet --out ${CMAKE_CURRENT_BINARY_DIR}/cli_sim_stereo)
+  set_tests_properties(cli.sim_stereo_writes_cam1 PROPERTIES
+    PASS_REGULAR_EXPRESSION "wrote .*cli_sim_stereo: env=day level=high seed=4 frames=11 .* stereo=0.200")
+  add_test(NAME cli.sim_stereo_baseline_needs_stereo COMMAND stagvio_cli sim --stereo-baseline 0.2
+    --out ${CMAKE_CURRENT_BINARY_DIR}/x)
+  set_tests_properties(cli.sim_stereo_baseline_needs_stereo PROPERTIES
+    PASS_REGULAR_EXPRESSION "--stereo-baseline requires --stereo")
+  add_test(NAME cli.sim_rejects_bad_stereo_baseline COMMAND stagvio_cli sim --stereo --stereo-baseline 3
+    --out ${CMAKE_CURRENT_BINARY_DIR}/x)
+  set_tests_properties(cli.sim_rejects_bad_stereo_baseline PROPERTIES
+    PASS_REGULAR_EXPRESSION "SimulationOptions.stereo_baseline_m: must be in \\(0, 2\\] m")
   # The benchmark suite's quick mode (one Table 1 cell, 6 s at 376x240, four modes): sim, run, eval, rows, reducer.
   # Debian's python3 (python3-matplotlib for the plots), not a pyenv shim.
   find_program(STAGVIO_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)

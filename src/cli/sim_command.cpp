@@ -76,7 +76,9 @@ int runSim(SimArgs& a) {
             << " dynamic_fraction mean=" << std::setprecision(3) << s.dynamic_fraction_mean
             << " max=" << s.dynamic_fraction_max << " detections=" << s.detections << std::setprecision(1)
             << " render_ms/frame=" << s.render_ms_mean
-            << (o.trajectory.motion == sim::Motion::kFlight ? " motion=flight" : "") << '\n';
+            << (o.trajectory.motion == sim::Motion::kFlight ? " motion=flight" : "");
+  if (o.stereo) std::cout << std::setprecision(3) << " stereo=" << o.stereo_baseline_m;
+  std::cout << '\n';
   return 0;
 }
 
@@ -144,6 +146,13 @@ void registerSimCommand(CLI::App& app, int* exit_code) {
       ->check(finiteRange(-0.19, 0.19))->capture_default_str();
   cmd->add_flag("--no-images", [a](std::int64_t) { a->options.write_images = false; },
                 "Skip writing images (ground truth, IMU and detections only)");
+  CLI::Option* stereo = cmd->add_flag("--stereo", o.stereo,
+                                      "Also write a right camera mav0/cam1 (rectified stereo pair with cam0; "
+                                      "detections stay cam0's)");
+  cmd->add_option("--stereo-baseline", o.stereo_baseline_m, "Stereo baseline, m, in (0, 2] (needs --stereo)")
+      ->check(finiteNumber())
+      ->capture_default_str()
+      ->needs(stereo);
   cmd->add_flag("--quiet", a->quiet, "No progress output");
   cmd->callback([a, exit_code] { *exit_code = runSim(*a); });
 }

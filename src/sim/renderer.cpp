@@ -314,7 +314,8 @@ inline float intersect(const FrameBox& fb, const Eigen::Vector3d& d, int* face) 
 
 }  // namespace
 
-RenderedFrame Renderer::render(double t, const Pose3& T_world_cam, std::uint64_t frame_index) const {
+RenderedFrame Renderer::render(double t, const Pose3& T_world_cam, std::uint64_t frame_index,
+                               Rng::Stream noise_stream) const {
   const int W = camera_->width(), H = camera_->height();
   const Pose3 T_cam_world = T_world_cam.inverse();
   const Eigen::Matrix3d R_wc = T_world_cam.rotationMatrix();
@@ -446,7 +447,7 @@ RenderedFrame Renderer::render(double t, const Pose3& T_world_cam, std::uint64_t
 
   // Optics and sensor: slight blur, then noise (per-frame stream).
   cv::GaussianBlur(image, image, cv::Size(3, 3), 0.6);
-  Rng noise(seed_, (static_cast<std::uint64_t>(Rng::kImage) << 32) + frame_index);
+  Rng noise(seed_, (static_cast<std::uint64_t>(noise_stream) << 32) + frame_index);
   const double sigma = night ? 3.0 : 1.0;  // DN
   out.image.create(H, W, CV_8UC1);
   for (int v = 0; v < H; ++v) {

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
+#include <utility>
 
 #include "internal/validation.hpp"
 #include "stagvio/detection/replay_detector.hpp"
@@ -57,7 +58,14 @@ Status SimulationOptions::validate() const {
                         wheel_rate_hz);
   STAGVIO_REQUIRE_FIELD(std::isfinite(wheel_scale_error) && std::abs(wheel_scale_error) < 0.2, kOwner,
                         "wheel_scale_error", "in (-0.2, 0.2)", wheel_scale_error);
+  STAGVIO_REQUIRE_FIELD(!stereo || (std::isfinite(stereo_baseline_m) && stereo_baseline_m > 0.0 &&
+                                    stereo_baseline_m <= 2.0),
+                        kOwner, "stereo_baseline_m", "in (0, 2] m", stereo_baseline_m);
   return Status::Ok();
+}
+
+Pose3 SimulationOptions::T_body_cam1() const {
+  return T_body_cam * Pose3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(stereo_baseline_m, 0.0, 0.0));
 }
 
 namespace {
@@ -96,16 +104,23 @@ std::string matrixData(const Eigen::Matrix4d& T) {
   return os.str();
 }
 
-void writeSensorYamls(const SimulationOptions& o, const fs::path& mav0) {
-  std::ofstream cam = openOut(mav0 / "cam0" / "sensor.yaml");
+void writeCameraYaml(const SimulationOptions& o, const fs::path& path, const char* comment, const Pose3& T_BS) {
+  std::ofstream cam = openOut(path);
   const CameraOptions& c = o.camera;
   cam << "%YAML:1.0\n# Written by stagvio sim (EuRoC sensor.yaml layout).\nsensor_type: camera\n"
-      << "comment: stagvio simulated camera\nT_BS:\n  cols: 4\n  rows: 4\n  data: ["
-      << matrixData(o.T_body_cam.matrix()) << "]\nrate_hz: " << fmt(o.camera_rate_hz, 3) << "\nresolution: ["
+      << "comment: " << comment << "\nT_BS:\n  cols: 4\n  rows: 4\n  data: ["
+      << matrixData(T_BS.matrix()) << "]\nrate_hz: " << fmt(o.camera_rate_hz, 3) << "\nresolution: ["
       << c.image_width << ", " << c.image_height << "]\ncamera_model: pinhole\nintrinsics: [" << fmt(c.fx, 6) << ", "
       << fmt(c.fy, 6) << ", " << fmt(c.cx, 6) << ", " << fmt(c.cy, 6)
       << "]\ndistortion_model: radial-tangential\ndistortion_coefficients: [" << fmt(c.distortion[0], 9) << ", "
       << fmt(c.distortion[1], 9) << ", " << fmt(c.distortion[2], 9) << ", " << fmt(c.distortion[3], 9) << "]\n";
+}
+
+void writeSensorYamls(const SimulationOptions& o, const fs::path& mav0) {
+  writeCameraYaml(o, mav0 / "cam0" / "sensor.yaml", "stagvio simulated camera", o.T_body_cam);
+  if (o.stereo) {
+    writeCameraYaml(o, mav0 / "cam1" / "sensor.yaml", "stagvio simulated camera, right of cam0", o.T_body_cam1());
+  }
   std::ofstream imu = openOut(mav0 / "imu0" / "sensor.yaml");
   imu << "%YAML:1.0\n# Written by stagvio sim (EuRoC sensor.yaml layout).\nsensor_type: imu\n"
       << "comment: stagvio simulated IMU\nT_BS:\n  cols: 4\n  rows: 4\n  data: [" << matrixData(Eigen::Matrix4d::Identity())
@@ -141,8 +156,18 @@ void writeConfig(const SimulationOptions& o, const fs::path& path) {
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j) f << (i + j ? ", " : "") << fmt(R(i, j), 12);
   f << "]\nextrinsicTranslation: !!opencv-matrix\n   rows: 3\n   cols: 1\n   dt: d\n   data: [" << fmt(t.x(), 12)
-    << ", " << fmt(t.y(), 12) << ", " << fmt(t.z(), 12) << "]\n"
-    << "# IMU noise as simulated (continuous-time densities)\nacc_n: " << o.imu.accel_noise_density
+    << ", " << fmt(t.y(), 12) << ", " << fmt(t.z(), 12) << "]\n";
+  if (o.stereo) {
+    // VINS-Fusion's stereo keys; loadConfig() reads body_T_cam0 (the same
+    // transform as above) and ignores the rest.
+    f << "# stereo rig: cam1 is " << fmt(o.stereo_baseline_m, 3) << " m to the right of cam0 (rectified)\n"
+      << "num_of_cam: 2\n";
+    for (const auto& [key, T] :
+         {std::pair<const char*, Pose3>{"body_T_cam0", o.T_body_cam}, {"body_T_cam1", o.T_body_cam1()}}) {
+      f << key << ": !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n   data: [" << matrixData(T.matrix()) << "]\n";
+    }
+  }
+  f << "# IMU noise as simulated (continuous-time densities)\nacc_n: " << o.imu.accel_noise_density
     << "\ngyr_n: " << o.imu.gyro_noise_density << "\nacc_w: " << o.imu.accel_random_walk
     << "\ngyr_w: " << o.imu.gyro_random_walk << "\ng_norm: " << fmt(o.imu.gravity, 5) << "\ntd: " << fmt(o.time_offset_s)
     << "\nmax_cnt: 150\nmin_dist: 30\n\n"
@@ -163,6 +188,17 @@ SimulationSummary writeSimulation(const SimulationOptions& options, const std::s
                             mav0 / "state_groundtruth_estimate0", mav0 / "stagvio"}) {
     fs::create_directories(d, ec);
     if (ec) throw IoError("cannot create " + d.string() + ": " + ec.message());
+  }
+  // cam1 only for a stereo rig; a stale one from an earlier stereo run into
+  // the same folder goes, so that readers do not take the sequence for stereo.
+  if (options.stereo) {
+    for (const fs::path& d : {mav0 / "cam1" / "data", mav0 / "cam1" / "instances"}) {
+      fs::create_directories(d, ec);
+      if (ec) throw IoError("cannot create " + d.string() + ": " + ec.message());
+    }
+  } else if (fs::exists(mav0 / "cam1")) {
+    fs::remove_all(mav0 / "cam1", ec);
+    if (ec) throw IoError("cannot remove the stale " + (mav0 / "cam1").string() + ": " + ec.message());
   }
 
   const Trajectory traj(options.trajectory);
@@ -227,6 +263,12 @@ SimulationSummary writeSimulation(const SimulationOptions& options, const std::s
   std::ofstream fb = openOut(mav0 / "stagvio" / "gt_boxes.csv");
   std::ofstream fd = openOut(mav0 / "stagvio" / "detections.csv");
   std::ofstream ff = openOut(mav0 / "stagvio" / "frames.csv");
+  std::ofstream fc1;
+  if (options.stereo) {
+    fc1 = openOut(mav0 / "cam1" / "data.csv");
+    fc1 << "#timestamp [ns],filename\n";
+  }
+  const Pose3 T_body_cam1 = options.T_body_cam1();
   fc << "#timestamp [ns],filename\n";
   fgc << kGroundTruthHeader;
   fb << "#timestamp [ns],object_id,class_id,x0 [px],y0 [px],x1 [px],y1 [px],amodal_x0 [px],amodal_y0 [px],"
@@ -252,13 +294,23 @@ SimulationSummary writeSimulation(const SimulationOptions& options, const std::s
     const Detections dets = detector.detect(static_cast<std::uint64_t>(i), r.objects, r.image.size());
 
     const std::string name = std::to_string(stamp) + ".png";
-    if (options.write_images) {
-      if (!cv::imwrite((mav0 / "cam0" / "data" / name).string(), r.image, png) ||
-          !cv::imwrite((mav0 / "cam0" / "instances" / name).string(), r.instance_ids, png)) {
-        throw IoError("cannot write frame " + name + " under " + mav0.string());
+    const auto writeImages = [&](const char* cam, const RenderedFrame& frame) {
+      if (!cv::imwrite((mav0 / cam / "data" / name).string(), frame.image, png) ||
+          !cv::imwrite((mav0 / cam / "instances" / name).string(), frame.instance_ids, png)) {
+        throw IoError("cannot write frame " + name + " of " + cam + " under " + mav0.string());
       }
-    }
+    };
+    if (options.write_images) writeImages("cam0", r);
     fc << stamp << ',' << name << '\n';
+    // cam1 is rendered only for its images (detections are cam0's), on its own
+    // noise stream so that cam0's images are the mono ones.
+    if (options.stereo && options.write_images) {
+      const auto t1 = std::chrono::steady_clock::now();
+      writeImages("cam1", renderer.render(t, s.T_world_body() * T_body_cam1, static_cast<std::uint64_t>(i),
+                                          Rng::kImageCam1));
+      render_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count();
+    }
+    if (options.stereo) fc1 << stamp << ',' << name << '\n';
     while (static_cast<double>(imu_k) / options.imu.rate_hz <= t + 1e-12) {
       bias_replay.measure(traj.at(static_cast<double>(imu_k) / options.imu.rate_hz), 0);
       ++imu_k;
@@ -281,7 +333,9 @@ SimulationSummary writeSimulation(const SimulationOptions& options, const std::s
     ++summary.frames;
     if (progress) progress(i, frames);
   }
-  if (!fc || !fb || !fd || !ff || !fgc) throw IoError("write failed under " + mav0.string());
+  if (!fc || !fb || !fd || !ff || !fgc || (options.stereo && !fc1)) {
+    throw IoError("write failed under " + mav0.string());
+  }
   summary.dynamic_fraction_mean = frac_sum / frames;
   summary.render_ms_mean = render_ms / frames;
 

@@ -15,6 +15,7 @@
 
 #include "stagvio/core/box.hpp"
 #include "stagvio/core/camera.hpp"
+#include "stagvio/sim/rng.hpp"
 #include "stagvio/sim/scene.hpp"
 
 namespace stagvio::sim {
@@ -52,8 +53,10 @@ class STAGVIO_EXPORT Renderer {
 
   /// Renders the world at time t seconds with the camera at `T_world_cam`.
   /// `frame_index` selects the sensor-noise draw, so frames are independent
-  /// of the order they are rendered in.
-  RenderedFrame render(double t, const Pose3& T_world_cam, std::uint64_t frame_index) const;
+  /// of the order they are rendered in; `noise_stream` gives each camera of
+  /// a rig its own draws (the textures, i.e. the world, are shared).
+  RenderedFrame render(double t, const Pose3& T_world_cam, std::uint64_t frame_index,
+                       Rng::Stream noise_stream = Rng::kImage) const;
 
   const CameraModel& camera() const { return *camera_; }
 

@@ -24,6 +24,7 @@ class Rng {
     kImage = 3,
     kDetector = 4,
     kWheel = 5,
+    kImageCam1 = 6,  ///< the second camera's sensor noise (stereo): cam0's draws stay as they are
   };
 
   explicit Rng(std::uint64_t seed, std::uint64_t stream = 0) {

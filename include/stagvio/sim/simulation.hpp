@@ -45,6 +45,18 @@ struct STAGVIO_EXPORT SimulationOptions {
   double wheel_speed_sigma_mps = 0.0;
   double wheel_rate_hz = 50.0;      ///< Hz, in [1, 1000]
   double wheel_scale_error = 0.0;   ///< in (-0.2, 0.2)
+  /// A second camera, cam1: a rectified stereo pair with cam0, the same
+  /// intrinsics, distortion and rotation, stereo_baseline_m to the right of
+  /// cam0 along its x axis (EuRoC's convention, T_cam0_cam1 = (+b, 0, 0)).
+  /// Writes mav0/cam1 like cam0 (images, instance ids, data.csv with the same
+  /// stamps, sensor.yaml) and VINS-Fusion's num_of_cam, body_T_cam0 and
+  /// body_T_cam1 into config.yaml. Detections, ground-truth boxes and
+  /// frames.csv stay cam0's. Off: mav0/cam1 is removed if present.
+  bool stereo = false;
+  double stereo_baseline_m = 0.11;  ///< m, in (0, 2] when stereo; EuRoC's is 0.11
+
+  /// cam1-to-body: T_body_cam * (no rotation, (stereo_baseline_m, 0, 0)).
+  Pose3 T_body_cam1() const;
 
   Status validate() const;
 };

@@ -2,12 +2,17 @@
 
 #include "support/test_util.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <fstream>
+#include <set>
 #include <sstream>
+#include <vector>
 
+#include <opencv2/core/persistence.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "stagvio/pipeline/config.hpp"
@@ -252,44 +257,88 @@ TEST(ImuSimulator, NoiseMatchesTheConfiguredDensities) {
   EXPECT_NEAR(std::sqrt(sa / (3 * n)), o.accel_noise_density * std::sqrt(o.rate_hz), 0.02 * o.accel_noise_density * std::sqrt(o.rate_hz));
 }
 
-// A scene with one small plate facing the camera: its rendered mask centroid
-// must sit on the projection of its centre through the (distorting) camera.
+// A scene with one small square plate (object 1) at `target` in the frame of
+// the camera T_world_cam, facing it: the camera looks down the world's -z,
+// rolled by `roll` about its axis (a square tilted in the image has a
+// sub-pixel mask centroid; an upright one snaps to half pixels).
+struct PlateView {
+  Scene scene;
+  Pose3 T_world_cam;
+};
+
+PlateView plateInView(const Eigen::Vector3d& target, double half_size, const Trajectory& traj, double roll = 0.0) {
+  PlateView view;
+  DynamicObject plate;
+  plate.id = 1;
+  plate.motion = DynamicObject::Motion::kLane;
+  plate.half_extents = {half_size, half_size, 0.001};  // thin along z: faces the camera
+  view.scene.objects.push_back(plate);
+  // Position the plate through the lane parameters: easier to override boxAt's
+  // output by putting the camera in the plate's frame instead.
+  const SceneBox box = plate.boxAt(0.0, traj);
+  const Eigen::Matrix3d R_world_box = Eigen::AngleAxisd(box.yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  Eigen::Matrix3d R_wc;
+  R_wc << 1, 0, 0, 0, -1, 0, 0, 0, -1;  // camera z = world -z
+  R_wc = R_world_box * R_wc * Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  view.T_world_cam = Pose3(R_wc, box.center - R_wc * target);
+  return view;
+}
+
+// Centroid of object `id` in the instance image; its area in *area.
+Eigen::Vector2d maskCentroid(const RenderedFrame& f, int id, double* area) {
+  const cv::Moments mo = cv::moments(f.instance_ids == id, true);
+  *area = mo.m00;
+  return {mo.m10 / mo.m00, mo.m01 / mo.m00};
+}
+
+// The plate's rendered mask centroid must sit on the projection of its
+// centre through the (distorting) camera.
 TEST(Renderer, RenderedLandmarkSitsOnItsProjection) {
   const Trajectory traj;
   CameraOptions cam = defaultSimCamera();
   cam.distortion = {-0.08, 0.01, 0.001, -0.0005};  // stronger than the default, to exercise it
-  const Pose3 T_world_cam(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, 20.0));
   for (const Eigen::Vector3d& target : {Eigen::Vector3d(0, 0, 8), Eigen::Vector3d(-3.5, 2.0, 7), Eigen::Vector3d(4.0, -2.2, 9)}) {
-    Scene scene;
-    DynamicObject plate;
-    plate.id = 1;
-    plate.motion = DynamicObject::Motion::kLane;
-    plate.half_extents = {0.12, 0.12, 0.001};  // thin along z: faces the camera (camera looks along +z here)
-    scene.objects.push_back(plate);
-    // Position the plate through the lane parameters: easier to override boxAt's
-    // output by putting the camera in the plate's frame instead.
-    const SceneBox box = plate.boxAt(0.0, traj);
-    const Eigen::Vector3d centre = box.center;
-    const Eigen::Matrix3d R_world_box = Eigen::AngleAxisd(box.yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    // Camera looking down at the plate along -z of the world, plate at `target` in the camera frame.
-    Eigen::Matrix3d R_wc;
-    R_wc << 1, 0, 0, 0, -1, 0, 0, 0, -1;  // camera z = world -z
-    R_wc = R_world_box * R_wc;
-    const Eigen::Vector3d o = centre - R_wc * target;
-    const Pose3 T_wc(R_wc, o);
-    const Renderer r(cam, scene, traj, 1);
-    const RenderedFrame f = r.render(0.0, T_wc, 0);
-    const cv::Mat m = f.instance_ids == 1;
-    const cv::Moments mo = cv::moments(m, true);
-    ASSERT_GT(mo.m00, 30.0) << target.transpose();
-    const Eigen::Vector2d centroid(mo.m10 / mo.m00, mo.m01 / mo.m00);
+    const PlateView view = plateInView(target, 0.12, traj);
+    const Renderer r(cam, view.scene, traj, 1);
+    double area = 0.0;
+    const Eigen::Vector2d centroid = maskCentroid(r.render(0.0, view.T_world_cam, 0), 1, &area);
+    ASSERT_GT(area, 30.0) << target.transpose();
     Eigen::Vector2d expected;
     ASSERT_TRUE(r.camera().project(target, &expected));
     std::cout << "[ measured ] landmark at " << target.transpose() << ": |centroid - projection| = "
               << (centroid - expected).norm() << " px\n";
     EXPECT_LT((centroid - expected).norm(), 0.25) << "target " << target.transpose() << " centroid "
                                                   << centroid.transpose() << " expected " << expected.transpose();
-    (void)T_world_cam;
+  }
+}
+
+// cam1 of the simulated stereo rig (T_body_cam1) sees a plate at depth Z in
+// cam0's frame on the same row, shifted left by the rectified disparity
+// f b / Z (a pinhole, so that the prediction is exact).
+TEST(Renderer, StereoPairSeesALandmarkAtTheDisparityOfTheBaseline) {
+  const Trajectory traj;
+  SimulationOptions o;
+  o.stereo = true;
+  o.camera.distortion = {0.0, 0.0, 0.0, 0.0};
+  for (const double b : {0.11, 0.3}) {
+    o.stereo_baseline_m = b;
+    for (const Eigen::Vector3d& target :
+         {Eigen::Vector3d(0, 0, 4), Eigen::Vector3d(1.5, -0.8, 8), Eigen::Vector3d(-2.0, 1.0, 15)}) {
+      const PlateView view = plateInView(target, 0.04 * target.z(), traj, 0.5);  // about 30 px wide
+      const Pose3 T_world_body = view.T_world_cam * o.T_body_cam.inverse();
+      const Renderer stereo(o.camera, view.scene, traj, 1);
+      double area0 = 0.0, area1 = 0.0;
+      const Eigen::Vector2d c0 = maskCentroid(stereo.render(0.0, T_world_body * o.T_body_cam, 0), 1, &area0);
+      const Eigen::Vector2d c1 =
+          maskCentroid(stereo.render(0.0, T_world_body * o.T_body_cam1(), 0, Rng::kImageCam1), 1, &area1);
+      ASSERT_GT(area0, 60.0) << target.transpose();
+      ASSERT_GT(area1, 60.0) << target.transpose();
+      const double predicted = o.camera.fx * b / target.z();
+      std::cout << "[ measured ] baseline " << b << " m, Z " << target.z() << " m: disparity " << c0.x() - c1.x()
+                << " px (f b / Z = " << predicted << "), row shift " << c0.y() - c1.y() << " px\n";
+      EXPECT_NEAR(c0.x() - c1.x(), predicted, 0.1) << "baseline " << b << " target " << target.transpose();
+      EXPECT_NEAR(c0.y(), c1.y(), 0.1) << "baseline " << b << " target " << target.transpose();
+    }
   }
 }
 
@@ -412,6 +461,131 @@ TEST(Simulation, InvalidOptionsNameTheField) {
   o.detector.occlusion_miss_full = 0.1;
   EXPECT_NE(o.validate().message().find("SimulatedDetectorOptions.occlusion_miss_full"), std::string::npos);
   EXPECT_THROW(writeSimulation(o, "/tmp/never"), InvalidArgumentError);
+}
+
+std::vector<std::string> lines(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream is(text);
+  for (std::string line; std::getline(is, line);) out.push_back(line);
+  return out;
+}
+
+Eigen::Matrix4d yamlMatrix(const fs::path& file, const std::string& key) {
+  cv::FileStorage fs(file.string(), cv::FileStorage::READ);
+  const cv::FileNode n = fs[key];
+  Eigen::Matrix4d T = Eigen::Matrix4d::Zero();
+  if (n.isMap() && n["data"].size() == 16) {
+    for (int i = 0; i < 16; ++i) T(i / 4, i % 4) = static_cast<double>(n["data"][i]);
+  }
+  return T;
+}
+
+std::set<int> instanceIds(const fs::path& dir) {
+  std::set<int> ids;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const cv::Mat m = cv::imread(e.path().string(), cv::IMREAD_UNCHANGED);
+    EXPECT_EQ(m.type(), CV_16UC1) << e.path();
+    for (auto it = m.begin<std::uint16_t>(); it != m.end<std::uint16_t>(); ++it) {
+      if (*it != 0) ids.insert(*it);
+    }
+  }
+  return ids;
+}
+
+TEST(Simulation, StereoLeavesCam0AsInMonoAndWritesCam1WithTheSameStamps) {
+  const fs::path mono = tempDir("mono"), stereo = tempDir("stereo");
+  SimulationOptions o = tinyOptions(9);
+  writeSimulation(o, mono.string());
+  EXPECT_FALSE(fs::exists(mono / "mav0/cam1"));
+  o.stereo = true;
+  writeSimulation(o, stereo.string());
+
+  // Every mono file is unchanged, cam0's images included; config.yaml only gains lines.
+  int compared = 0;
+  for (const auto& e : fs::recursive_directory_iterator(mono)) {
+    if (!e.is_regular_file()) continue;
+    const fs::path rel = fs::relative(e.path(), mono);
+    if (rel == "config.yaml") continue;
+    EXPECT_EQ(slurp(e.path()), slurp(stereo / rel)) << rel << " changed with --stereo";
+    ++compared;
+  }
+  EXPECT_GT(compared, 20);
+  const std::vector<std::string> mono_cfg = lines(slurp(mono / "config.yaml"));
+  const std::vector<std::string> stereo_cfg = lines(slurp(stereo / "config.yaml"));
+  std::size_t k = 0;
+  for (const std::string& line : stereo_cfg) k += k < mono_cfg.size() && line == mono_cfg[k];
+  EXPECT_EQ(k, mono_cfg.size()) << "config.yaml lost or reordered mono lines with --stereo";
+  EXPECT_GT(stereo_cfg.size(), mono_cfg.size());
+
+  // cam1: the same stamps and file names, its own images, the same instance ids.
+  EXPECT_EQ(slurp(stereo / "mav0/cam1/data.csv"), slurp(stereo / "mav0/cam0/data.csv"));
+  int frames = 0, differ = 0;
+  for (const auto& e : fs::directory_iterator(stereo / "mav0/cam0/data")) {
+    const fs::path name = e.path().filename();
+    ASSERT_TRUE(fs::exists(stereo / "mav0/cam1/data" / name)) << name;
+    ASSERT_TRUE(fs::exists(stereo / "mav0/cam1/instances" / name)) << name;
+    differ += slurp(e.path()) != slurp(stereo / "mav0/cam1/data" / name);
+    ++frames;
+  }
+  EXPECT_EQ(frames, 7);
+  EXPECT_EQ(differ, frames) << "cam1 must be rendered from its own pose";
+  // Objects at the image borders may be in one camera only; here cam0 sees
+  // one more (id 31) at its right edge.
+  const std::set<int> ids0 = instanceIds(stereo / "mav0/cam0/instances");
+  const std::set<int> ids1 = instanceIds(stereo / "mav0/cam1/instances");
+  EXPECT_GT(ids1.size(), 3u);
+  EXPECT_TRUE(std::includes(ids0.begin(), ids0.end(), ids1.begin(), ids1.end()))
+      << "cam1 has instance ids cam0 never shows";
+
+  // Calibration: T_BS of cam1 is T_body_cam1, b to the right of cam0; same intrinsics.
+  const Eigen::Matrix4d T_BS1 = yamlMatrix(stereo / "mav0/cam1/sensor.yaml", "T_BS");
+  EXPECT_LT((T_BS1 - o.T_body_cam1().matrix()).cwiseAbs().maxCoeff(), 1e-9) << T_BS1;
+  const Eigen::Matrix4d T_cam0_cam1 = o.T_body_cam.matrix().inverse() * T_BS1;
+  EXPECT_LT((T_cam0_cam1.topRightCorner<3, 1>() - Eigen::Vector3d(0.11, 0, 0)).norm(), 1e-9) << T_cam0_cam1;
+  EXPECT_LT((T_cam0_cam1.topLeftCorner<3, 3>() - Eigen::Matrix3d::Identity()).norm(), 1e-9) << T_cam0_cam1;
+  const std::vector<std::string> yaml0 = lines(slurp(stereo / "mav0/cam0/sensor.yaml"));
+  const std::vector<std::string> yaml1 = lines(slurp(stereo / "mav0/cam1/sensor.yaml"));
+  ASSERT_EQ(yaml0.size(), yaml1.size());
+  for (std::size_t i = 0; i < yaml0.size(); ++i) {
+    if (yaml0[i].rfind("comment:", 0) == 0 || yaml0[i].rfind("  data:", 0) == 0) continue;
+    EXPECT_EQ(yaml0[i], yaml1[i]) << "cam1's sensor.yaml differs from cam0's beyond T_BS";
+  }
+  EXPECT_LT((yamlMatrix(stereo / "config.yaml", "body_T_cam1") - o.T_body_cam1().matrix()).cwiseAbs().maxCoeff(),
+            1e-9);
+  EXPECT_LT((yamlMatrix(stereo / "config.yaml", "body_T_cam0") - o.T_body_cam.matrix()).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_EQ(static_cast<int>(cv::FileStorage((stereo / "config.yaml").string(), cv::FileStorage::READ)["num_of_cam"]),
+            2);
+  const Config cfg = loadConfig((stereo / "config.yaml").string());
+  EXPECT_LT(Pose3::translationDistance(cfg.T_body_cam, o.T_body_cam), 1e-9);
+  EXPECT_LT(Pose3::rotationDistance(cfg.T_body_cam, o.T_body_cam), 1e-9);
+
+  // --no-images skips cam1's images too; a mono run into the folder removes cam1.
+  o.write_images = false;
+  const fs::path quick = tempDir("stereo_no_images");
+  writeSimulation(o, quick.string());
+  EXPECT_EQ(slurp(quick / "mav0/cam1/data.csv"), slurp(stereo / "mav0/cam1/data.csv"));
+  EXPECT_TRUE(fs::is_empty(quick / "mav0/cam1/data"));
+  EXPECT_TRUE(fs::is_empty(quick / "mav0/cam1/instances"));
+  o.stereo = false;
+  writeSimulation(o, quick.string());
+  EXPECT_FALSE(fs::exists(quick / "mav0/cam1"));
+  for (const fs::path& p : {mono, stereo, quick}) fs::remove_all(p);
+}
+
+TEST(Simulation, BadStereoBaselineNamesTheField) {
+  SimulationOptions o;
+  o.stereo_baseline_m = 0.0;
+  EXPECT_TRUE(o.validate().ok()) << "the baseline matters only with stereo";
+  o.stereo = true;
+  for (const double b : {0.0, -0.11, 2.5, std::nan("")}) {
+    o.stereo_baseline_m = b;
+    EXPECT_NE(o.validate().message().find("SimulationOptions.stereo_baseline_m: must be in (0, 2] m"),
+              std::string::npos)
+        << b << ": " << o.validate().message();
+  }
+  EXPECT_THROW(writeSimulation(o, "/tmp/never"), InvalidArgumentError);
+  o.stereo_baseline_m = 2.0;
+  EXPECT_TRUE(o.validate().ok()) << o.validate().message();
 }
 
 // --- Detector model -------------------------------------------------------
