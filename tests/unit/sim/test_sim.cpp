@@ -842,6 +842,53 @@ TEST(Scene, ClosePassFillsMostOfTheViewOnAFlight) {
   EXPECT_LT(scene.static_boxes.size(), buildScene(plain, traj).static_boxes.size());
 }
 
+TEST(Scene, FollowersKeepTheCameraPaceThroughTheirWindow) {
+  const Trajectory traj(flightOptions());
+  SceneOptions so;
+  so.level = DynamicLevel::kNone;
+  so.duration_s = 40.0;
+  so.scenarios = {Scenario::kFollow};
+  const Scene scene = buildScene(so, traj);
+  ASSERT_EQ(scene.objects.size(), 2u);
+  for (const DynamicObject& o : scene.objects) {
+    ASSERT_EQ(o.motion, DynamicObject::Motion::kFollow);
+    // Inside the window the gap to the camera holds (its phase gap is fixed;
+    // the metres vary 20 % with the loop's curvature); outside it grows.
+    const auto gap = [&](double t) { return (o.boxAt(t, traj).center - traj.at(t).p_world).head<2>().norm(); };
+    const double mid = 0.5 * (o.follow_start_s + o.follow_end_s);
+    EXPECT_NEAR(gap(o.follow_start_s), gap(mid), 0.2 * gap(mid));
+    EXPECT_NEAR(gap(o.follow_end_s), gap(mid), 0.2 * gap(mid));
+    EXPECT_GT(gap(o.follow_end_s + 8.0), gap(mid) + 5.0);
+  }
+}
+
+TEST(Scene, CrossTrafficPassesAheadAroundEachEvent) {
+  const Trajectory traj(flightOptions());
+  SceneOptions so;
+  so.level = DynamicLevel::kNone;
+  so.duration_s = 40.0;
+  so.scenarios = {Scenario::kCrossTraffic};
+  const Scene scene = buildScene(so, traj);
+  const std::vector<double> times = scenarioEventTimes(traj, 40.0);
+  ASSERT_EQ(scene.objects.size(), 8 * times.size());
+  for (std::size_t i = 0; i < scene.objects.size(); ++i) {
+    const DynamicObject& o = scene.objects[i];
+    const double t_e = times[i / 8];
+    ASSERT_EQ(o.motion, DynamicObject::Motion::kStraight);
+    EXPECT_GE(o.pass_time_s, t_e - 1.5);
+    EXPECT_LE(o.pass_time_s, t_e + 1.0);
+    EXPECT_GE(o.speed_mps, 6.0);
+    EXPECT_LE(o.speed_mps, 9.0);
+    // At its pass time the car is in front of the camera, on its line of sight.
+    const KinematicState k = traj.at(t_e);
+    const Eigen::Vector2d ahead = (k.q_world_body * Eigen::Vector3d::UnitX()).head<2>().normalized();
+    const Eigen::Vector2d rel = o.boxAt(o.pass_time_s, traj).center.head<2>() - k.p_world.head<2>();
+    EXPECT_GT(rel.dot(ahead), 5.9);
+    EXPECT_LT(std::abs(rel.dot(Eigen::Vector2d(-ahead.y(), ahead.x()))), 1e-6);
+  }
+  for (double t : times) EXPECT_GT(peakDynamicFraction(scene, traj, t - 1.5, t + 1.5), 0.15) << "t " << t;
+}
+
 TEST(Scene, DepartingQueueStandsThenDrivesOffAtItsSpeed) {
   const Trajectory traj(flightOptions());
   SceneOptions so;
