@@ -3,6 +3,7 @@
 
   mechanisms.py BIN WORK [--motion flight] [--env day] [--seeds 11,12,13] [--duration 40]
                 [--imu datasheet|vibration] [--modes baseline,stag] [--peer] [--sim-args "..."]
+                [--segmenter box|oracle|sam_like] [--level L] [--scenarios a,b+c]
 
 For every scenario of `stagvio sim --scenario` (and `none`, the reference),
 alone on level `none` (or --level), and every seed: simulates the sequence, runs each mode
@@ -24,8 +25,9 @@ cached sequence's name.
 --peer adds OpenVINS (GPL-3, never part of stagvio) through the shared peer
 harness: set OV_ROOT to the folder its build.sh used and PEER_DIR to the
 harness (default: ../shared/peers/openvins next to the repository); the
-harness's config F on flights, A on drives. Runs are cached in WORK; a failed run prints
-"failed" in its cell. Standard library only.
+harness's config F on flights, A on drives. Runs are cached in WORK; a run
+that fails, or whose ATE exceeds 10 m (diverged), is counted as failed in its
+cell and left out of the mean. Standard library only.
 """
 
 import argparse
@@ -61,10 +63,17 @@ def sequence(a, scenario, seed):
             cmd += ["--scenario", scenario.replace("+", ",")]
         if not sh(cmd, d + ".log"):
             sys.exit("stagvio sim failed, see " + d + ".log")
-        subprocess.run(["/usr/bin/python3", BENCH, "config", "--seq", d, "--out", os.path.join(d, "bench.yaml")],
-                       check=True)
         open(os.path.join(d, ".done"), "w").close()
     return name, d
+
+
+def config(a, seq):
+    """The benchmark suite's per-job config for this sequence and --segmenter."""
+    path = os.path.join(seq, "bench-%s.yaml" % a.segmenter)
+    if not os.path.exists(path):
+        subprocess.run(["/usr/bin/python3", BENCH, "config", "--seq", seq, "--out", path, "--segmenter",
+                        a.segmenter], check=True)
+    return path
 
 
 def frames_fraction(seq):
@@ -74,7 +83,8 @@ def frames_fraction(seq):
 
 
 def run(a, name, seq, mode):
-    out = os.path.join(a.work, "runs", name + "-" + mode)
+    tag = "" if a.segmenter == "box" or mode in ("baseline", "openvins") else "-" + a.segmenter
+    out = os.path.join(a.work, "runs", name + "-" + mode + tag)
     ev = os.path.join(out, "se3.json")
     if not os.path.exists(ev):
         os.makedirs(out, exist_ok=True)
@@ -84,8 +94,8 @@ def run(a, name, seq, mode):
             ok = sh(["bash", os.path.join(peer, "run.sh"), seq, out, "F" if a.motion == "flight" else "A"],
                     out + ".log")
         else:
-            ok = sh([a.bin, "run", seq, "--config", os.path.join(seq, "bench.yaml"), "--mode", mode, "--out", out,
-                     "--quiet"], out + ".log")
+            ok = sh([a.bin, "run", seq, "--config", config(a, seq), "--mode", mode, "--out", out, "--quiet"],
+                    out + ".log")
         gt = os.path.join(seq, "mav0", "state_groundtruth_estimate0", "data.csv")
         est = os.path.join(out, "trajectory.tum")
         if not ok or not os.path.exists(est) or not sh(
@@ -106,10 +116,14 @@ def run(a, name, seq, mode):
     return res
 
 
+# A run this far off (10 % of a 40 s flight's 114 m) has diverged: counted as failed, kept out of the mean.
+DIVERGED_M = 10.0
+
+
 def cell(values, ref):
-    v = [x for x in values if x is not None]
+    v = [x for x in values if x is not None and x < DIVERGED_M]
     if not v:
-        return "failed"
+        return "all %d failed" % len(values)
     m = statistics.mean(v)
     s = "%.3f (%.3f–%.3f)" % (m, min(v), max(v)) if len(v) > 1 else "%.3f" % m
     if len(v) < len(values):
@@ -134,6 +148,7 @@ def main():
     ap.add_argument("--level", default="none", help="the level the scenarios are added to")
     ap.add_argument("--peer", action="store_true", help="add OpenVINS (needs OV_ROOT)")
     ap.add_argument("--sim-args", default="", help="more stagvio sim options")
+    ap.add_argument("--segmenter", default="box", help="the masks of the masked modes: box | oracle | sam_like")
     a = ap.parse_args()
     a.bin = os.path.abspath(a.bin)
     seeds = [int(s) for s in a.seeds.split(",")]
@@ -155,7 +170,7 @@ def main():
             print("done %s seed %d: %s" % (sc, seed, " ".join("%s %s" % (m, per[m][-1]) for m in modes)),
                   file=sys.stderr, flush=True)
         if sc == "none":
-            ref = {m: statistics.mean([x for x in per[m] if x is not None] or [0]) for m in modes}
+            ref = {m: statistics.mean([x for x in per[m] if x is not None and x < DIVERGED_M] or [0]) for m in modes}
         rows.append((sc, frac, dfs, per))
     print("%s %s, %g s, level %s + scenario, IMU %s%s, seeds %s; SE3 ATE m, mean (min–max) ×ratio to none"
           % (a.motion, a.env, a.duration, a.level, a.imu, (", " + a.sim_args) if a.sim_args else "", a.seeds))
