@@ -79,15 +79,19 @@ RunSummary::RunSummary(const RunFacts& f, const RunRecorder& rec, dataset::IData
                               {"total", r4(t.total_ms * inv)}};
   j["mean_features"] = r4(tot.sums.features_total * inv);
   j["mean_mask_coverage"] = r4(tot.sums.mask_coverage_refined * inv);
-  // Ground truth (simulated data): the share of the estimator's features that sit on moving objects.
-  j["dynamic_feature_share"] = rec.hasDynamicTruth() && tot.features_with_truth > 0
-                                   ? ordered_json(r4(static_cast<double>(tot.features_on_dynamic) /
-                                                     static_cast<double>(tot.features_with_truth)))
-                                   : ordered_json(nullptr);
   lines_.push_back(cat(tot.frames, " frames (", tot.tracked, " tracked) in ", f.wall_s, " s, ", tot.frames / f.wall_s,
                        " fps, ", seq_s / f.wall_s, "x real time; mean ", t.total_ms * inv, " ms/frame, ",
                        tot.sums.features_total * inv, " features, mask ", 100.0 * tot.sums.mask_coverage_refined * inv,
                        "%"));
+  // Ground truth (simulated data): the share of the estimator's features that sit on moving objects.
+  if (rec.hasDynamicTruth() && tot.features_with_truth > 0) {
+    const double share =
+        static_cast<double>(tot.features_on_dynamic) / static_cast<double>(tot.features_with_truth);
+    j["dynamic_feature_share"] = r4(share);
+    lines_.push_back(cat("features on moving objects (instance images): ", 100.0 * share, "% of those estimated with"));
+  } else {
+    j["dynamic_feature_share"] = nullptr;
+  }
 
   // Health: time initializing / tracking / lost (OpenLORIS's convention) and restarts.
   const PipelineStats& ps = f.stats;
