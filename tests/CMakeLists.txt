@@ -180,10 +180,14 @@ if(STAGVIO_BUILD_CLI)
     --out ${CMAKE_CURRENT_BINARY_DIR}/x)
   set_tests_properties(cli.sim_rejects_unknown_scenario PROPERTIES
     PASS_REGULAR_EXPRESSION "--scenario must be close_pass, departure, follow or cross_traffic \\(got 'stampede'\\)")
-  add_test(NAME cli.sim_writes_a_scenario COMMAND stagvio_cli sim --motion flight --level none --scenario close_pass,follow
+  add_test(NAME cli.sim_writes_a_scenario COMMAND stagvio_cli sim --motion flight --level none --scenario close_pass
     --duration 9 --no-images --seed 4 --quiet --out ${CMAKE_CURRENT_BINARY_DIR}/cli_sim_scenario)
   set_tests_properties(cli.sim_writes_a_scenario PROPERTIES
-    PASS_REGULAR_EXPRESSION "level=none scenario=close_pass,follow seed=4 .* dynamic_fraction mean=0\\.[0-9]*[1-9]")
+    PASS_REGULAR_EXPRESSION "level=none scenario=close_pass seed=4 .* dynamic_fraction mean=0\\.[0-9]*[1-9]")
+  add_test(NAME cli.sim_scenario_without_event_is_an_error COMMAND stagvio_cli sim --scenario departure --duration 6
+    --no-images --quiet --out ${CMAKE_CURRENT_BINARY_DIR}/cli_sim_scenario_short)
+  set_tests_properties(cli.sim_scenario_without_event_is_an_error PROPERTIES
+    PASS_REGULAR_EXPRESSION "scenario departure: the trajectory has no event time")
   add_test(NAME cli.sim_rejects_unknown_motion COMMAND stagvio_cli sim --motion hover --out ${CMAKE_CURRENT_BINARY_DIR}/x)
   set_tests_properties(cli.sim_rejects_unknown_motion PROPERTIES PASS_REGULAR_EXPRESSION "--motion must be drive or flight")
   add_test(NAME cli.sim_stereo_writes_cam1 COMMAND stagvio_cli sim --stereo --stereo-baseline 0.2 --level high

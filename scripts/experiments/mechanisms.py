@@ -19,19 +19,20 @@ vibration damping (accel 0.08 m/s^2/sqrt(Hz), gyro 0.004 rad/s/sqrt(Hz),
 VINS-Mono's tuning for EuRoC) instead of the datasheet IMU.
 
 --sim-args passes more `stagvio sim` options (e.g. "--still 3 --launch 3
---wheel-sigma 0.05" for a drive with wheel speeds); they become part of the
-cached sequence's name.
+--wheel-sigma 0.05" for a drive with wheel speeds); a hash of them becomes
+part of the cached sequence's name.
 
---peer adds OpenVINS (GPL-3, never part of stagvio) through the shared peer
-harness: set OV_ROOT to the folder its build.sh used and PEER_DIR to the
-harness (default: ../shared/peers/openvins next to the repository); the
-harness's config F on flights, A on drives. Runs are cached in WORK; a run
+--peer adds OpenVINS (GPL-3, never part of stagvio) through a peer harness
+kept outside the repository (PEER_DIR: its run.sh SEQ OUT CONFIG builds no
+part of stagvio and writes OUT/trajectory.tum; OV_ROOT: the folder its
+build.sh built OpenVINS in); configs F on flights, A on drives. Runs are cached in WORK; a run
 that fails, or whose ATE exceeds 10 m (diverged), is counted as failed in its
 cell and left out of the mean. Standard library only.
 """
 
 import argparse
 import csv
+import hashlib
 import json
 import os
 import statistics
@@ -52,8 +53,8 @@ def sh(cmd, log):
 
 def sequence(a, scenario, seed):
     extra = a.sim_args.split()
-    name = "%s-%s-%s-%s-s%d-%gs-%s%s" % (a.motion, a.env, a.level, scenario, seed, a.duration, a.imu,
-                                     "".join(x.lstrip("-") for x in extra))
+    tag = "-" + hashlib.sha1(" ".join(extra).encode()).hexdigest()[:8] if extra else ""
+    name = "%s-%s-%s-%s-s%d-%gs-%s%s" % (a.motion, a.env, a.level, scenario, seed, a.duration, a.imu, tag)
     d = os.path.join(a.work, "seq", name)
     if not os.path.exists(os.path.join(d, ".done")):
         os.makedirs(d, exist_ok=True)
@@ -86,10 +87,13 @@ def run(a, name, seq, mode):
     tag = "" if a.segmenter == "box" or mode in ("baseline", "openvins") else "-" + a.segmenter
     out = os.path.join(a.work, "runs", name + "-" + mode + tag)
     ev = os.path.join(out, "se3.json")
+    failed = os.path.join(out, "FAILED")  # a deterministic failure is not rerun
+    if os.path.exists(failed):
+        return None
     if not os.path.exists(ev):
         os.makedirs(out, exist_ok=True)
         if mode == "openvins":
-            peer = os.environ.get("PEER_DIR") or os.path.join(os.path.dirname(REPO), "shared", "peers", "openvins")
+            peer = os.environ["PEER_DIR"]
             # The harness's configs: F for flights (a 1 s rest before take-off), A for drives.
             ok = sh(["bash", os.path.join(peer, "run.sh"), seq, out, "F" if a.motion == "flight" else "A"],
                     out + ".log")
@@ -101,6 +105,7 @@ def run(a, name, seq, mode):
         if not ok or not os.path.exists(est) or not sh(
                 [a.bin, "eval", "--gt", gt, "--est", est, "--align", "se3", "--max-diff", "0.02", "--quiet", "--json",
                  ev], out + ".eval.log"):
+            open(failed, "w").close()
             return None
     res = {"se3": json.load(open(ev))["results"][0]["ate_m"]["rmse"]}
     diag = os.path.join(out, "diagnostics.csv")
@@ -148,13 +153,15 @@ def main():
     ap.add_argument("--level", default="none", help="the level the scenarios are added to")
     ap.add_argument("--peer", action="store_true", help="add OpenVINS (needs OV_ROOT)")
     ap.add_argument("--sim-args", default="", help="more stagvio sim options")
-    ap.add_argument("--segmenter", default="box", help="the masks of the masked modes: box | oracle | sam_like")
+    ap.add_argument("--segmenter", default="box", choices=["box", "oracle", "sam_like"],
+                    help="the masks of the masked modes")
     a = ap.parse_args()
     a.bin = os.path.abspath(a.bin)
     seeds = [int(s) for s in a.seeds.split(",")]
     modes = a.modes.split(",") + (["openvins"] if a.peer else [])
-    if a.peer and not os.environ.get("OV_ROOT"):
-        sys.exit("--peer needs OV_ROOT (the folder the peer's build.sh used)")
+    if a.peer and not (os.environ.get("OV_ROOT") and os.environ.get("PEER_DIR")):
+        sys.exit("--peer needs PEER_DIR (the OpenVINS peer harness: build.sh, run.sh, driver) and OV_ROOT "
+                 "(the folder its build.sh used)")
     rows, ref = [], {}
     for sc in a.scenarios.split(","):
         per = {m: [] for m in modes}

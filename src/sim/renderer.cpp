@@ -336,7 +336,9 @@ RenderedFrame Renderer::render(double t, const Pose3& T_world_cam, std::uint64_t
     boxes.push_back(fb);
   };
   for (const SceneBox& b : scene_.static_boxes) add(b, 0, 0);
-  for (const DynamicObject& d : scene_.objects) add(d.boxAt(t, trajectory_), d.id, d.class_id);
+  for (const DynamicObject& d : scene_.objects) {
+    if (d.presentAt(t)) add(d.boxAt(t, trajectory_), d.id, d.class_id);
+  }
 
   // World ray directions.
   std::vector<Eigen::Vector3d> dirs(bearings_.size());

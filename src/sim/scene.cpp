@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 
 #include "internal/validation.hpp"
 #include "stagvio/sim/rng.hpp"
@@ -92,6 +93,17 @@ std::vector<double> scenarioEventTimes(const Trajectory& traj, double duration_s
 
 Status SceneOptions::validate() const {
   STAGVIO_REQUIRE_FIELD(detail::finitePositive(duration_s), "SceneOptions", "duration_s", "> 0 s", duration_s);
+  for (std::size_t i = 0; i < scenarios.size(); ++i) {
+    for (std::size_t j = 0; j < i; ++j) {
+      if (scenarios[i] == scenarios[j]) {
+        return Status::InvalidArgument(std::string("SceneOptions.scenarios: ") + toString(scenarios[i]) +
+                                       " is given twice");
+      }
+    }
+    if (scenarios[i] == Scenario::kFollow && level == DynamicLevel::kHigh) {
+      return Status::InvalidArgument("SceneOptions.scenarios: follow is already part of level high");
+    }
+  }
   return Status::Ok();
 }
 
@@ -296,14 +308,22 @@ struct Builder {
   }
 
   // Opens a side street: drops the static boxes whose footprint reaches
-  // into the band of half-width `half_width_m` around the line through
-  // `origin` along `direction`.
-  void carveStreet(const Eigen::Vector2d& origin, const Eigen::Vector2d& direction, double half_width_m) {
+  // into the band of half-width `half_width_m` around the segment of
+  // half length `half_length_m` through `origin` along `direction`.
+  void carveStreet(const Eigen::Vector2d& origin, const Eigen::Vector2d& direction, double half_width_m,
+                   double half_length_m) {
     const Eigen::Vector2d across(-direction.y(), direction.x());
     std::vector<SceneBox> kept;
     for (const SceneBox& b : scene.static_boxes) {
-      const double reach = std::hypot(b.half_extents.x(), b.half_extents.y());
-      if (std::abs((b.center.head<2>() - origin).dot(across)) >= half_width_m + reach) kept.push_back(b);
+      const Eigen::Vector2d axis(std::cos(b.yaw), std::sin(b.yaw)), side(-axis.y(), axis.x());
+      // The footprint's half extent projected on a unit direction d.
+      const auto reach = [&](const Eigen::Vector2d& d) {
+        return b.half_extents.x() * std::abs(axis.dot(d)) + b.half_extents.y() * std::abs(side.dot(d));
+      };
+      const Eigen::Vector2d rel = b.center.head<2>() - origin;
+      const bool inside = std::abs(rel.dot(across)) < half_width_m + reach(across) &&
+                          std::abs(rel.dot(direction)) < half_length_m + reach(direction);
+      if (!inside) kept.push_back(b);
     }
     scene.static_boxes.swap(kept);
   }
@@ -312,6 +332,7 @@ struct Builder {
                          double pass_time) {
     DynamicObject o = vehicle(class_id);
     o.motion = DynamicObject::Motion::kStraight;
+    o.extent_m = kStreetHalfLength;
     o.line_origin = origin;
     o.line_direction = dir;
     o.speed_mps = speed;
@@ -325,16 +346,22 @@ struct Builder {
   struct SideStreet {
     Eigen::Vector2d near_origin, far_origin, side;
   };
+  static constexpr double kStreetHalfLength = 30.0;  // m each side of the camera's path
+  std::map<double, double> street_end_;               // event time -> far edge of its last street, m ahead
   SideStreet sideStreet(double t_e, double min_near_m, double time_to_line_s) {
     Eigen::Vector2d c, ahead;
     double speed;
     cameraOnGround(t_e, &c, &ahead, &speed);
-    const double near = std::max(min_near_m, time_to_line_s * speed);
+    double near = std::max(min_near_m, time_to_line_s * speed);
+    // A second street at the same event goes beyond the first (lanes 3.5 m, 1.75 m kerb, 4 m block).
+    const auto it = street_end_.find(t_e);
+    if (it != street_end_.end()) near = std::max(near, it->second + 6.0);
+    street_end_[t_e] = near + 3.5 + 1.75;
     SideStreet st;
     st.side = Eigen::Vector2d(-ahead.y(), ahead.x()) * (rng.bernoulli(0.5) ? 1.0 : -1.0);
     st.near_origin = c + near * ahead;
     st.far_origin = c + (near + 3.5) * ahead;
-    carveStreet(c + (near + 1.75) * ahead, st.side, 6.0);
+    carveStreet(c + (near + 1.75) * ahead, st.side, 6.0, kStreetHalfLength);
     return st;
   }
 
@@ -366,12 +393,31 @@ struct Builder {
       o.speed_mps = 9.0;
       o.accel_mps2 = 2.5;
       o.go_s = t_e + (2 - i) * 1.0;  // the queue discharges from its head
+      o.extent_m = 60.0;              // then turns off the road, before the next event's queue
       scene.objects.push_back(o);
     }
   }
 };
 
 }  // namespace
+
+namespace {
+// Distance a kStopGo object has travelled at t.
+double stopGoDistance(const DynamicObject& o, double t) {
+  const double u = std::max(0.0, t - o.go_s);
+  if (!(o.accel_mps2 > 0.0)) return o.speed_mps * u;  // no ramp given: at speed at once
+  const double T = o.speed_mps / o.accel_mps2;
+  return u < T ? 0.5 * o.accel_mps2 * u * u : 0.5 * o.accel_mps2 * T * T + o.speed_mps * (u - T);
+}
+}  // namespace
+
+bool DynamicObject::presentAt(double t) const {
+  switch (motion) {
+    case Motion::kStraight: return std::abs(speed_mps * (t - pass_time_s)) <= extent_m;
+    case Motion::kStopGo: return stopGoDistance(*this, t) <= extent_m;
+    default: return true;
+  }
+}
 
 SceneBox DynamicObject::boxAt(double t, const Trajectory& traj) const {
   double theta = theta0, offset = lane_offset_m, yaw_extra = reverse ? M_PI : 0.0;
@@ -404,12 +450,10 @@ SceneBox DynamicObject::boxAt(double t, const Trajectory& traj) const {
       b.albedo = albedo;
       return b;
     }
-    case Motion::kStopGo: {
-      const double T = speed_mps / accel_mps2, u = std::max(0.0, t - go_s);
-      const double s = u < T ? 0.5 * accel_mps2 * u * u : 0.5 * accel_mps2 * T * T + speed_mps * (u - T);
-      theta = advanceAlongLane(traj, theta0, offset, s);
+    case Motion::kStopGo:
+      // Gone after extent_m (presentAt), so the walk along the lane stays short.
+      theta = advanceAlongLane(traj, theta0, offset, std::min(stopGoDistance(*this, t), extent_m));
       break;
-    }
   }
   SceneBox b = placeAlong(traj, theta, offset, half_extents, material, yaw_extra);
   b.uv_offset = uv_offset;
@@ -477,6 +521,11 @@ Scene buildScene(const SceneOptions& options, const Trajectory& traj) {
   const std::vector<double> events =
       options.scenarios.empty() ? std::vector<double>() : scenarioEventTimes(traj, D);
   for (Scenario sc : options.scenarios) {
+    if (sc != Scenario::kFollow && events.empty()) {
+      throw InvalidArgumentError(std::string("scenario ") + toString(sc) +
+                                 ": the trajectory has no event time (the camera never comes below 4.5 m of "
+                                 "height + 0.5 s x speed between 4 s after the start and 4 s before the end)");
+    }
     switch (sc) {
       case Scenario::kClosePass:
         for (double t : events) b.closePass(t);

@@ -85,7 +85,7 @@ foreach(mode stag no-stabilization baseline)
   endif()
   # The sequence's instance images count the estimator's features on moving objects.
   string(REGEX MATCH "\"dynamic_feature_share\": ([0-9.]+)" _ "${summary}")
-  if(NOT CMAKE_MATCH_1)
+  if("${CMAKE_MATCH_1}" STREQUAL "")
     message(FATAL_ERROR "--mode ${mode}: summary.json has no dynamic_feature_share:\n${summary}")
   endif()
   set(share_${mode} ${CMAKE_MATCH_1})

@@ -24,18 +24,21 @@ enum class DynamicLevel { kNone, kLow, kMid, kHigh };
 /// sequence, so that the camera is low and slow when it happens.
 enum class Scenario {
   /// A bus, then a truck, cross the camera's path on a side street close
-  /// ahead (4.5 m on a flight, 9 m on a drive) at 7 m/s: moving pixels are
-  /// the majority of the view for 1-2 s.
+  /// ahead (max(4.5 m, 2.2 s x speed)) at 7 m/s: moving pixels are the
+  /// majority of the view for 1-2 s.
   kClosePass,
   /// A queue of three vehicles stands in the lane beside the camera's from
-  /// the start, so their features become long-lived landmarks, and drives
-  /// off (2.5 m/s^2 to 9 m/s) while the camera is 12-30 m behind them.
+  /// the start, 14-30 m ahead of the camera at t_e, so their features become
+  /// long-lived landmarks, and drives off from its head (2.5 m/s^2 to 9 m/s)
+  /// over [t_e, t_e + 2 s], turning off the road 60 m later.
   kDeparture,
   /// A truck 7.5 m ahead in the camera's lane and a bus beside it keep the
-  /// camera's pace for 8 and 5 s (the followers of level `high`, alone).
+  /// camera's pace for 8 and 5 s (the followers of level `high`, alone; an
+  /// error on level `high`, which has them).
   kFollow,
-  /// Cross traffic at an intersection 10 m ahead: eight cars from both
-  /// sides at 6-9 m/s over 4 s while the camera passes.
+  /// Cross traffic at an intersection max(6 m, 2.5 s x speed) ahead (beyond
+  /// close_pass's street when both are asked for): eight cars from both
+  /// sides at 6-9 m/s over [t_e - 1.5 s, t_e + 1 s].
   kCrossTraffic,
 };
 
@@ -101,10 +104,16 @@ struct DynamicObject {
   Eigen::Vector2d line_direction = Eigen::Vector2d::UnitX(); ///< kStraight, unit
   double pass_time_s = 0.0;                                   ///< kStraight
   double speed_mps = 0.0;                                     ///< kStraight, kStopGo
-  double go_s = 0.0, accel_mps2 = 2.5;                        ///< kStopGo
+  double go_s = 0.0, accel_mps2 = 2.5;                        ///< kStopGo, accel_mps2 > 0
+  /// kStraight: the side street's half length, m (the object exists while
+  /// within it); kStopGo: the distance after which it turns off the road, m.
+  double extent_m = 30.0;
 
   /// The object's box at time t.
   STAGVIO_EXPORT SceneBox boxAt(double t, const Trajectory& trajectory) const;
+  /// False while a kStraight object is off its side street or after a
+  /// kStopGo object has turned off the road (extent_m); the renderer skips it.
+  STAGVIO_EXPORT bool presentAt(double t) const;
 };
 
 struct STAGVIO_EXPORT SceneOptions {
@@ -112,8 +121,9 @@ struct STAGVIO_EXPORT SceneOptions {
   DynamicLevel level = DynamicLevel::kMid;
   double duration_s = 60.0;  ///< events (following objects, crossings) are placed inside it, s, > 0
   std::uint64_t seed = 1;
-  /// Mechanisms added on top of the level (any level, `none` included);
-  /// empty: the level's traffic only.
+  /// Mechanisms added on top of the level (any level, `none` included),
+  /// each at most once; empty: the level's traffic only. A timed scenario
+  /// (all but kFollow) on a trajectory without event times is an error.
   std::vector<Scenario> scenarios;
   Status validate() const;
 };

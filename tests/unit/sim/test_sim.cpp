@@ -724,6 +724,7 @@ double closestApproach(const Scene& scene, const Trajectory& traj, double D) {
   for (double t = 0; t < D; t += 0.05) {
     const Eigen::Vector3d cam = traj.at(t).p_world;
     for (const DynamicObject& o : scene.objects) {
+      if (!o.presentAt(t)) continue;
       const SceneBox b = o.boxAt(t, traj);
       const Eigen::Vector3d rel = cam - b.center;
       const double c = std::cos(b.yaw), s = std::sin(b.yaw);
@@ -790,8 +791,30 @@ TEST(Scene, ScenarioEventTimesAreLowSlowAndSpaced) {
       }
     }
   }
-  // A flight that never comes low has no events.
-  EXPECT_TRUE(scenarioEventTimes(Trajectory(flightOptions()), 8.0).empty());
+  // Shorter than the two 4 s margins: no events, and a timed scenario is an error.
+  const Trajectory flight(flightOptions());
+  EXPECT_TRUE(scenarioEventTimes(flight, 7.9).empty());
+  SceneOptions so;
+  so.duration_s = 7.9;
+  so.scenarios = {Scenario::kClosePass};
+  EXPECT_THROW(buildScene(so, flight), InvalidArgumentError);
+  so.scenarios = {Scenario::kFollow};  // not timed by events
+  EXPECT_NO_THROW(buildScene(so, flight));
+  // A platform that never comes below 4.5 m has none either.
+  TrajectoryOptions high = TrajectoryOptions();
+  high.height_m = 6.0;
+  EXPECT_TRUE(scenarioEventTimes(Trajectory(high), 40.0).empty());
+}
+
+TEST(Scene, ScenarioListsAreChecked) {
+  SceneOptions so;
+  so.scenarios = {Scenario::kDeparture, Scenario::kDeparture};
+  EXPECT_NE(so.validate().message().find("departure is given twice"), std::string::npos) << so.validate().message();
+  so.scenarios = {Scenario::kFollow};
+  so.level = DynamicLevel::kHigh;
+  EXPECT_NE(so.validate().message().find("follow is already part of level high"), std::string::npos);
+  so.level = DynamicLevel::kMid;
+  EXPECT_TRUE(so.validate().ok());
 }
 
 TEST(Scene, ScenariosAddToTheLevelAndKeepClearOfTheCamera) {
@@ -836,10 +859,34 @@ TEST(Scene, ClosePassFillsMostOfTheViewOnAFlight) {
     std::cout << "[ measured ] close_pass at t=" << t << " s: peak dynamic fraction " << peak << "\n";
     EXPECT_GT(peak, 0.5) << "t " << t;
   }
-  // The side street is open: no static box reaches into it.
+  // The side street is open within 30 m of the camera's path (no static box
+  // centre in it), and the buildings beyond stay.
   SceneOptions plain = so;
   plain.scenarios.clear();
-  EXPECT_LT(scene.static_boxes.size(), buildScene(plain, traj).static_boxes.size());
+  const Scene without = buildScene(plain, traj);
+  EXPECT_LT(scene.static_boxes.size(), without.static_boxes.size());
+  const DynamicObject& bus = scene.objects.front();
+  ASSERT_EQ(bus.motion, DynamicObject::Motion::kStraight);
+  const Eigen::Vector2d along = bus.line_direction, across(-along.y(), along.x());
+  int beyond_kept = 0, beyond = 0;
+  for (const SceneBox& b : scene.static_boxes) {
+    const Eigen::Vector2d rel = b.center.head<2>() - bus.line_origin;
+    if (std::abs(rel.dot(along)) < 30.0) {
+      EXPECT_GT(std::abs(rel.dot(across) - 1.75), 6.0) << "a box left in the street at " << b.center.transpose();
+    }
+  }
+  for (const SceneBox& b : without.static_boxes) {
+    const Eigen::Vector2d rel = b.center.head<2>() - bus.line_origin;
+    if (std::abs(rel.dot(along)) > 45.0 && std::abs(rel.dot(across)) < 8.0) {
+      ++beyond;
+      for (const SceneBox& k : scene.static_boxes) beyond_kept += k.center == b.center;
+    }
+  }
+  EXPECT_GT(beyond, 0) << "the street's line meets the block again further on";
+  EXPECT_EQ(beyond_kept, beyond) << "boxes far along the street's line are not part of it";
+  // Off its street the bus is gone.
+  EXPECT_TRUE(bus.presentAt(bus.pass_time_s + 4.0));
+  EXPECT_FALSE(bus.presentAt(bus.pass_time_s + 4.5));
 }
 
 TEST(Scene, FollowersKeepTheCameraPaceThroughTheirWindow) {
@@ -907,6 +954,9 @@ TEST(Scene, DepartingQueueStandsThenDrivesOffAtItsSpeed) {
     const double t_cruise = o.go_s + o.speed_mps / o.accel_mps2 + 1.0;
     const double v = (o.boxAt(t_cruise + 0.5, traj).center - o.boxAt(t_cruise, traj).center).norm() / 0.5;
     EXPECT_NEAR(v, o.speed_mps, 0.05);
+    // It turns off the road after 60 m, well before the next event's queue.
+    EXPECT_TRUE(o.presentAt(t_cruise + 0.5));
+    EXPECT_FALSE(o.presentAt(o.go_s + o.speed_mps / o.accel_mps2 + 60.0 / o.speed_mps));
   }
 }
 
