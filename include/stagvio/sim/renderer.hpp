@@ -56,7 +56,11 @@ class STAGVIO_EXPORT Renderer {
   /// of the order they are rendered in; `noise_stream` gives each camera of
   /// a rig its own draws (the textures, i.e. the world, are shared).
   RenderedFrame render(double t, const Pose3& T_world_cam, std::uint64_t frame_index,
-                       Rng::Stream noise_stream = Rng::kImage) const;
+                       Rng::Stream noise_stream) const;
+  /// cam0's noise stream (Rng::kImage).
+  RenderedFrame render(double t, const Pose3& T_world_cam, std::uint64_t frame_index) const {
+    return render(t, T_world_cam, frame_index, Rng::kImage);
+  }
 
   const CameraModel& camera() const { return *camera_; }
 
