@@ -314,6 +314,10 @@ inline float intersect(const FrameBox& fb, const Eigen::Vector3d& d, int* face) 
 
 }  // namespace
 
+RenderedFrame Renderer::render(double t, const Pose3& T_world_cam, std::uint64_t frame_index) const {
+  return render(t, T_world_cam, frame_index, Rng::kImage);
+}
+
 RenderedFrame Renderer::render(double t, const Pose3& T_world_cam, std::uint64_t frame_index,
                                Rng::Stream noise_stream) const {
   const int W = camera_->width(), H = camera_->height();

@@ -58,9 +58,7 @@ class STAGVIO_EXPORT Renderer {
   RenderedFrame render(double t, const Pose3& T_world_cam, std::uint64_t frame_index,
                        Rng::Stream noise_stream) const;
   /// cam0's noise stream (Rng::kImage).
-  RenderedFrame render(double t, const Pose3& T_world_cam, std::uint64_t frame_index) const {
-    return render(t, T_world_cam, frame_index, Rng::kImage);
-  }
+  RenderedFrame render(double t, const Pose3& T_world_cam, std::uint64_t frame_index) const;
 
   const CameraModel& camera() const { return *camera_; }
 
