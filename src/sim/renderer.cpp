@@ -364,7 +364,7 @@ RenderedFrame Renderer::render(double t, const Pose3& T_world_cam, std::uint64_t
     const FrameBox& fb = boxes[bi];
     const cv::Rect r = screenRect(fb.box, T_cam_world, *camera_);
     const bool dynamic = bi >= first_dynamic;
-    const int k = bi - first_dynamic + 1;
+    const int k = dynamic ? fb.object_id : 0;  // objects not present at t have no box
     for (int v = r.y; v < r.y + r.height; ++v) {
       for (int u = r.x; u < r.x + r.width; ++u) {
         const std::size_t i = static_cast<std::size_t>(v) * W + u;

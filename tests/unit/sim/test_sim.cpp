@@ -854,10 +854,21 @@ TEST(Scene, ClosePassFillsMostOfTheViewOnAFlight) {
   const Scene scene = buildScene(so, traj);
   const std::vector<double> times = scenarioEventTimes(traj, 40.0);
   ASSERT_FALSE(times.empty());
-  for (double t : times) {
+  const Renderer renderer(quarterCamera(), scene, traj, 1);
+  for (std::size_t e = 0; e < times.size(); ++e) {
+    const double t = times[e];
     const double peak = peakDynamicFraction(scene, traj, t - 1.0, t + 2.0);
     std::cout << "[ measured ] close_pass at t=" << t << " s: peak dynamic fraction " << peak << "\n";
     EXPECT_GT(peak, 0.5) << "t " << t;
+    // The visible objects are this event's bus and truck, under their own ids
+    // (objects off their street are not rendered and must not shift the ids).
+    const RenderedFrame f = renderer.render(t, traj.at(t).T_world_body() * defaultBodyTCam(), 0);
+    bool bus = false;
+    for (const ObjectVisibility& v : f.objects) {
+      EXPECT_TRUE(v.id == static_cast<int>(2 * e + 1) || v.id == static_cast<int>(2 * e + 2)) << "t " << t << " id " << v.id;
+      bus = bus || (v.id == static_cast<int>(2 * e + 1) && v.class_id == kCocoBus && v.visible_px > 0);
+    }
+    EXPECT_TRUE(bus) << "t " << t;
   }
   // The side street is open within 30 m of the camera's path (no static box
   // centre in it), and the buildings beyond stay.
