@@ -718,6 +718,15 @@ TEST(Scene, DynamicFractionIsZeroAtNoneAndOrderedByLevel) {
   EXPECT_GT(mx_high, 0.4) << "high must cover well over 40% of the view at its peaks";
 }
 
+// A 40 s flight's scene with one scenario on level none.
+SceneOptions flightScenario(Scenario s) {
+  SceneOptions so;
+  so.level = DynamicLevel::kNone;
+  so.duration_s = 40.0;
+  so.scenarios = {s};
+  return so;
+}
+
 // Closest approach of any moving object to the camera platform over [0, D].
 double closestApproach(const Scene& scene, const Trajectory& traj, double D) {
   double closest = 1e9;
@@ -902,11 +911,7 @@ TEST(Scene, ClosePassFillsMostOfTheViewOnAFlight) {
 
 TEST(Scene, FollowersKeepTheCameraPaceThroughTheirWindow) {
   const Trajectory traj(flightOptions());
-  SceneOptions so;
-  so.level = DynamicLevel::kNone;
-  so.duration_s = 40.0;
-  so.scenarios = {Scenario::kFollow};
-  const Scene scene = buildScene(so, traj);
+  const Scene scene = buildScene(flightScenario(Scenario::kFollow), traj);
   ASSERT_EQ(scene.objects.size(), 2u);
   for (const DynamicObject& o : scene.objects) {
     ASSERT_EQ(o.motion, DynamicObject::Motion::kFollow);
@@ -922,11 +927,7 @@ TEST(Scene, FollowersKeepTheCameraPaceThroughTheirWindow) {
 
 TEST(Scene, CrossTrafficPassesAheadAroundEachEvent) {
   const Trajectory traj(flightOptions());
-  SceneOptions so;
-  so.level = DynamicLevel::kNone;
-  so.duration_s = 40.0;
-  so.scenarios = {Scenario::kCrossTraffic};
-  const Scene scene = buildScene(so, traj);
+  const Scene scene = buildScene(flightScenario(Scenario::kCrossTraffic), traj);
   const std::vector<double> times = scenarioEventTimes(traj, 40.0);
   ASSERT_EQ(scene.objects.size(), 8 * times.size());
   for (std::size_t i = 0; i < scene.objects.size(); ++i) {
@@ -949,11 +950,7 @@ TEST(Scene, CrossTrafficPassesAheadAroundEachEvent) {
 
 TEST(Scene, DepartingQueueStandsThenDrivesOffAtItsSpeed) {
   const Trajectory traj(flightOptions());
-  SceneOptions so;
-  so.level = DynamicLevel::kNone;
-  so.duration_s = 40.0;
-  so.scenarios = {Scenario::kDeparture};
-  const Scene scene = buildScene(so, traj);
+  const Scene scene = buildScene(flightScenario(Scenario::kDeparture), traj);
   const std::vector<double> times = scenarioEventTimes(traj, 40.0);
   ASSERT_EQ(scene.objects.size(), 3 * times.size());
   for (const DynamicObject& o : scene.objects) {
