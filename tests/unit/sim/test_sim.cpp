@@ -786,9 +786,12 @@ double peakDynamicFraction(const Scene& scene, const Trajectory& traj, double t0
 }
 
 TEST(Scene, ScenarioEventTimesAreLowSlowAndSpaced) {
-  for (const TrajectoryOptions& to : {flightOptions(), TrajectoryOptions()}) {
+  for (const TrajectoryOptions& to : {flightOptions(), TrajectoryOptions(), stillStart(3.0, 3.0)}) {
     const Trajectory traj(to);
     const std::vector<double> times = scenarioEventTimes(traj, 40.0);
+    std::cout << "[ measured ] event times of a 40 s " << toString(to.motion) << " (still " << to.still_s << " s):";
+    for (double t : times) std::cout << ' ' << t;
+    std::cout << "\n";
     ASSERT_FALSE(times.empty()) << toString(to.motion);
     for (std::size_t i = 0; i < times.size(); ++i) {
       const KinematicState k = traj.at(times[i]);
