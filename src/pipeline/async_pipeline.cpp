@@ -168,7 +168,7 @@ Status AsyncPipeline::onImage(const ImageFrame& frame) {
     d.space_cv.wait(lk, [&] { return d.in_flight < d.opt.queue_capacity; });
   }
   auto job = std::make_shared<FrameJob>();
-  job->frame = {frame.stamp, frame.seq, frame.image.clone()};
+  job->frame = {frame.stamp, frame.seq, frame.image.clone(), frame.image_cam1.clone()};
   job->missing = missing + d.dropped_since_output;
   job->hint = hint;
   d.dropped_since_output = 0;

@@ -16,6 +16,7 @@
 
 #include <any>
 #include <map>
+#include <optional>
 #include <string>
 #include <utility>
 
@@ -29,6 +30,7 @@
 #include "stagvio/segmentation/grabcut_segmenter.hpp"
 #include "stagvio/core/imu.hpp"
 #include "stagvio/frontend/klt_feature_tracker.hpp"
+#include "stagvio/frontend/stereo_matcher.hpp"
 #include "stagvio/refinement/morphological_mask_refiner.hpp"
 #include "stagvio/detection/onnx_yolo_detector.hpp"
 #include "stagvio/segmentation/oracle_segmenter.hpp"
@@ -43,9 +45,21 @@
 
 namespace stagvio {
 
+/// The second camera of a stereo rig (VINS-Fusion: num_of_cam: 2,
+/// cam1_calib, body_T_cam1).
+struct STAGVIO_EXPORT SecondCameraConfig {
+  CameraOptions camera;
+  Pose3 T_body_cam;  ///< cam1-to-body (IMU) extrinsic
+};
+
 struct STAGVIO_EXPORT Config {
   CameraOptions camera;
-  Pose3 T_body_cam;  ///< camera-to-body (IMU) extrinsic
+  Pose3 T_body_cam;  ///< camera-to-body (IMU) extrinsic (cam0, the left camera)
+  /// Present for a stereo rig (num_of_cam: 2): the right camera. Absent:
+  /// mono, whatever images a dataset holds.
+  std::optional<SecondCameraConfig> cam1;
+  /// Options of the left-right matcher (`stagvio.stereo`), used when cam1 is set.
+  frontend::StereoMatcherOptions stereo;
   ImuNoiseOptions imu;
   Duration td = 0;   ///< camera clock offset: t_imu = t_cam + td, ns (YAML: seconds)
 
