@@ -105,6 +105,7 @@ stagvio_objects(stagvio
   frontend/klt/appearance_check.cpp
   frontend/klt/template_refiner.cpp
   frontend/klt_feature_tracker.cpp
+  frontend/stereo_matcher.cpp
   frontend/vins_redistributor.cpp
   estimation/estimator.cpp
   estimation/factor.cpp
