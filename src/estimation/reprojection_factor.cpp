@@ -9,16 +9,88 @@ using Eigen::Matrix3d;
 using Eigen::Quaterniond;
 using Eigen::Vector3d;
 
+namespace {
+
+// Tangent basis of a unit bearing: any unit vector not parallel to it, then
+// Gram-Schmidt.
+Eigen::Matrix<double, 3, 2> tangentBasis(const Vector3d& b) {
+  const Vector3d tmp = std::abs(b.z()) < 0.9 ? Vector3d::UnitZ() : Vector3d::UnitX();
+  const Vector3d e1 = (tmp - b * b.dot(tmp)).normalized();
+  Eigen::Matrix<double, 3, 2> t;
+  t.col(0) = e1;
+  t.col(1) = b.cross(e1);
+  return t;
+}
+
+// Whitened residual of the point P (in the observing camera) against the
+// observation m (x, y, 1) with bearing b, and reduce = d(residual)/dP.
+// False for a point the residual form cannot use.
+bool projectionResidual(ReprojectionResidual type, const Vector3d& P, const Vector3d& m, const Vector3d& b,
+                        const Eigen::Matrix<double, 3, 2>& tangent, double sqrt_information, double* residuals,
+                        Eigen::Matrix<double, 2, 3>* reduce) {
+  Map<Eigen::Vector2d> r(residuals);
+  if (type == ReprojectionResidual::kUnitPlane) {
+    const double z = P.z();
+    if (!(z > 1e-9)) return false;
+    r = sqrt_information * (P.head<2>() / z - m.head<2>());
+    *reduce << 1.0 / z, 0.0, -P.x() / (z * z),  //
+        0.0, 1.0 / z, -P.y() / (z * z);
+  } else {
+    const double n = P.norm();
+    if (!(n > 1e-12)) return false;
+    const Vector3d u = P / n;
+    r = sqrt_information * (tangent.transpose() * (u - b));
+    *reduce = tangent.transpose() * (Matrix3d::Identity() - u * u.transpose()) / n;
+  }
+  *reduce *= sqrt_information;
+  return true;
+}
+
+}  // namespace
+
 ReprojectionFactor::ReprojectionFactor(const Eigen::Vector2d& m_i, const Eigen::Vector2d& m_j,
                                        ReprojectionResidual type, double sqrt_information)
     : m_i_(m_i.x(), m_i.y(), 1.0), m_j_(m_j.x(), m_j.y(), 1.0), type_(type), sqrt_information_(sqrt_information) {
   b_j_ = m_j_.normalized();
-  // Tangent basis of the bearing: any unit vector not parallel to it, then
-  // Gram-Schmidt.
-  const Vector3d tmp = std::abs(b_j_.z()) < 0.9 ? Vector3d::UnitZ() : Vector3d::UnitX();
-  const Vector3d e1 = (tmp - b_j_ * b_j_.dot(tmp)).normalized();
-  tangent_.col(0) = e1;
-  tangent_.col(1) = b_j_.cross(e1);
+  tangent_ = tangentBasis(b_j_);
+}
+
+void ReprojectionFactor::observeInRigCamera(const Pose3& T_c_cam0) {
+  rig_camera_ = true;
+  R_c_cam0_ = T_c_cam0.rotationMatrix();
+  t_c_cam0_ = T_c_cam0.translation();
+}
+
+StereoAnchorFactor::StereoAnchorFactor(const Eigen::Vector2d& m_i, const Eigen::Vector2d& m_c, const Pose3& T_c_cam0,
+                                       ReprojectionResidual type, double sqrt_information)
+    : m_i_(m_i.x(), m_i.y(), 1.0),
+      m_c_(m_c.x(), m_c.y(), 1.0),
+      R_c_cam0_(T_c_cam0.rotationMatrix()),
+      t_c_cam0_(T_c_cam0.translation()),
+      type_(type),
+      sqrt_information_(sqrt_information) {
+  b_c_ = m_c_.normalized();
+  tangent_ = tangentBasis(b_c_);
+}
+
+bool StereoAnchorFactor::evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  const double rho = parameters[0][0];
+  if (!(std::abs(rho) > 1e-12)) return false;
+  Vector3d m_i = m_i_;
+  if (anchor_bearing_) m_i += Vector3d(parameters[0][1], parameters[0][2], 0.0);
+  const Vector3d P = R_c_cam0_ * (m_i / rho) + t_c_cam0_;
+  Eigen::Matrix<double, 2, 3> reduce;
+  if (!projectionResidual(type_, P, m_c_, b_c_, tangent_, sqrt_information_, residuals, &reduce)) return false;
+  if (jacobians == nullptr || jacobians[0] == nullptr) return true;
+  if (anchor_bearing_) {
+    Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J(jacobians[0]);
+    J.col(0) = reduce * (R_c_cam0_ * (-m_i / (rho * rho)));
+    J.rightCols<2>() = reduce * R_c_cam0_.leftCols<2>() / rho;
+  } else {
+    Map<Eigen::Vector2d> J(jacobians[0]);
+    J = reduce * (R_c_cam0_ * (-m_i / (rho * rho)));
+  }
+  return true;
 }
 
 ReprojectionFactor::ReprojectionFactor(const Eigen::Vector2d& m_i, const Eigen::Vector2d& v_i, double td_i,
@@ -60,7 +132,8 @@ Chain chain(double const* const* x, const Vector3d& m_i) {
 Vector3d ReprojectionFactor::pointInCameraJ(double const* const* parameters) const {
   Vector3d m_i = has_td_ ? Vector3d(m_i_ - (parameters[4][0] - td_i_) * v_i_) : m_i_;
   if (anchor_bearing_) m_i += Vector3d(parameters[3][1], parameters[3][2], 0.0);
-  return chain(parameters, m_i).P_cj;
+  const Vector3d P_cj = chain(parameters, m_i).P_cj;
+  return rig_camera_ ? Vector3d(R_c_cam0_ * P_cj + t_c_cam0_) : P_cj;
 }
 
 bool AnchorBearingFactor::evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
@@ -85,21 +158,15 @@ bool ReprojectionFactor::evaluate(double const* const* parameters, double* resid
   const Vector3d b_j = has_td_ ? m_j.normalized() : b_j_;
   const Chain c = chain(parameters, m_i);
   Eigen::Matrix<double, 2, 3> reduce;  // d(residual)/d(P_cj), whitened
-  Map<Eigen::Vector2d> r(residuals);
-  if (type_ == ReprojectionResidual::kUnitPlane) {
-    const double z = c.P_cj.z();
-    if (!(z > 1e-9)) return false;
-    r = sqrt_information_ * (c.P_cj.head<2>() / z - m_j.head<2>());
-    reduce << 1.0 / z, 0.0, -c.P_cj.x() / (z * z),  //
-        0.0, 1.0 / z, -c.P_cj.y() / (z * z);
-  } else {
-    const double n = c.P_cj.norm();
-    if (!(n > 1e-12)) return false;
-    const Vector3d u = c.P_cj / n;
-    r = sqrt_information_ * (tangent_.transpose() * (u - b_j));
-    reduce = tangent_.transpose() * (Matrix3d::Identity() - u * u.transpose()) / n;
+  if (rig_camera_) {
+    if (!projectionResidual(type_, R_c_cam0_ * c.P_cj + t_c_cam0_, m_j, b_j, tangent_, sqrt_information_, residuals,
+                            &reduce)) {
+      return false;
+    }
+    reduce = reduce * R_c_cam0_;
+  } else if (!projectionResidual(type_, c.P_cj, m_j, b_j, tangent_, sqrt_information_, residuals, &reduce)) {
+    return false;
   }
-  reduce *= sqrt_information_;
   if (jacobians == nullptr) return true;
 
   using RowMajor2x7 = Eigen::Matrix<double, 2, 7, Eigen::RowMajor>;

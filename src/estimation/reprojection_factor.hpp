@@ -15,6 +15,12 @@
 /// returns false when the point is behind camera j (or at its centre) for
 /// the unit plane, so Ceres rejects that step.
 ///
+/// Rig variant (stereo): the landmark is anchored in cam0 and observed in
+/// frame j by another camera c of the rig, with the constant T_c_cam0
+/// (cam0 coordinates into c): the residual is taken on T_c_cam0 P_cj.
+/// `StereoAnchorFactor` is the anchor frame's own observation by c, which
+/// involves the inverse depth alone.
+///
 /// Time-offset variant (online temporal calibration, Qin & Shen, IROS
 /// 2018): with the camera-IMU offset td (t_imu = t_cam + td) a frame's state
 /// sits at the image stamp shifted by td_k, the estimate when frame k
@@ -32,6 +38,7 @@
 #include <Eigen/Core>
 
 #include "estimation/factor.hpp"
+#include "stagvio/core/pose.hpp"
 
 namespace stagvio::estimation {
 
@@ -41,7 +48,13 @@ class ReprojectionFactor final : public Factor {
   /// `m_i`, `m_j`: undistorted normalized points (x/z, y/z).
   ReprojectionFactor(const Eigen::Vector2d& m_i, const Eigen::Vector2d& m_j, ReprojectionResidual type,
                      double sqrt_information);
-  /// Time-offset variant: parameters pose_i, pose_j, T_body_cam, inverse
+  /// Rig variant (stereo): the landmark is anchored in cam0 and observed in
+/// frame j by another camera c of the rig, with the constant T_c_cam0
+/// (cam0 coordinates into c): the residual is taken on T_c_cam0 P_cj.
+/// `StereoAnchorFactor` is the anchor frame's own observation by c, which
+/// involves the inverse depth alone.
+///
+/// Time-offset variant: parameters pose_i, pose_j, T_body_cam, inverse
   /// depth, td (s). `v_i`, `v_j`: normalized-plane velocities (1/s);
   /// `td_i`, `td_j`: the td (s) the frames' stamps were shifted by.
   ReprojectionFactor(const Eigen::Vector2d& m_i, const Eigen::Vector2d& v_i, double td_i, const Eigen::Vector2d& m_j,
@@ -58,8 +71,12 @@ class ReprojectionFactor final : public Factor {
   const std::vector<int>& parameterSizes() const override { return sizes_; }
   bool evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
+  /// Observed by another camera of the rig (see the file comment).
+  void observeInRigCamera(const Pose3& T_c_cam0);
+
   bool hasTimeOffset() const { return has_td_; }
-  /// Point in camera j for the given parameters (for depth checks).
+  /// Point in the observing camera of frame j (cam0, or the rig camera) for
+  /// the given parameters (for depth checks).
   Eigen::Vector3d pointInCameraJ(double const* const* parameters) const;
 
  private:
@@ -71,8 +88,40 @@ class ReprojectionFactor final : public Factor {
   std::vector<int> sizes_{7, 7, 7, 1};
   bool has_td_ = false;
   bool anchor_bearing_ = false;
+  bool rig_camera_ = false;
+  Eigen::Matrix3d R_c_cam0_ = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t_c_cam0_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d v_i_ = Eigen::Vector3d::Zero(), v_j_ = Eigen::Vector3d::Zero();  ///< (v, 0)
   double td_i_ = 0.0, td_j_ = 0.0;
+};
+
+/// A landmark's anchor frame seen by another camera c of the rig: residual
+/// of T_c_cam0 (m_i / rho) against that camera's normalized point m_c
+/// (the residual forms of ReprojectionFactor). Parameter: the landmark
+/// block [rho] or [rho, dx, dy] (estimateAnchorBearing). It carries the
+/// rig's metric baseline: the depth of every stereo-matched landmark is
+/// observed in its first frame, whatever the motion.
+class StereoAnchorFactor final : public Factor {
+ public:
+  StereoAnchorFactor(const Eigen::Vector2d& m_i, const Eigen::Vector2d& m_c, const Pose3& T_c_cam0,
+                     ReprojectionResidual type, double sqrt_information);
+  void estimateAnchorBearing() {
+    anchor_bearing_ = true;
+    sizes_[0] = 3;
+  }
+  int residualSize() const override { return 2; }
+  const std::vector<int>& parameterSizes() const override { return sizes_; }
+  bool evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+
+ private:
+  Eigen::Vector3d m_i_, m_c_, b_c_;
+  Eigen::Matrix<double, 3, 2> tangent_;
+  Eigen::Matrix3d R_c_cam0_;
+  Eigen::Vector3d t_c_cam0_;
+  ReprojectionResidual type_;
+  double sqrt_information_;
+  std::vector<int> sizes_{1};
+  bool anchor_bearing_ = false;
 };
 
 /// The anchor observation of a landmark whose anchor bearing is estimated:

@@ -472,6 +472,19 @@ SlidingWindowEstimator::SlidingWindowEstimator(const SlidingWindowEstimatorOptio
                                                const ImuNoiseOptions& imu, const Pose3& T_body_cam)
     : impl_(std::make_unique<Impl>(options, imu, T_body_cam)) {}
 
+SlidingWindowEstimator::SlidingWindowEstimator(const SlidingWindowEstimatorOptions& options,
+                                               const ImuNoiseOptions& imu, const Pose3& T_body_cam,
+                                               const Pose3& T_body_cam1)
+    : impl_(std::make_unique<Impl>(options, imu, T_body_cam)) {
+  if (!T_body_cam1.allFinite()) throw InvalidArgumentError("SlidingWindowEstimator: T_body_cam1 must be finite");
+  const Pose3 T_cam1_cam0 = T_body_cam1.inverse() * T_body_cam;
+  if (!(T_cam1_cam0.translation().norm() >= 1e-3)) {
+    throw InvalidArgumentError("SlidingWindowEstimator: the stereo baseline |T_body_cam1 - T_body_cam| is below 1 mm");
+  }
+  impl_->w.stereo = true;
+  impl_->w.T_cam1_cam0 = T_cam1_cam0;
+}
+
 SlidingWindowEstimator::~SlidingWindowEstimator() = default;
 
 Status SlidingWindowEstimator::addImu(const ImuSample& sample) {
@@ -582,6 +595,8 @@ const BackendRecoveryStats& SlidingWindowEstimator::recoveryStats() const { retu
 const InitializationReport& SlidingWindowEstimator::lastInitializationReport() const { return impl_->init_report; }
 
 Pose3 SlidingWindowEstimator::bodyTCam() const { return poseFromArray(impl_->w.extrinsic); }
+
+bool SlidingWindowEstimator::isStereo() const { return impl_->w.stereo; }
 
 double SlidingWindowEstimator::timeOffset() const { return impl_->w.td[0]; }
 

@@ -75,7 +75,11 @@ Status estimateGyroBias(std::vector<AlignmentFrame>& frames, const Pose3& T_body
 }
 
 Status alignVisualInertial(const std::vector<AlignmentFrame>& frames, const Pose3& T_body_cam, double g_norm,
-                           const VisualInertialAlignmentOptions& options, AlignmentResult* result) {
+                           const VisualInertialAlignmentOptions& options, AlignmentResult* result,
+                           const KnownScale* known_scale) {
+  if (known_scale != nullptr && !(detail::finitePositive(known_scale->scale) && detail::finitePositive(known_scale->sigma))) {
+    return Status::InvalidArgument("alignVisualInertial: a known scale and its sigma must be > 0");
+  }
   if (Status s = options.validate(); !s.ok()) return s;
   if (result == nullptr) return Status::InvalidArgument("alignVisualInertial: result is null");
   if (!detail::finitePositive(g_norm)) return Status::InvalidArgument("alignVisualInertial: g_norm must be > 0");
@@ -100,7 +104,7 @@ Status alignVisualInertial(const std::vector<AlignmentFrame>& frames, const Pose
     for (const Vector3d& x : a) var += (x - mean).squaredNorm();
     excitation = a.size() > 1 ? std::sqrt(var / static_cast<double>(a.size() - 1)) : 0.0;
   }
-  if (excitation < options.min_accel_excitation) {
+  if (known_scale == nullptr && excitation < options.min_accel_excitation) {
     std::ostringstream os;
     os << "accelerometer excitation " << excitation << " m/s^2 < min_accel_excitation " << options.min_accel_excitation;
     return refuse(os.str());
@@ -155,8 +159,16 @@ Status alignVisualInertial(const std::vector<AlignmentFrame>& frames, const Pose
     const int prior_rows = whiten ? bias_cols : 0;
     int wheel_rows = 0;
     for (int k : wheel_frames) wheel_rows += wheelRows(k);
-    A->setZero(6 * (n - 1) + prior_rows + wheel_rows, cols);
-    b->setZero(6 * (n - 1) + prior_rows + wheel_rows);
+    const int scale_rows = known_scale != nullptr ? 1 : 0;
+    A->setZero(6 * (n - 1) + prior_rows + wheel_rows + scale_rows, cols);
+    b->setZero(6 * (n - 1) + prior_rows + wheel_rows + scale_rows);
+    if (scale_rows > 0) {
+      // Unweighted solves: a row far heavier than the unit ones holds the scale.
+      const double w = whiten ? 1.0 / known_scale->sigma : 1e4;
+      const int r = 6 * (n - 1) + prior_rows + wheel_rows;
+      (*A)(r, 3 * n + g_cols) = w;
+      (*b)[r] = w * known_scale->scale;
+    }
     {
       int r = 6 * (n - 1) + prior_rows;
       for (int k : wheel_frames) {

@@ -70,9 +70,20 @@ struct AlignmentResult {
 Status estimateGyroBias(std::vector<AlignmentFrame>& frames, const Pose3& T_body_cam,
                                        Eigen::Vector3d* bias_gyro);
 
+/// A scale measured by other means (a stereo rig's depths): the SfM
+/// scale `scale` with std `sigma` (> 0).
+struct KnownScale {
+  double scale = 1.0;
+  double sigma = 0.0;
+};
+
 /// Steps 2 and 3 (call after estimateGyroBias). `g_norm` from ImuNoiseOptions.
+/// With `known_scale` the scale is held at its value (one row, weighted
+/// 1 / sigma in the model of the scale's std, near-hard in the solves), so
+/// gravity and the velocities need no accelerometer excitation: the
+/// min_accel_excitation refusal does not apply.
 Status alignVisualInertial(const std::vector<AlignmentFrame>& frames, const Pose3& T_body_cam,
                                           double g_norm, const VisualInertialAlignmentOptions& options,
-                                          AlignmentResult* result);
+                                          AlignmentResult* result, const KnownScale* known_scale = nullptr);
 
 }  // namespace stagvio::estimation

@@ -25,6 +25,8 @@ namespace stagvio::estimation {
 struct InitializerFrame {
   Timestamp stamp = 0;
   std::map<FeatureId, Eigen::Vector2d> observations;  ///< undistorted normalized
+  /// Stereo: the same features in cam1 (undistorted normalized in cam1).
+  std::map<FeatureId, Eigen::Vector2d> observations_cam1;
   ImuPreintegration* preintegration = nullptr;        ///< previous frame -> this (null for the first); re-propagated
   /// Wheel speed at the frame, m/s, and its std (AlignmentFrame); NaN / 0: none.
   double wheel_speed_mps = std::numeric_limits<double>::quiet_NaN();
@@ -42,9 +44,18 @@ struct InitializerResult : VisualInertialFigures {
 /// why it refused; `result` is then unspecified. With options.closed_form
 /// set, a refusal falls back to initializeClosedForm
 /// (init/closed_form_initializer.hpp) on the same frames.
+/// `T_cam1_cam0` (a stereo rig, non-null): the SfM's scale is the stereo
+/// depths' (VisualInertialInitializerOptions::stereo_scale_*), the alignment
+/// holds it (KnownScale) and the closed form is not tried.
 Status initializeVisualInertial(const std::vector<InitializerFrame>& frames, const Pose3& T_body_cam,
                                                double g_norm, const VisualInertialInitializerOptions& options,
-                                               InitializerResult* result);
+                                               InitializerResult* result, const Pose3* T_cam1_cam0 = nullptr);
+
+/// The SfM's scale from the stereo observations (metric / SfM depth,
+/// median over point-frames), with a std from their spread. Refuses
+/// (FailedPrecondition "stereo scale: ...") with too few usable points.
+Status stereoScale(const std::vector<InitializerFrame>& frames, const SfmResult& sfm, const Pose3& T_cam1_cam0,
+                   const VisualInertialInitializerOptions& options, KnownScale* scale);
 
 /// Rotation from a reference frame into the world frame above: `gravity_ref`
 /// is gravity in the reference frame, `R_ref_b0` the oldest body's

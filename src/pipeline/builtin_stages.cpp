@@ -225,6 +225,10 @@ void registerEstimators(StageRegistry& r) {
   r.add(typed<IEstimator, estimation::SlidingWindowEstimatorOptions>(
       "sliding_window", &Config::sliding_window_estimator,
       [](const StageContext& x) -> std::unique_ptr<IEstimator> {
+        if (x.config.cam1) {
+          return std::make_unique<estimation::SlidingWindowEstimator>(
+              x.config.sliding_window_estimator, x.config.imu, x.config.T_body_cam, x.config.cam1->T_body_cam);
+        }
         return std::make_unique<estimation::SlidingWindowEstimator>(x.config.sliding_window_estimator, x.config.imu,
                                                                     x.config.T_body_cam);
       }));

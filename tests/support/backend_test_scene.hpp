@@ -40,6 +40,9 @@ struct SceneOptions {
   double still_s = 0.0;
   double ramp_s = 2.0;
   sim::TrajectoryOptions trajectory;  ///< the drive (default: the simulator's)
+  /// > 0: a rectified stereo rig, cam1 this far along cam0's x axis, m; the
+  /// features get cam1 observations where cam1 sees the point (0: mono).
+  double stereo_baseline_m = 0.0;
 };
 
 /// A livelier drive than the default (lap 20 s, strong speed modulation):
@@ -78,6 +81,7 @@ struct Sequence {
   std::vector<ImuSample> imu;
   std::vector<Frame> frames;
   Pose3 T_body_cam;
+  Pose3 T_body_cam1;  ///< stereo only
   Timestamp start_stamp = 0;  ///< true time of the trajectory's t = 0
   sim::TrajectoryOptions trajectory_options;
   double path_length_m = 0.0;
@@ -89,6 +93,7 @@ inline Sequence makeSequence(const SceneOptions& o) {
   sim::Trajectory traj(o.trajectory);
   seq.trajectory_options = o.trajectory;
   seq.T_body_cam = sim::defaultBodyTCam();
+  seq.T_body_cam1 = seq.T_body_cam * Pose3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(o.stereo_baseline_m, 0, 0));
   auto state_at = [&](double t) {
     if (o.still_s > 0.0 && !o.stationary) {
       double tau, d1, d2;
@@ -173,13 +178,15 @@ inline Sequence makeSequence(const SceneOptions& o) {
     if (f > 0) seq.path_length_m += (ks.p_world - last_p).norm();
     last_p = ks.p_world;
     const Pose3 T_cw = (ks.T_world_body() * seq.T_body_cam).inverse();
-    auto project = [&](int i, Eigen::Vector2d* px) {
-      const Eigen::Vector3d pc = T_cw * points[static_cast<std::size_t>(i)];
+    const Pose3 T_c1w = (ks.T_world_body() * seq.T_body_cam1).inverse();
+    auto projectInto = [&](const Pose3& T, int i, Eigen::Vector2d* px) {
+      const Eigen::Vector3d pc = T * points[static_cast<std::size_t>(i)];
       if (pc.z() < 1.0 || pc.z() > 60.0) return false;
       *px = Eigen::Vector2d(o.focal_px * pc.x() / pc.z() + (o.width - 1) / 2.0,
                             o.focal_px * pc.y() / pc.z() + (o.height - 1) / 2.0);
       return px->x() >= 0 && px->y() >= 0 && px->x() <= o.width - 1 && px->y() <= o.height - 1;
     };
+    auto project = [&](int i, Eigen::Vector2d* px) { return projectInto(T_cw, i, px); };
     std::map<int, FeatureId> next;
     auto emit = [&](int i, FeatureId id, const Eigen::Vector2d& px_true) {
       Feature ft;
@@ -189,6 +196,15 @@ inline Sequence makeSequence(const SceneOptions& o) {
                                       (ft.pixel.y() - (o.height - 1) / 2.0) / o.focal_px);
       ft.bearing = Eigen::Vector3d(ft.normalized.x(), ft.normalized.y(), 1.0).normalized();
       ft.track_length = ++lengths[id];
+      Eigen::Vector2d px1;
+      if (o.stereo_baseline_m > 0.0 && projectInto(T_c1w, i, &px1)) {
+        CameraObservation c1;
+        c1.pixel = px1 + o.pixel_noise_px * Eigen::Vector2d(gauss(rng), gauss(rng));
+        c1.normalized = Eigen::Vector2d((c1.pixel.x() - (o.width - 1) / 2.0) / o.focal_px,
+                                        (c1.pixel.y() - (o.height - 1) / 2.0) / o.focal_px);
+        c1.bearing = Eigen::Vector3d(c1.normalized.x(), c1.normalized.y(), 1.0).normalized();
+        ft.cam1 = c1;
+      }
       const auto last = last_normalized.find(id);
       ft.velocity = last == last_normalized.end() ? Eigen::Vector2d::Zero()
                                                   : Eigen::Vector2d((ft.normalized - last->second) / frame_dt);

@@ -187,11 +187,25 @@ struct STAGVIO_EXPORT VisualInertialInitializerOptions {
   /// `initialization: { closed_form: { KEY: VALUE } }` (`{}`: on with defaults).
   std::optional<ClosedFormInitializerOptions> closed_form;
 
+  /// Stereo rigs: the SfM's scale is measured from the stereo depths of
+  /// its points (the median ratio of stereo to SfM depth over every frame's
+  /// stereo-matched points) instead of from the accelerations. Only points
+  /// nearer than stereo_scale_max_depth_baselines stereo baselines count
+  /// (> 0; at 80, 8.8 m on EuRoC's 0.11 m rig, a 0.5 px matching error is
+  /// ~6 % of one depth); fewer than stereo_scale_min_points (>= 3) such
+  /// point-frames refuse.
+  double stereo_scale_max_depth_baselines = 80.0;
+  int stereo_scale_min_points = 15;
+
   /// Its keys live in `sliding_window.initialization`.
   template <class V>
   void visit(V& v) {
     v.inlined(sfm);
     v.inlined(alignment);
+    v("stereo_scale_max_depth_baselines", stereo_scale_max_depth_baselines,
+      "stereo scale: points nearer than this many baselines count", opt::positive());
+    v("stereo_scale_min_points", stereo_scale_min_points, "stereo scale: fewer such point-frames refuse",
+      opt::atLeast(3));
     v.optional("closed_form", closed_form,
                "when the SfM path refuses, try the closed-form solve (gyro rotations, no SfM); on when given");
     v.removed("closed_form_outlier_px", "use 'closed_form: { outlier_px: ... }'");

@@ -198,6 +198,11 @@ struct STAGVIO_EXPORT InitializationOptions {
   /// over a long enough interval (1 s of smooth driving leaves them poorly
   /// observable).
   double min_span_s = 2.0;
+  /// min_span_s of a stereo rig, s, in [0, max_span_s]: its scale comes from
+  /// the stereo depths (VisualInertialInitializerOptions::stereo_scale_*),
+  /// and with metric positions a short stretch of IMU fixes gravity and the
+  /// velocities, so a moving start needs only the SfM's parallax.
+  double stereo_min_span_s = 0.5;
   /// While the alignment refuses because the scale is not observable yet
   /// (VisualInertialAlignmentOptions::max_relative_scale_std), the buffer
   /// keeps its oldest frame and grows in span up to this, s, >= min_span_s
@@ -263,6 +268,9 @@ struct STAGVIO_EXPORT InitializationOptions {
     v("min_span_s", min_span_s, "visual-inertial: time the buffered frames must span", opt::nonNegative("s"));
     v("max_span_s", max_span_s, "visual-inertial: the buffer grows up to this while the scale is unobservable",
       opt::rule<double>(">= min_span_s s", [min = min_span_s](double t) { return std::isfinite(t) && t >= min; }));
+    v("stereo_min_span_s", stereo_min_span_s, "visual-inertial on a stereo rig: the buffer's span",
+      opt::rule<double>("in [0, max_span_s] s",
+                        [max = max_span_s](double t) { return std::isfinite(t) && t >= 0.0 && t <= max; }));
     v("vi_retry_interval_s", vi_retry_interval_s, "visual-inertial: wait after a refused attempt",
       opt::nonNegative("s"));
     v("buffer_keyframe_parallax_px", buffer_keyframe_parallax_px, "keyframe parallax of the initialization buffer",
@@ -613,6 +621,13 @@ class STAGVIO_EXPORT SlidingWindowEstimator final : public IEstimator {
  public:
   SlidingWindowEstimator(const SlidingWindowEstimatorOptions& options, const ImuNoiseOptions& imu,
                          const Pose3& T_body_cam);
+  /// A stereo rig: `T_body_cam` is cam0's (the features' `normalized`),
+  /// `T_body_cam1` cam1's (their `cam1` observations). The rig is rigid:
+  /// cam1 moves with cam0 when estimate_extrinsic refines T_body_cam.
+  /// Throws InvalidArgumentError for a non-finite extrinsic or a baseline
+  /// below 1 mm.
+  SlidingWindowEstimator(const SlidingWindowEstimatorOptions& options, const ImuNoiseOptions& imu,
+                         const Pose3& T_body_cam, const Pose3& T_body_cam1);
   ~SlidingWindowEstimator() override;
   SlidingWindowEstimator(const SlidingWindowEstimator&) = delete;
   SlidingWindowEstimator& operator=(const SlidingWindowEstimator&) = delete;
@@ -644,6 +659,8 @@ class STAGVIO_EXPORT SlidingWindowEstimator final : public IEstimator {
   const InitializationReport& lastInitializationReport() const;
   /// The current extrinsic (the configured one unless estimated).
   Pose3 bodyTCam() const;
+  /// Constructed for a stereo rig (uses Feature::cam1).
+  bool isStereo() const;
   /// The current camera-IMU time offset td (t_imu = t_cam + td), s.
   double timeOffset() const;
   const SlidingWindowEstimatorOptions& options() const;

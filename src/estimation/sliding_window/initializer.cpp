@@ -179,6 +179,11 @@ bool initialStateAt(const std::optional<NavState>& pending, const ImuPropagator&
 
 namespace {
 
+/// The span the visual-inertial attempt needs (stereo: stereo_min_span_s).
+double minSpanS(const Window& w, const SlidingWindowEstimatorOptions& opt) {
+  return w.stereo ? opt.initialization.stereo_min_span_s : opt.initialization.min_span_s;
+}
+
 /// The SfM / alignment over the buffered window (tryVisualInertial's
 /// expensive part).
 bool alignWindow(Window& w, const SlidingWindowEstimatorOptions& opt, double g_norm,
@@ -196,7 +201,11 @@ bool alignWindow(Window& w, const SlidingWindowEstimatorOptions& opt, double g_n
     }
   }
   for (const auto& [id, l] : landmarks) {
-    for (const Observation& o : l.obs) frames[static_cast<std::size_t>(w.indexOf(o.frame_id))].observations[id] = o.m;
+    for (const Observation& o : l.obs) {
+      InitializerFrame& f = frames[static_cast<std::size_t>(w.indexOf(o.frame_id))];
+      f.observations[id] = o.m;
+      if (o.has_cam1) f.observations_cam1[id] = o.m_cam1;
+    }
   }
   InitializerResult r;
   VisualInertialInitializerOptions vio = opt.initialization.visual_inertial;
@@ -205,7 +214,8 @@ bool alignWindow(Window& w, const SlidingWindowEstimatorOptions& opt, double g_n
     vio.alignment.max_relative_scale_std =
         std::max(vio.alignment.max_relative_scale_std, opt.initialization.full_span_max_relative_scale_std);
   }
-  const Status st = initializeVisualInertial(frames, poseFromArray(w.extrinsic), g_norm, vio, &r);
+  const Status st =
+      initializeVisualInertial(frames, poseFromArray(w.extrinsic), g_norm, vio, &r, w.stereo ? &w.T_cam1_cam0 : nullptr);
   // Sticky until the window is cleared: a later SfM refusal says nothing
   // about the scale, and the span must keep growing.
   if (r.relative_scale_std > vio.alignment.max_relative_scale_std) w.vi_needs_span = true;
@@ -245,9 +255,10 @@ bool tryVisualInertial(Window& w, const SlidingWindowEstimatorOptions& opt, doub
     return false;
   }
   const double span = toSeconds(window.back()->stamp - window.front()->stamp);
-  if (span < opt.initialization.min_span_s) {
+  if (span < minSpanS(w, opt)) {
     std::ostringstream os;
-    os << "visual-inertial: buffered frames span " << span << " s < min_span_s " << opt.initialization.min_span_s;
+    os << "visual-inertial: buffered frames span " << span << " s < " << (w.stereo ? "stereo_min_span_s " : "min_span_s ")
+       << minSpanS(w, opt);
     *message = os.str();
     return false;
   }
@@ -311,7 +322,7 @@ void slideBuffer(Window& w, const Calibration& calib, const SlidingWindowEstimat
                  std::unique_ptr<PriorFactor>* prior, BackendSolverReport* report) {
   auto& window = w.frames;
   if (static_cast<int>(window.size()) <= opt.window_size) return;
-  if (toSeconds(window.back()->stamp - window.front()->stamp) < opt.initialization.min_span_s && window.size() >= 3) {
+  if (toSeconds(window.back()->stamp - window.front()->stamp) < minSpanS(w, opt) && window.size() >= 3) {
     thinBuffer(w);
     return;
   }
@@ -320,7 +331,7 @@ void slideBuffer(Window& w, const Calibration& calib, const SlidingWindowEstimat
   // Dropping the oldest must not take the span back below min_span_s: the
   // visual-inertial attempt needs it, and a buffer that falls back below
   // it on every keyframe never reaches it at an attempt.
-  const bool keeps_span = toSeconds(window.back()->stamp - window[1]->stamp) >= opt.initialization.min_span_s;
+  const bool keeps_span = toSeconds(window.back()->stamp - window[1]->stamp) >= minSpanS(w, opt);
   // ... nor, while the scale is not observable yet, below max_span_s.
   const bool grow =
       w.vi_needs_span && toSeconds(window.back()->stamp - window.front()->stamp) < opt.initialization.max_span_s;

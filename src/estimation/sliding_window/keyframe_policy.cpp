@@ -60,18 +60,16 @@ void marginalizeOldest(Window& w, const Calibration& calib, const SlidingWindowE
     const std::vector<double*> wheel_blocks{f0.speed_bias};
     m.addTerm(f0.wheel_factor.get(), wheel_blocks);
   }
-  std::vector<std::unique_ptr<ReprojectionFactor>> factors;
+  std::vector<std::unique_ptr<Factor>> factors;
   const AnchorBearingFactor anchor_factor(sqrtInfo(opt));
   std::vector<FeatureId> marginalized;
   for (auto& [id, l] : w.landmarks) {
     if (!w.usable(l) || l.obs[0].frame_id != f0.id) continue;
     marginalized.push_back(id);
     if (w.anchor_bearing) m.addTerm(&anchor_factor, {l.state}, robustLoss(opt));
-    for (std::size_t k = 1; k < l.obs.size(); ++k) {
-      Frame& b = w.frameOf(l.obs[k].frame_id);
-      factors.push_back(visualFactor(opt, l, l.obs[k]));
-      const std::vector<double*> blocks = visualBlocks(w, f0, b, l, opt.estimate_td);
-      m.addTerm(factors.back().get(), blocks, robustLoss(opt));
+    for (VisualTerm& t : visualTerms(w, opt, l)) {
+      factors.push_back(std::move(t.factor));
+      m.addTerm(factors.back().get(), t.blocks, robustLoss(opt));
     }
     m.marginalize(l.state);
   }

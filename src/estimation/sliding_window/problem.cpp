@@ -10,24 +10,47 @@
 
 namespace stagvio::estimation::sw {
 
-std::unique_ptr<ReprojectionFactor> visualFactor(const SlidingWindowEstimatorOptions& opt, const Landmark& l,
-                                                 const Observation& o) {
+namespace {
+
+std::unique_ptr<ReprojectionFactor> reprojection(const SlidingWindowEstimatorOptions& opt, const Observation& a,
+                                                 const Eigen::Vector2d& m_a, const Observation& o,
+                                                 const Eigen::Vector2d& m_o) {
   std::unique_ptr<ReprojectionFactor> f;
   if (opt.estimate_td) {
-    const Observation& a = l.obs[0];
-    f = std::make_unique<ReprojectionFactor>(a.m, a.velocity, a.td_capture, o.m, o.velocity, o.td_capture,
+    // A cam1 point moves with its cam0 point's velocity (same instant, nearly the same image motion).
+    f = std::make_unique<ReprojectionFactor>(m_a, a.velocity, a.td_capture, m_o, o.velocity, o.td_capture,
                                              opt.residual, sqrtInfo(opt));
   } else {
-    f = std::make_unique<ReprojectionFactor>(l.obs[0].m, o.m, opt.residual, sqrtInfo(opt));
+    f = std::make_unique<ReprojectionFactor>(m_a, m_o, opt.residual, sqrtInfo(opt));
   }
   if (opt.estimate_anchor_bearing) f->estimateAnchorBearing();
   return f;
 }
 
-std::vector<double*> visualBlocks(Window& w, Frame& a, Frame& b, Landmark& l, bool estimate_td) {
-  std::vector<double*> v{a.pose, b.pose, w.extrinsic, l.state};
-  if (estimate_td) v.push_back(w.td);
-  return v;
+}  // namespace
+
+std::vector<VisualTerm> visualTerms(Window& w, const SlidingWindowEstimatorOptions& opt, Landmark& l) {
+  std::vector<VisualTerm> terms;
+  const Observation& anchor = l.obs[0];
+  Frame& a = w.frameOf(anchor.frame_id);
+  for (std::size_t k = 0; k < l.obs.size(); ++k) {
+    const Observation& o = l.obs[k];
+    Frame& b = w.frameOf(o.frame_id);
+    std::vector<double*> blocks{a.pose, b.pose, w.extrinsic, l.state};
+    if (opt.estimate_td) blocks.push_back(w.td);
+    if (k > 0) terms.push_back({reprojection(opt, anchor, anchor.m, o, o.m), blocks});
+    if (!o.has_cam1) continue;
+    if (k == 0) {
+      auto f = std::make_unique<StereoAnchorFactor>(anchor.m, o.m_cam1, w.T_cam1_cam0, opt.residual, sqrtInfo(opt));
+      if (opt.estimate_anchor_bearing) f->estimateAnchorBearing();
+      terms.push_back({std::move(f), {l.state}});
+    } else {
+      std::unique_ptr<ReprojectionFactor> f = reprojection(opt, anchor, anchor.m, o, o.m_cam1);
+      f->observeInRigCamera(w.T_cam1_cam0);
+      terms.push_back({std::move(f), blocks});
+    }
+  }
+  return terms;
 }
 
 namespace {
@@ -141,19 +164,16 @@ void solve(Window& w, const Calibration& calib, PriorFactor* prior, const Slidin
     const std::vector<double*> blocks{f->speed_bias};
     problem.AddResidualBlock(new CeresFactor(f->wheel_factor.get()), nullptr, x(blocks));
   }
-  std::vector<std::unique_ptr<ReprojectionFactor>> factors;
+  std::vector<std::unique_ptr<Factor>> factors;
   int n_landmarks = 0;
   for (auto& [id, l] : w.landmarks) {
     if (!w.usable(l)) continue;
-    Frame& a = w.frameOf(l.obs[0].frame_id);
     ++n_landmarks;
     problem.AddParameterBlock(x(l.state), lm_size, lm_manifold);
     if (w.anchor_bearing) problem.AddResidualBlock(new CeresFactor(&anchor_factor), loss.get(), x(l.state));
-    for (std::size_t k = 1; k < l.obs.size(); ++k) {
-      Frame& b = w.frameOf(l.obs[k].frame_id);
-      factors.push_back(visualFactor(opt, l, l.obs[k]));
-      const std::vector<double*> blocks = visualBlocks(w, a, b, l, opt.estimate_td);
-      problem.AddResidualBlock(new CeresFactor(factors.back().get()), loss.get(), x(blocks));
+    for (VisualTerm& t : visualTerms(w, opt, l)) {
+      factors.push_back(std::move(t.factor));
+      problem.AddResidualBlock(new CeresFactor(factors.back().get()), loss.get(), x(t.blocks));
     }
   }
 

@@ -27,12 +27,18 @@ inline RobustLoss robustLoss(const SlidingWindowEstimatorOptions& opt) {
   return l;
 }
 
-/// The reprojection factor of observation `o` of `l` (anchor: l.obs[0]).
-std::unique_ptr<ReprojectionFactor> visualFactor(const SlidingWindowEstimatorOptions& opt,
-                                                                const Landmark& l, const Observation& o);
+/// A visual factor of a landmark and the blocks it acts on.
+struct VisualTerm {
+  std::unique_ptr<Factor> factor;
+  std::vector<double*> blocks;
+};
 
-/// Blocks of a visual factor (the td block only in the time-offset variant).
-std::vector<double*> visualBlocks(Window& w, Frame& a, Frame& b, Landmark& l, bool estimate_td);
+/// Every visual term of the usable landmark `l`: the reprojection of each
+/// observation after the anchor (l.obs[0]) in cam0 and, on a stereo rig,
+/// of every cam1 observation (the anchor frame's own by StereoAnchorFactor,
+/// the others' by the rig-camera ReprojectionFactor). The anchor-bearing
+/// factor (estimate_anchor_bearing) is not among them.
+std::vector<VisualTerm> visualTerms(Window& w, const SlidingWindowEstimatorOptions& opt, Landmark& l);
 
 /// Builds and solves the window's problem; fills `report` (solve figures,
 /// calibration) and counts a time-limited solve in `rstats`. `prior`: the

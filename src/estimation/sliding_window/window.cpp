@@ -37,14 +37,19 @@ int Window::addObservations(const Frame& f, const Features& features) {
   int tracked = 0;
   for (const Feature& ft : features) {
     if (!ft.normalized.allFinite()) continue;
+    Observation o{f.id, ft.normalized, velocityOf(ft), f.td_capture};
+    if (stereo && ft.cam1 && ft.cam1->normalized.allFinite()) {
+      o.has_cam1 = true;
+      o.m_cam1 = ft.cam1->normalized;
+    }
     auto it = landmarks.find(ft.id);
     if (it == landmarks.end()) {
       Landmark l;
-      l.obs.push_back({f.id, ft.normalized, velocityOf(ft), f.td_capture});
+      l.obs.push_back(o);
       landmarks.emplace(ft.id, std::move(l));
     } else {
       if (!it->second.obs.empty() && it->second.obs.back().frame_id == f.id) continue;  // duplicate id
-      it->second.obs.push_back({f.id, ft.normalized, velocityOf(ft), f.td_capture});
+      it->second.obs.push_back(o);
       ++tracked;
     }
   }

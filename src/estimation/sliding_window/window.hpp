@@ -67,6 +67,10 @@ struct Observation {
   Eigen::Vector2d m;  ///< undistorted normalized point
   Eigen::Vector2d velocity = Eigen::Vector2d::Zero();  ///< normalized-plane velocity, 1/s
   double td_capture = 0.0;                             ///< the frame's td_capture, s
+  /// Stereo: the same point seen by cam1 in this frame (undistorted
+  /// normalized in cam1), when the front-end matched it.
+  bool has_cam1 = false;
+  Eigen::Vector2d m_cam1 = Eigen::Vector2d::Zero();
 };
 
 struct Landmark {
@@ -124,6 +128,11 @@ struct Window {
   /// normalized point is part of each landmark's state.
   bool anchor_bearing = false;
 
+  /// A stereo rig: features' cam1 observations are kept (Observation::m_cam1)
+  /// with the rig's constant cam0-to-cam1 transform. Mono: false.
+  bool stereo = false;
+  Pose3 T_cam1_cam0;
+
   Window(double min_depth, double max_depth, bool estimate_anchor_bearing = false)
       : min_depth_m(min_depth), max_depth_m(max_depth), anchor_bearing(estimate_anchor_bearing) {
     poseToArray(Pose3(), extrinsic);
@@ -174,7 +183,11 @@ struct Window {
   /// Depth of `p_anchor_cam` is valid in every observing camera.
   bool depthValid(const Landmark& l, const Eigen::Vector3d& p_anchor_cam) const;
 
-  bool usable(const Landmark& l) const { return l.has_depth && l.obs.size() >= 2; }
+  /// A landmark the solve uses: with depth, and seen twice (two frames, or
+  /// both cameras of its anchor frame).
+  bool usable(const Landmark& l) const { return l.has_depth && (l.obs.size() >= 2 || l.obs[0].has_cam1); }
+  /// Has the views a triangulation needs (usable() but for the depth).
+  static bool triangulable(const Landmark& l) { return l.obs.size() >= 2 || (!l.obs.empty() && l.obs[0].has_cam1); }
 
   /// (m, 1) of the anchor observation, td-compensated, plus the estimated
   /// anchor offset (zero without the anchor bearing).

@@ -290,6 +290,72 @@ TEST(ReprojectionFactor, AnchorBearingJacobiansMatchNumericAndZeroOffsetIsThePla
   expectJacobiansMatch(a, lm, 1e-7, 1e-9, "anchor residual");
 }
 
+// A stereo rig: cam1 0.11 m to the right of cam0, slightly rotated.
+Pose3 rigCam1FromCam0() {
+  const Pose3 T_cam0_cam1(Quaterniond(Eigen::AngleAxisd(0.01, Vector3d(0.2, 1.0, 0.1).normalized())),
+                          Vector3d(0.11, 0.002, -0.001));
+  return T_cam0_cam1.inverse();
+}
+
+TEST(ReprojectionFactor, RigCameraIsZeroAtTruthAndJacobiansMatchNumeric) {
+  std::mt19937 rng(41);
+  const Pose3 T_c1_c0 = rigCam1FromCam0();
+  for (ReprojectionResidual type : {ReprojectionResidual::kUnitPlane, ReprojectionResidual::kUnitSphere}) {
+    for (int trial = 0; trial < 4; ++trial) {
+      ReprojectionCase c = randomReprojection(rng, 0.4 + trial);
+      // The exact point in cam1 of frame j.
+      ReprojectionFactor probe(c.m_i, c.m_j, type, 1.0);
+      probe.observeInRigCamera(T_c1_c0);
+      std::vector<const double*> pp;
+      for (auto& p : c.params) pp.push_back(p.data());
+      const Vector3d P1 = probe.pointInCameraJ(pp.data());
+      ReprojectionFactor plain(c.m_i, c.m_j, type, 1.0);
+      const Vector3d P0 = plain.pointInCameraJ(pp.data());
+      EXPECT_LT((P1 - T_c1_c0 * P0).norm(), 1e-12);
+      const Eigen::Vector2d m1 = P1.head<2>() / P1.z();
+      ReprojectionFactor exact(c.m_i, m1, type, 300.0);
+      exact.observeInRigCamera(T_c1_c0);
+      EXPECT_LT(residual(exact, c.params).norm(), 1e-9);
+      // cam0's observation is not cam1's: the rig camera's residual is not the plain one.
+      EXPECT_GT((residual(exact, c.params) - residual(ReprojectionFactor(c.m_i, m1, type, 300.0), c.params)).norm(),
+                1e-3);
+      ReprojectionFactor f(c.m_i, m1 + Eigen::Vector2d(0.003, -0.002), type, 460.0 / 1.5);
+      f.observeInRigCamera(T_c1_c0);
+      expectJacobiansMatch(f, c.params, 1e-7, 1e-5, "rig camera");
+      f.estimateAnchorBearing();
+      auto params = c.params;
+      params[3] = {c.params[3][0], 0.002, -0.001};
+      expectJacobiansMatch(f, params, 1e-7, 1e-5, "rig camera, anchor bearing");
+    }
+  }
+}
+
+TEST(StereoAnchorFactor, ZeroAtTheStereoDepthAndJacobiansMatchNumeric) {
+  const Pose3 T_c1_c0 = rigCam1FromCam0();
+  for (ReprojectionResidual type : {ReprojectionResidual::kUnitPlane, ReprojectionResidual::kUnitSphere}) {
+    for (double depth : {0.8, 4.0, 25.0}) {
+      const Vector3d P0(0.3 * depth / 4.0, -0.2, depth);
+      const Vector3d P1 = T_c1_c0 * P0;
+      const Eigen::Vector2d m0 = P0.head<2>() / P0.z(), m1 = P1.head<2>() / P1.z();
+      StereoAnchorFactor f(m0, m1, T_c1_c0, type, 300.0);
+      EXPECT_LT(residual(f, {{1.0 / depth}}).norm(), 1e-9) << depth;
+      // The baseline makes a wrong depth visible, by more for near points.
+      const double off = residual(f, {{1.0 / (1.1 * depth)}}).norm();
+      EXPECT_GT(off, depth < 10.0 ? 0.05 : 0.005) << depth;
+      expectJacobiansMatch(f, {{1.1 / depth}}, 1e-8, 1e-5, "stereo anchor");
+      f.estimateAnchorBearing();
+      expectJacobiansMatch(f, {{1.1 / depth, 0.003, -0.002}}, 1e-8, 1e-5, "stereo anchor, bearing");
+    }
+  }
+  // Behind cam1: refused.
+  StereoAnchorFactor f(Eigen::Vector2d(0.1, 0.0), Eigen::Vector2d(0.1, 0.0), T_c1_c0, ReprojectionResidual::kUnitPlane,
+                       300.0);
+  const std::vector<double> rho{-0.5};
+  const double* pp[] = {rho.data()};
+  Eigen::Vector2d r;
+  EXPECT_FALSE(f.evaluate(pp, r.data(), nullptr));
+}
+
 TEST(AnchoredInverseDepthManifold, RhoStaysInRangeOffsetsAreEuclidean) {
   AnchoredInverseDepthManifold m(0.005, 10.0);
   const double x[3] = {0.5, 0.01, -0.02};

@@ -221,9 +221,8 @@ TEST(VisualInertialAlignment, ScaleOnAConstantSpeedTurn) {
   }
 }
 
-TEST(VisualInertialAlignment, ConstantVelocityIsRefusedAsUnobservable) {
-  // A straight line at constant speed: any scale fits (s pbar = v t); the
-  // alignment must say so instead of returning one.
+/// A straight line at constant speed (a 4 km loop seen over seconds).
+sim::TrajectoryOptions straightLine() {
   sim::TrajectoryOptions straight;
   straight.semi_axis_x_m = 4000.0;
   straight.semi_axis_y_m = 4000.0;
@@ -233,6 +232,13 @@ TEST(VisualInertialAlignment, ConstantVelocityIsRefusedAsUnobservable) {
   straight.yaw_wiggle_rad = 0.0;
   straight.pitch_amplitude_rad = 0.0;
   straight.roll_amplitude_rad = 0.0;
+  return straight;
+}
+
+TEST(VisualInertialAlignment, ConstantVelocityIsRefusedAsUnobservable) {
+  // A straight line at constant speed: any scale fits (s pbar = v t); the
+  // alignment must say so instead of returning one.
+  const sim::TrajectoryOptions straight = straightLine();
   AlignmentFixture fx(0.37, 21, straight);
   Vector3d bg;
   ASSERT_TRUE(estimation::estimateGyroBias(fx.frames, fx.seq.T_body_cam, &bg).ok());
@@ -240,6 +246,28 @@ TEST(VisualInertialAlignment, ConstantVelocityIsRefusedAsUnobservable) {
   const Status st = estimation::alignVisualInertial(fx.frames, fx.seq.T_body_cam, fx.noise.g_norm, {}, &r);
   ASSERT_FALSE(st.ok()) << "scale " << r.scale;
   std::printf("constant velocity: %s\n", st.message().c_str());
+}
+
+TEST(VisualInertialAlignment, AKnownScaleNeedsNoExcitation) {
+  // The constant-velocity line above, with the scale a stereo rig measures:
+  // gravity and the velocities follow from metric positions without excitation.
+  const sim::TrajectoryOptions straight = straightLine();
+  AlignmentFixture fx(0.37, 11, straight);
+  Vector3d bg;
+  ASSERT_TRUE(estimation::estimateGyroBias(fx.frames, fx.seq.T_body_cam, &bg).ok());
+  const estimation::KnownScale known{0.37 * 1.01, 0.01 * 0.37};
+  estimation::AlignmentResult r;
+  const Status st = estimation::alignVisualInertial(fx.frames, fx.seq.T_body_cam, fx.noise.g_norm, {}, &r, &known);
+  ASSERT_TRUE(st.ok()) << st.message();
+  EXPECT_NEAR(r.scale, known.scale, 1e-3 * known.scale);
+  EXPECT_LT(r.relative_scale_std, 0.02);
+  const Vector3d g_true_c0 = fx.T_c0_w.rotation() * Vector3d(0, 0, -fx.noise.g_norm);
+  EXPECT_LT(deg(std::acos(std::min(1.0, r.gravity_c0.normalized().dot(g_true_c0.normalized())))), 1.0);
+  const Vector3d v_true_c0 = fx.T_c0_w.rotation() * fx.seq.frames[10].truth.v_world;
+  EXPECT_LT((r.v_c0.back() - v_true_c0).norm(), 0.03 * v_true_c0.norm() + 0.05);
+  const estimation::KnownScale bad{-1.0, 0.1};
+  EXPECT_EQ(estimation::alignVisualInertial(fx.frames, fx.seq.T_body_cam, fx.noise.g_norm, {}, &r, &bad).code(),
+            StatusCode::kInvalidArgument);
 }
 
 TEST(VisualInertialAlignment, BadSolutionsAreRefusedWithTheReason) {
