@@ -35,6 +35,7 @@ add_executable(stagvio_tests
   unit/frontend/test_klt_templates.cpp
   unit/pipeline/test_async_pipeline.cpp
   unit/pipeline/test_config.cpp
+  unit/pipeline/test_config_stereo.cpp
   unit/pipeline/test_options_description.cpp
   unit/pipeline/test_default_stages.cpp
   unit/pipeline/test_pipeline.cpp

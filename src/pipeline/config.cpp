@@ -75,6 +75,72 @@ void readCameraIntrinsics(OptionsReader& r, CameraOptions* cam) {
 }
 
 
+// A VINS-Fusion camera file (`cam0_calib: cam0_pinhole.yaml`), relative to
+// the config's folder. `required`: the file must give a whole camera (a file
+// without any camera key would otherwise leave the defaults in place).
+void readCameraFile(OptionsReader& top, const char* key, const std::string& base_dir, bool required,
+                    CameraOptions* cam) {
+  std::string calib;
+  top.readString(key, &calib);
+  const std::string calib_path = (!calib.empty() && calib[0] == '/') ? calib : base_dir + "/" + calib;
+  cv::FileStorage cfs;
+  try {
+    cfs = openConfigYaml(calib_path, false, calib_path);
+  } catch (const ConfigError& e) {
+    top.fail(key, e.what());  // the config and its key, then the camera file's own message
+  }
+  OptionsReader cr(cfs.root(), "", calib_path);
+  if (required && !cr.has("image_width") && !cr.has("image_height") && !cr.has("projection_parameters")) {
+    cr.fail("projection_parameters", std::string("missing: the camera file of '") + key +
+                                         "' needs image_width, image_height and projection_parameters");
+  }
+  readCameraIntrinsics(cr, cam);
+}
+
+// A 4x4 camera-to-body transform (`body_T_cam0`); false when absent.
+bool readBodyTransform(OptionsReader& top, const char* key, Pose3* out) {
+  cv::Mat m;
+  if (!top.readMatrix(key, 4, 4, &m)) return false;
+  Eigen::Matrix4d T;
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) T(i, j) = m.at<double>(i, j);
+  const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
+  if (!T.allFinite() || !T.row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1), 1e-9) ||
+      std::abs(R.determinant() - 1.0) > 1e-3 || !(R.transpose() * R).isApprox(Eigen::Matrix3d::Identity(), 1e-3)) {
+    top.fail(key, "is not a rigid transform (rotation block and bottom row 0 0 0 1)");
+  }
+  *out = Pose3::fromMatrix(T);
+  return true;
+}
+
+// VINS-Fusion's stereo keys: num_of_cam (1 or 2, absent = 1), cam1_calib and
+// body_T_cam1. VINS-Fusion's own mono configs keep cam1_calib (and
+// image1_topic) next to num_of_cam: 1, so with one camera those are ignored;
+// a body_T_cam1 there is an error (a stereo rig that says it is mono).
+void readSecondCamera(OptionsReader& top, const std::string& base_dir, Config* c) {
+  int num_of_cam = 1;
+  top.readInt("num_of_cam", &num_of_cam);
+  if (num_of_cam != 1 && num_of_cam != 2) {
+    top.fail("num_of_cam", "expected 1 (mono) or 2 (stereo), got " + std::to_string(num_of_cam));
+  }
+  if (num_of_cam == 1) {
+    if (top.given("body_T_cam1")) {
+      top.fail("body_T_cam1", "given but num_of_cam is 1 (set num_of_cam: 2 for a stereo rig, or remove it)");
+    }
+    return;
+  }
+  if (!top.has("cam1_calib")) {
+    top.fail("cam1_calib", "missing: num_of_cam: 2 needs cam1's intrinsics (a camera file, relative to this one)");
+  }
+  if (!top.has("body_T_cam1")) {
+    top.fail("body_T_cam1", "missing: num_of_cam: 2 needs cam1's camera-to-body transform (4x4 !!opencv-matrix)");
+  }
+  SecondCameraConfig cam1;
+  readCameraFile(top, "cam1_calib", base_dir, true, &cam1.camera);
+  readBodyTransform(top, "body_T_cam1", &cam1.T_body_cam);
+  c->cam1 = std::move(cam1);
+}
+
 std::string directoryOf(const std::string& path) {
   const auto slash = path.find_last_of('/');
   return slash == std::string::npos ? std::string(".") : path.substr(0, slash);
@@ -88,29 +154,14 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
 
   // Intrinsics: inline (VINS-Mono) or in a separate file (VINS-Fusion).
   if (top.has("cam0_calib")) {
-    std::string calib;
-    top.readString("cam0_calib", &calib);
-    const std::string calib_path = (!calib.empty() && calib[0] == '/') ? calib : base_dir + "/" + calib;
-    cv::FileStorage cfs = openConfigYaml(calib_path, false, calib_path);
-    OptionsReader cr(cfs.root(), "", calib_path);
-    readCameraIntrinsics(cr, &c.camera);
+    readCameraFile(top, "cam0_calib", base_dir, false, &c.camera);
   } else {
     readCameraIntrinsics(top, &c.camera);
   }
 
   // Extrinsics, camera-to-body.
   cv::Mat m;
-  if (top.readMatrix("body_T_cam0", 4, 4, &m)) {
-    Eigen::Matrix4d T;
-    for (int i = 0; i < 4; ++i)
-      for (int j = 0; j < 4; ++j) T(i, j) = m.at<double>(i, j);
-    const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
-    if (!T.allFinite() || !T.row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1), 1e-9) ||
-        std::abs(R.determinant() - 1.0) > 1e-3 || !(R.transpose() * R).isApprox(Eigen::Matrix3d::Identity(), 1e-3)) {
-      top.fail("body_T_cam0", "is not a rigid transform (rotation block and bottom row 0 0 0 1)");
-    }
-    c.T_body_cam = Pose3::fromMatrix(T);
-  } else {
+  if (!readBodyTransform(top, "body_T_cam0", &c.T_body_cam)) {
     Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
     Eigen::Vector3d t = Eigen::Vector3d::Zero();
     if (top.readMatrix("extrinsicRotation", 3, 3, &m)) {
@@ -126,6 +177,7 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
     }
     c.T_body_cam = Pose3(R, t);
   }
+  readSecondCamera(top, base_dir, &c);
 
   top.readDouble("acc_n", &c.imu.acc_n);
   top.readDouble("gyr_n", &c.imu.gyr_n);
@@ -171,6 +223,11 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
     r.read(&c.pipeline);
     r.finish();
   }
+  {
+    OptionsReader r = s.child("stereo");
+    r.read(&c.stereo);
+    r.finish();
+  }
   s.ignore("rosbag");  // owned by the ROS bag reader: stagvio::dataset::rosbagOptions
   s.finish();
 
@@ -196,6 +253,22 @@ Status Config::validate() const {
   if (Status s = StageRegistry::instance().validate(*this); !s.ok()) return s;
   if (Status s = pipeline.validate(); !s.ok()) return s;
   if (!T_body_cam.allFinite()) return Status::InvalidArgument("Config.T_body_cam: must be finite");
+  if (cam1) {
+    if (Status s = cam1->camera.validate(); !s.ok()) {
+      return Status::InvalidArgument("cam1 (cam1_calib): " + s.message());
+    }
+    if (!cam1->T_body_cam.allFinite()) {
+      return Status::InvalidArgument("Config.cam1.T_body_cam (body_T_cam1): must be finite");
+    }
+    const double baseline = (T_body_cam.inverse() * cam1->T_body_cam).translation().norm();
+    if (!(baseline >= SecondCameraConfig::kMinBaselineM)) {
+      std::ostringstream os;
+      os << "body_T_cam0, body_T_cam1: the baseline between cam0 and cam1 is " << baseline
+         << " m, must be at least 0.001 m (a stereo rig without a baseline observes no depth)";
+      return Status::InvalidArgument(os.str());
+    }
+  }
+  if (Status s = stereo.validate(); !s.ok()) return s;
   return Status::Ok();
 }
 
@@ -215,6 +288,8 @@ std::vector<OptionsKeyInfo> describeConfig(const Config& config) {
   }
   out.push_back({"stagvio.pipeline", "map", "", "the pipeline's own options"});
   for (OptionsKeyInfo& k : describeOptions(config.pipeline, "stagvio.pipeline")) out.push_back(std::move(k));
+  out.push_back({"stagvio.stereo", "map", "", "the left-right matcher of a stereo rig (num_of_cam: 2)"});
+  for (OptionsKeyInfo& k : describeOptions(config.stereo, "stagvio.stereo")) out.push_back(std::move(k));
   out.push_back({"stagvio.rosbag", "map", "", "ROS bag input, read by stagvio::dataset::rosbagOptions"});
   return out;
 }

@@ -17,4 +17,14 @@ inline std::string configErrorOf(const std::string& yaml, const std::string& sou
   return "";
 }
 
+/// The ConfigError's message loadConfig(path) throws, or "" when it loads.
+inline std::string configFileErrorOf(const std::string& path) {
+  try {
+    (void)loadConfig(path);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
 }  // namespace stagvio::test

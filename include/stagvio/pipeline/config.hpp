@@ -9,6 +9,7 @@
 /// (KANNALA_BRANDT: {k2 k3 k4 k5 mu mv u0 v0}), extrinsicRotation and
 /// extrinsicTranslation (camera-to-IMU, i.e. T_body_cam) or VINS-Fusion's
 /// body_T_cam0 (4x4), cam0_calib (a camera file relative to this one),
+/// num_of_cam (1 or 2) with cam1_calib and body_T_cam1 for a stereo rig,
 /// acc_n, gyr_n, acc_w, gyr_w, g_norm, max_cnt, min_dist, td, equalize,
 /// F_threshold. Other VINS keys
 /// are ignored. Everything new lives in a `stagvio:` map whose unknown keys
@@ -50,6 +51,9 @@ namespace stagvio {
 struct STAGVIO_EXPORT SecondCameraConfig {
   CameraOptions camera;
   Pose3 T_body_cam;  ///< cam1-to-body (IMU) extrinsic
+  /// Smallest distance between cam0's and cam1's centres Config::validate
+  /// accepts, m: a rig without a baseline observes no depth.
+  static constexpr double kMinBaselineM = 0.001;
 };
 
 struct STAGVIO_EXPORT Config {
@@ -131,7 +135,9 @@ struct STAGVIO_EXPORT Config {
 
   std::string source_path;  ///< file it was loaded from, for messages
 
-  /// Validates every options struct (the registered types' too); a
+  /// Validates every options struct (the registered types' too) and, for a
+  /// stereo rig, cam1's camera, a finite T_body_cam1 and a baseline of at
+  /// least SecondCameraConfig::kMinBaselineM; a
   /// described option's message names its YAML key
   /// ("stagvio.feature_tracker.klt.window_size: must be ..."), the top-level
   /// VINS keys' the field ("CameraOptions.fx: ...").
