@@ -130,6 +130,26 @@ void writeSensorYamls(const SimulationOptions& o, const fs::path& mav0) {
       << "\naccelerometer_random_walk: " << o.imu.accel_random_walk << '\n';
 }
 
+// cam1's intrinsics, next to config.yaml (stereo only).
+constexpr const char* kCam1Calib = "cam1_pinhole.yaml";
+
+// A camera's intrinsics in VINS's keys (model_type ... projection_parameters).
+void writeVinsCamera(std::ostream& f, const CameraOptions& c, const char* name) {
+  f << "model_type: PINHOLE\ncamera_name: " << name << "\nimage_width: " << c.image_width
+    << "\nimage_height: " << c.image_height << "\ndistortion_parameters:\n   k1: " << fmt(c.distortion[0])
+    << "\n   k2: " << fmt(c.distortion[1]) << "\n   p1: " << fmt(c.distortion[2]) << "\n   p2: "
+    << fmt(c.distortion[3]) << "\nprojection_parameters:\n   fx: " << fmt(c.fx, 6) << "\n   fy: " << fmt(c.fy, 6)
+    << "\n   cx: " << fmt(c.cx, 6) << "\n   cy: " << fmt(c.cy, 6) << '\n';
+}
+
+// VINS-Fusion's camera file of the right camera (config.yaml's cam1_calib):
+// the same intrinsics as cam0 (a rectified pair).
+void writeCam1Calib(const SimulationOptions& o, const fs::path& path) {
+  std::ofstream f = openOut(path);
+  f << "%YAML:1.0\n# Written by stagvio sim: the right camera of the stereo rig (config.yaml's cam1_calib).\n";
+  writeVinsCamera(f, o.camera, "cam1");
+}
+
 // A VINS-style config that loadConfig() and `stagvio run` read as it is.
 void writeConfig(const SimulationOptions& o, const fs::path& path) {
   std::ofstream f = openOut(path);
@@ -146,22 +166,19 @@ void writeConfig(const SimulationOptions& o, const fs::path& path) {
     f << ", still start " << fmt(o.trajectory.still_s, 3) << " s, launch " << fmt(o.trajectory.launch_s, 3) << " s";
   }
   if (o.trajectory.motion != Motion::kDrive) f << ", motion " << toString(o.trajectory.motion);
-  f << "\nmodel_type: PINHOLE\ncamera_name: cam0\nimage_width: " << c.image_width
-    << "\nimage_height: " << c.image_height << "\ndistortion_parameters:\n   k1: " << fmt(c.distortion[0])
-    << "\n   k2: " << fmt(c.distortion[1]) << "\n   p1: " << fmt(c.distortion[2]) << "\n   p2: "
-    << fmt(c.distortion[3]) << "\nprojection_parameters:\n   fx: " << fmt(c.fx, 6) << "\n   fy: " << fmt(c.fy, 6)
-    << "\n   cx: " << fmt(c.cx, 6) << "\n   cy: " << fmt(c.cy, 6)
-    << "\n# camera-to-body (IMU) transform, T_body_cam\nextrinsicRotation: !!opencv-matrix\n   rows: 3\n   cols: 3\n"
+  f << '\n';
+  writeVinsCamera(f, c, "cam0");
+  f << "# camera-to-body (IMU) transform, T_body_cam\nextrinsicRotation: !!opencv-matrix\n   rows: 3\n   cols: 3\n"
        "   dt: d\n   data: [";
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j) f << (i + j ? ", " : "") << fmt(R(i, j), 12);
   f << "]\nextrinsicTranslation: !!opencv-matrix\n   rows: 3\n   cols: 1\n   dt: d\n   data: [" << fmt(t.x(), 12)
     << ", " << fmt(t.y(), 12) << ", " << fmt(t.z(), 12) << "]\n";
   if (o.stereo) {
-    // VINS-Fusion's stereo keys; loadConfig() reads body_T_cam0 (the same
-    // transform as above) and ignores the rest.
+    // VINS-Fusion's stereo keys: body_T_cam0 is the same transform as above
+    // (loadConfig() prefers it), cam1's intrinsics are in kCam1Calib.
     f << "# stereo rig: cam1 is " << fmt(o.stereo_baseline_m, 3) << " m to the right of cam0 (rectified)\n"
-      << "num_of_cam: 2\n";
+      << "num_of_cam: 2\ncam1_calib: " << kCam1Calib << '\n';
     for (const auto& [key, T] :
          {std::pair<const char*, Pose3>{"body_T_cam0", o.T_body_cam}, {"body_T_cam1", o.T_body_cam1()}}) {
       f << key << ": !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n   data: [" << matrixData(T.matrix()) << "]\n";
@@ -196,9 +213,12 @@ SimulationSummary writeSimulation(const SimulationOptions& options, const std::s
       fs::create_directories(d, ec);
       if (ec) throw IoError("cannot create " + d.string() + ": " + ec.message());
     }
-  } else if (fs::exists(mav0 / "cam1")) {
-    fs::remove_all(mav0 / "cam1", ec);
-    if (ec) throw IoError("cannot remove the stale " + (mav0 / "cam1").string() + ": " + ec.message());
+  } else {
+    for (const fs::path& stale : {mav0 / "cam1", root / kCam1Calib}) {
+      if (!fs::exists(stale)) continue;
+      fs::remove_all(stale, ec);
+      if (ec) throw IoError("cannot remove the stale " + stale.string() + ": " + ec.message());
+    }
   }
 
   const Trajectory traj(options.trajectory);
@@ -341,6 +361,7 @@ SimulationSummary writeSimulation(const SimulationOptions& options, const std::s
 
   writeSensorYamls(options, mav0);
   writeConfig(options, root / "config.yaml");
+  if (options.stereo) writeCam1Calib(options, root / kCam1Calib);
   return summary;
 }
 

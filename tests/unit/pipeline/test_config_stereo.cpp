@@ -1,13 +1,15 @@
 // The stereo rig's configuration: VINS-Fusion's num_of_cam, cam1_calib and
-// body_T_cam1, and the stagvio.stereo section.
+// body_T_cam1, the stagvio.stereo section, and the simulated stereo config.
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
 
 #include "stagvio/pipeline/config.hpp"
+#include "stagvio/sim/simulation.hpp"
 #include "support/config_errors.hpp"
 #include "support/test_util.hpp"
+#include "support/tiny_sequence.hpp"
 
 namespace stagvio {
 namespace {
@@ -158,6 +160,29 @@ TEST(StereoConfigDescribe, ListsTheStereoKeys) {
   }
   EXPECT_TRUE(map);
   EXPECT_EQ(keys, 9);  // every StereoMatcherOptions key
+}
+
+// A simulated stereo folder's config.yaml is a stereo rig's; a mono one's is not.
+TEST(StereoConfigShipped, SimulatedStereoFolderLoadsAsStereo) {
+  const fs::path stereo = test::freshTempDir("cfg_sim_stereo"), mono = test::freshTempDir("cfg_sim_mono");
+  test::writeTinySequence(stereo.string(), /*stereo=*/true);
+  test::writeTinySequence(mono.string());
+  const Config c = loadConfig((stereo / "config.yaml").string());
+  ASSERT_TRUE(c.cam1.has_value());
+  EXPECT_EQ(c.cam1->camera.image_width, 188);
+  EXPECT_EQ(c.cam1->camera.image_height, 120);
+  EXPECT_DOUBLE_EQ(c.cam1->camera.fx, c.camera.fx);
+  const Pose3 T_cam0_cam1 = c.T_body_cam.inverse() * c.cam1->T_body_cam;
+  EXPECT_NEAR(T_cam0_cam1.translation().x(), sim::SimulationOptions().stereo_baseline_m, 1e-9);
+  EXPECT_NEAR(T_cam0_cam1.translation().tail<2>().norm(), 0.0, 1e-9);
+  EXPECT_FALSE(loadConfig((mono / "config.yaml").string()).cam1.has_value());
+  EXPECT_FALSE(fs::exists(mono / "cam1_pinhole.yaml"));
+  // A mono run into the stereo folder leaves no stereo rig behind.
+  test::writeTinySequence(stereo.string());
+  EXPECT_FALSE(loadConfig((stereo / "config.yaml").string()).cam1.has_value());
+  EXPECT_FALSE(fs::exists(stereo / "cam1_pinhole.yaml"));
+  fs::remove_all(stereo);
+  fs::remove_all(mono);
 }
 
 }  // namespace
