@@ -1,5 +1,5 @@
 // The stereo rig's configuration: VINS-Fusion's num_of_cam, cam1_calib and
-// body_T_cam1, the stagvio.stereo section, and the simulated stereo config.
+// body_T_cam1, the stagvio.stereo section, and the shipped/simulated stereo configs.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -183,6 +183,28 @@ TEST(StereoConfigShipped, SimulatedStereoFolderLoadsAsStereo) {
   EXPECT_FALSE(fs::exists(stereo / "cam1_pinhole.yaml"));
   fs::remove_all(stereo);
   fs::remove_all(mono);
+}
+
+TEST(StereoConfigShipped, EurocStereoHasTheEurocBaseline) {
+  const Config c = loadConfig(test::sourceDir() + "/config/euroc_stereo.yaml");
+  ASSERT_TRUE(c.cam1.has_value());
+  EXPECT_DOUBLE_EQ(c.cam1->camera.fx, 457.587);
+  EXPECT_DOUBLE_EQ(c.cam1->camera.cx, 379.999);
+  EXPECT_DOUBLE_EQ(c.cam1->camera.distortion[0], -0.28368365);
+  EXPECT_EQ(c.cam1->camera.image_width, 752);
+  EXPECT_DOUBLE_EQ(c.camera.fx, 458.654);
+  // EuRoC's rig: cam1 0.110 m along cam0's x axis, rotated by under a degree.
+  const Pose3 T_cam0_cam1 = c.T_body_cam.inverse() * c.cam1->T_body_cam;
+  EXPECT_NEAR(T_cam0_cam1.translation().norm(), 0.1101, 2e-4);
+  EXPECT_NEAR(T_cam0_cam1.translation().x(), 0.1101, 2e-4);
+  EXPECT_LT(Pose3::rotationDistance(c.T_body_cam, c.cam1->T_body_cam), 0.02);
+  // cam0 and the rest as config/euroc.yaml.
+  const Config mono = loadConfig(test::sourceDir() + "/config/euroc.yaml");
+  EXPECT_LT(Pose3::translationDistance(c.T_body_cam, mono.T_body_cam), 1e-12);
+  EXPECT_LT(Pose3::rotationDistance(c.T_body_cam, mono.T_body_cam), 1e-9);
+  EXPECT_DOUBLE_EQ(c.imu.acc_n, mono.imu.acc_n);
+  EXPECT_EQ(c.sliding_window_estimator.initialization.alignment_samples,
+            mono.sliding_window_estimator.initialization.alignment_samples);
 }
 
 }  // namespace
