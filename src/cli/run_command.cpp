@@ -79,7 +79,7 @@ Config loadRunConfig(const RunArgs& a, std::unique_ptr<dataset::IDataset>* ds) {
   Config config;
   if (!a.config.empty()) {
     config = loadConfig(a.config);
-    *ds = dataset::openDataset(a.dataset, dataset::rosbagOptions(config));
+    *ds = dataset::openDatasetFor(a.dataset, config);
   } else {
     if (!fs::is_directory(a.dataset)) {
       throw ConfigError(a.dataset + ": pass --config FILE with the bag's topics (e.g. config/viode.yaml)");
@@ -89,6 +89,8 @@ Config loadRunConfig(const RunArgs& a, std::unique_ptr<dataset::IDataset>* ds) {
       throw ConfigError(a.dataset + " has no config.yaml: pass --config FILE (e.g. config/euroc.yaml)");
     }
     config = loadConfig((*ds)->configPath());
+    // The folder's own config is a stereo rig's (stagvio sim --stereo): read cam1 too.
+    if (config.cam1) *ds = dataset::openDatasetFor(a.dataset, config);
   }
   if (!a.detections.empty()) {
     config.detector_type = "replay";

@@ -1,5 +1,6 @@
 #include "stagvio/dataset/euroc_dataset.hpp"
 
+#include <cstdlib>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -8,6 +9,8 @@
 #include "stagvio/eval/trajectory_io.hpp"
 #include "stagvio/segmentation/oracle_segmenter.hpp"
 #include "stagvio/core/status.hpp"
+#include "stagvio/pipeline/config.hpp"
+#include "internal/validation.hpp"
 
 namespace stagvio::dataset {
 
@@ -79,15 +82,13 @@ double parseNumber(const std::string& s, const std::string& path, std::size_t li
   return v;  // NaN and inf parse; the Pipeline rejects them with a status
 }
 
-}  // namespace
-
-EurocDataset::EurocDataset(const std::string& root, const std::string& camera, const std::string& imu)
-    : root_(root), camera_(camera) {
-  const fs::path mav0 = fs::path(root) / "mav0";
-  if (!fs::is_directory(mav0)) throw IoError(root + ": not an EuRoC/ASL dataset (no mav0/ folder)");
+// The image list of mav0/<camera>/data.csv. Rows repeating the previous
+// row's stamp are skipped and counted in `*duplicates`.
+std::vector<EurocImageEntry> readImageList(const fs::path& mav0, const std::string& camera, std::size_t* duplicates) {
   const fs::path cam_csv = mav0 / camera / "data.csv";
   std::ifstream f(cam_csv);
   if (!f) throw IoError("cannot read " + cam_csv.string());
+  std::vector<EurocImageEntry> images;
   std::size_t n = 0;
   std::vector<std::string> fields;
   while (nextCsvRow(f, cam_csv.string(), &n, 2, "'timestamp,filename'", &fields)) {
@@ -95,22 +96,112 @@ EurocDataset::EurocDataset(const std::string& root, const std::string& camera, c
     EurocImageEntry e;
     e.stamp = parseStamp(fields[0], cam_csv.string(), n);
     e.path = (mav0 / camera / "data" / fields[1]).string();
-    if (!images_.empty() && e.stamp == images_.back().stamp) {
-      ++duplicate_images_;  // documented recovery: a repeated row is skipped and counted
+    if (!images.empty() && e.stamp == images.back().stamp) {
+      ++*duplicates;  // documented recovery: a repeated row is skipped and counted
       continue;
     }
-    if (!images_.empty() && e.stamp < images_.back().stamp) {
+    if (!images.empty() && e.stamp < images.back().stamp) {
       lineError(cam_csv.string(), n, "timestamp " + fields[0] + " is not after the previous image's (out of order)");
     }
-    if (!images_.empty() && e.stamp - images_.back().stamp > kMaxStampJump) {
+    if (!images.empty() && e.stamp - images.back().stamp > kMaxStampJump) {
       lineError(cam_csv.string(), n,
-                "timestamp " + fields[0] + " is " + std::to_string(toSeconds(e.stamp - images_.back().stamp)) +
+                "timestamp " + fields[0] + " is " + std::to_string(toSeconds(e.stamp - images.back().stamp)) +
                     " s after the previous image's (more than 1 h): a corrupt stamp?");
     }
-    images_.push_back(std::move(e));
+    images.push_back(std::move(e));
   }
-  if (images_.empty()) throw IoError(cam_csv.string() + ": no images listed");
-  imu_path_ = (mav0 / imu / "data.csv").string();
+  if (images.empty()) throw IoError(cam_csv.string() + ": no images listed");
+  return images;
+}
+
+// Pairs each cam0 entry with the cam1 entry of the nearest stamp within
+// `tolerance` (each cam1 entry at most once; both lists ascend). Returns the
+// number of cam1 entries left unpaired.
+std::size_t pairCam1(const std::vector<EurocImageEntry>& cam1, Duration tolerance, std::vector<EurocImageEntry>* cam0) {
+  std::size_t j = 0, paired = 0;
+  for (EurocImageEntry& e : *cam0) {
+    while (j < cam1.size() && cam1[j].stamp + tolerance < e.stamp) ++j;  // older than this frame: no frame of its own
+    std::size_t best = cam1.size();
+    for (std::size_t k = j; k < cam1.size() && cam1[k].stamp <= e.stamp + tolerance; ++k) {
+      if (best == cam1.size() || std::abs(cam1[k].stamp - e.stamp) < std::abs(cam1[best].stamp - e.stamp)) best = k;
+    }
+    if (best == cam1.size()) continue;
+    e.path_cam1 = cam1[best].path;
+    ++paired;
+    j = best + 1;
+  }
+  return cam1.size() - paired;
+}
+
+// An image file as 8-bit grey (see loadImage); IoError naming it when it
+// cannot be read or has another depth.
+cv::Mat readGrey(const std::string& path) {
+  // ANYDEPTH keeps 16 bits (IMREAD_GRAYSCALE alone shifts them by 8, which
+  // turns a 16-bit file holding 0-255 values black).
+  cv::Mat raw = cv::imread(path, cv::IMREAD_GRAYSCALE | cv::IMREAD_ANYDEPTH);
+  if (raw.empty()) throw IoError("cannot read image " + path);
+  if (raw.depth() == CV_16U) {
+    double max_v = 0.0;
+    cv::minMaxLoc(raw, nullptr, &max_v);
+    const double scale = max_v <= 255.0 ? 1.0 : (max_v <= 4095.0 ? 1.0 / 16.0 : 1.0 / 256.0);
+    cv::Mat out;
+    raw.convertTo(out, CV_8U, scale);
+    return out;
+  }
+  if (raw.depth() != CV_8U) throw IoError("image " + path + ": unsupported pixel depth (expected 8 or 16 bits)");
+  return raw;
+}
+
+}  // namespace
+
+Status EurocDatasetOptions::validate() const {
+  constexpr const char* kOwner = "EurocDatasetOptions";
+  STAGVIO_REQUIRE_FIELD(!camera.empty(), kOwner, "camera", "non-empty", "\"\"");
+  STAGVIO_REQUIRE_FIELD(!imu.empty(), kOwner, "imu", "non-empty", "\"\"");
+  STAGVIO_REQUIRE_FIELD(!stereo || (!camera1.empty() && camera1 != camera), kOwner, "camera1",
+                        "non-empty and not the camera's folder", camera1);
+  STAGVIO_REQUIRE_FIELD(cam1_width >= 0, kOwner, "cam1_width", ">= 0 (0 = any)", cam1_width);
+  STAGVIO_REQUIRE_FIELD(cam1_height >= 0, kOwner, "cam1_height", ">= 0 (0 = any)", cam1_height);
+  STAGVIO_REQUIRE_FIELD(stereo_tolerance >= 0 && stereo_tolerance <= 10000000, kOwner, "stereo_tolerance",
+                        "in [0, 10 ms]", stereo_tolerance);
+  return Status::Ok();
+}
+
+EurocDatasetOptions eurocOptions(const Config& config) {
+  EurocDatasetOptions o;
+  if (config.cam1) {
+    o.stereo = true;
+    o.cam1_width = config.cam1->camera.image_width;
+    o.cam1_height = config.cam1->camera.image_height;
+  }
+  return o;
+}
+
+EurocDataset::EurocDataset(const std::string& root, const std::string& camera, const std::string& imu)
+    : EurocDataset(root, [&] {
+        EurocDatasetOptions o;
+        o.camera = camera;
+        o.imu = imu;
+        return o;
+      }()) {}
+
+EurocDataset::EurocDataset(const std::string& root, const EurocDatasetOptions& options)
+    : options_(options), root_(root), camera_(options.camera) {
+  if (Status s = options.validate(); !s.ok()) throw InvalidArgumentError(root + ": " + s.message());
+  const fs::path mav0 = fs::path(root) / "mav0";
+  if (!fs::is_directory(mav0)) throw IoError(root + ": not an EuRoC/ASL dataset (no mav0/ folder)");
+  images_ = readImageList(mav0, options.camera, &duplicate_images_);
+  if (options.stereo) {
+    const fs::path cam1_dir = mav0 / options.camera1;
+    if (!fs::is_directory(cam1_dir)) {
+      throw IoError(root + ": a stereo rig (num_of_cam: 2) needs the second camera's folder " + cam1_dir.string() +
+                    ", which does not exist");
+    }
+    std::size_t cam1_duplicates = 0;  // a repeated cam1 row pairs with nothing: not counted twice
+    stereo_counts_.cam1_unmatched = pairCam1(readImageList(mav0, options.camera1, &cam1_duplicates),
+                                             options.stereo_tolerance, &images_);
+  }
+  imu_path_ = (mav0 / options.imu / "data.csv").string();
   rewindImu();
   const fs::path wheel_csv = mav0 / "wheel0" / "data.csv";
   if (fs::exists(wheel_csv)) {
@@ -170,19 +261,20 @@ ImageFrame EurocDataset::loadImage(std::size_t i) const {
   ImageFrame f;
   f.stamp = e.stamp;
   f.seq = i;
-  // ANYDEPTH keeps 16 bits (IMREAD_GRAYSCALE alone shifts them by 8, which
-  // turns a 16-bit file holding 0-255 values black).
-  cv::Mat raw = cv::imread(e.path, cv::IMREAD_GRAYSCALE | cv::IMREAD_ANYDEPTH);
-  if (raw.empty()) throw IoError("cannot read image " + e.path);
-  if (raw.depth() == CV_16U) {
-    double max_v = 0.0;
-    cv::minMaxLoc(raw, nullptr, &max_v);
-    const double scale = max_v <= 255.0 ? 1.0 : (max_v <= 4095.0 ? 1.0 / 16.0 : 1.0 / 256.0);
-    raw.convertTo(f.image, CV_8U, scale);
-  } else if (raw.depth() != CV_8U) {
-    throw IoError("image " + e.path + ": unsupported pixel depth (expected 8 or 16 bits)");
-  } else {
-    f.image = raw;
+  f.image = readGrey(e.path);
+  if (options_.stereo && !e.path_cam1.empty()) {
+    try {
+      f.image_cam1 = readGrey(e.path_cam1);
+    } catch (const IoError&) {
+      f.image_cam1.release();  // documented fallback: the frame is mono (counted by nextImage)
+    }
+    const cv::Mat& im = f.image_cam1;
+    if (!im.empty() && ((options_.cam1_width > 0 && im.cols != options_.cam1_width) ||
+                        (options_.cam1_height > 0 && im.rows != options_.cam1_height))) {
+      throw Error("image " + e.path_cam1 + " is " + std::to_string(f.image_cam1.cols) + "x" +
+                  std::to_string(f.image_cam1.rows) + ", cam1's camera (cam1_calib) is " +
+                  std::to_string(options_.cam1_width) + "x" + std::to_string(options_.cam1_height));
+    }
   }
   return f;
 }
@@ -202,6 +294,7 @@ bool EurocDataset::nextImage(ImageFrame* frame) {
   if (next_image_ >= images_.size()) return false;
   const std::size_t i = next_image_++;  // advance first: a failed frame is passed over
   *frame = loadImage(i);
+  if (options_.stereo) ++(frame->isStereo() ? stereo_counts_.frames : stereo_counts_.frames_missing_cam1);
   return true;
 }
 

@@ -136,7 +136,9 @@ class TopicStream {
   /// `datatype`.
   const rosbag::MessageInstance* next() {
     try {
-      if (started_) ++it_;
+      // At the end it stays there: a call after the end returns null again
+      // (incrementing the end iterator crashes in rosbag_storage).
+      if (started_ && it_ != view_->end()) ++it_;
       started_ = true;
       if (it_ == view_->end()) return nullptr;
       ++index_;
@@ -342,6 +344,66 @@ struct RosbagDataset::Impl {
   RosbagDatasetOptions o;
   std::unique_ptr<TopicStream> images, imu, accel, gyro;
   std::string current_image;
+  // Stereo: image1_topic with one message of look-ahead (frames come in time order).
+  std::unique_ptr<TopicStream> images1;
+  bool have1 = false;      // a look-ahead message is held
+  bool decoded1 = false;   // ... and it decoded (else it pairs, but leaves its frame mono)
+  bool ended1 = false;     // the cam0 stream ended and the rest of image1 is counted
+  std::size_t read1 = 0;   // image1 messages taken from the stream
+  Timestamp stamp1 = 0;
+  cv::Mat image1;
+  std::string where1;
+  StereoPairingCounts stereo;
+
+  // The image1 message within the tolerance of `stamp` (older ones are
+  // passed over and counted); empty when there is none or it does not decode.
+  cv::Mat pairedImage1(Timestamp stamp) {
+    const Duration tol = o.stereo_tolerance;
+    while (true) {
+      if (!have1) {
+        const rosbag::MessageInstance* m = images1->next();
+        if (m == nullptr) return cv::Mat();
+        ++read1;
+        stamp1 = -1;
+        try {
+          image1 = decodeImage(*images1, *m, true, o, &stamp1);
+          decoded1 = true;
+        } catch (const IoError&) {
+          image1.release();
+          decoded1 = false;
+          if (stamp1 < 0) {  // not even a stamp: it belongs to no frame
+            ++stereo.cam1_unmatched;
+            continue;
+          }
+        }
+        where1 = images1->where();
+        have1 = true;
+      }
+      if (stamp1 + tol < stamp) {  // older than the frame: no frame of its own
+        have1 = false;
+        ++stereo.cam1_unmatched;
+        continue;
+      }
+      if (stamp1 > stamp + tol) return cv::Mat();  // newer: kept for a later frame
+      have1 = false;
+      if (!decoded1) return cv::Mat();
+      if ((o.image1_width > 0 && image1.cols != o.image1_width) ||
+          (o.image1_height > 0 && image1.rows != o.image1_height)) {
+        throw Error(where1 + ": image is " + std::to_string(image1.cols) + "x" + std::to_string(image1.rows) +
+                    ", cam1's camera (cam1_calib) is " + std::to_string(o.image1_width) + "x" +
+                    std::to_string(o.image1_height));
+      }
+      return std::move(image1);
+    }
+  }
+
+  // At the end of the frames: every image1 message not yet paired is unmatched.
+  void endImages1() {
+    if (ended1) return;
+    ended1 = true;
+    stereo.cam1_unmatched += (have1 ? 1 : 0) + (images1->size() - read1);
+    have1 = false;
+  }
   // Split IMU: the accelerometer samples around the current gyro stamp.
   bool have_a0 = false, have_a1 = false;
   Timestamp a0_t = 0, a1_t = 0;
@@ -369,6 +431,9 @@ RosbagDataset::RosbagDataset(const std::string& bag_path, const RosbagDatasetOpt
   d.o = options;
   openBag(bag_path);  // a clear error for a missing or corrupt file before any topic check
   d.images = std::make_unique<TopicStream>(bag_path, options.image_topic, imageTypes());
+  if (!options.image1_topic.empty()) {
+    d.images1 = std::make_unique<TopicStream>(bag_path, options.image1_topic, imageTypes());
+  }
   if (!options.imu_topic.empty()) {
     d.imu = std::make_unique<TopicStream>(bag_path, options.imu_topic, std::vector<std::string>{kImu});
   } else {
@@ -388,7 +453,10 @@ std::string RosbagDataset::currentImageName() const { return impl_->current_imag
 bool RosbagDataset::nextImage(ImageFrame* frame) {
   Impl& d = *impl_;
   const rosbag::MessageInstance* m = d.images->next();
-  if (m == nullptr) return false;
+  if (m == nullptr) {
+    if (d.images1) d.endImages1();
+    return false;
+  }
   d.current_image = d.images->where();
   ImageFrame f;
   f.seq = d.images->index();
@@ -398,9 +466,16 @@ bool RosbagDataset::nextImage(ImageFrame* frame) {
     throw IoError(d.current_image + ": image is " + std::to_string(f.image.cols) + "x" + std::to_string(f.image.rows) +
                   ", expected " + std::to_string(d.o.image_width) + "x" + std::to_string(d.o.image_height));
   }
+  if (d.images1) {
+    f.image_cam1 = d.pairedImage1(f.stamp);
+    ++(f.isStereo() ? d.stereo.frames : d.stereo.frames_missing_cam1);
+  }
   *frame = std::move(f);
   return true;
 }
+
+bool RosbagDataset::isStereo() const { return impl_->images1 != nullptr; }
+StereoPairingCounts RosbagDataset::stereoCounts() const { return impl_->stereo; }
 
 bool RosbagDataset::nextImu(ImuSample* sample) {
   Impl& d = *impl_;

@@ -26,6 +26,8 @@ bool RosbagDataset::nextImage(ImageFrame*) { return false; }
 std::string RosbagDataset::currentImageName() const { return {}; }
 bool RosbagDataset::nextImu(ImuSample*) { return false; }
 bool RosbagDataset::hasGroundTruth() const { return false; }
+bool RosbagDataset::isStereo() const { return false; }
+StereoPairingCounts RosbagDataset::stereoCounts() const { return {}; }
 eval::Trajectory RosbagDataset::groundTruth() { notBuilt("RosbagDataset"); }
 NavState RosbagDataset::groundTruthStateAt(Timestamp) { notBuilt("RosbagDataset"); }
 std::shared_ptr<segmentation::IInstanceImageSource> RosbagDataset::instanceImages() { return nullptr; }

@@ -20,6 +20,10 @@
 #include "stagvio/core/wheel_speed.hpp"
 #include "stagvio/core/nav_state.hpp"
 
+namespace stagvio {
+struct Config;
+}  // namespace stagvio
+
 namespace stagvio::segmentation {
 class IInstanceImageSource;
 }  // namespace stagvio::segmentation
@@ -27,6 +31,21 @@ class IInstanceImageSource;
 namespace stagvio::dataset {
 
 struct RosbagDatasetOptions;
+
+/// A stereo read's pairing of the second camera's images with the first's
+/// (docs/datasets.md, "Stereo"); all zero for a mono read.
+struct StereoPairingCounts {
+  std::size_t frames = 0;               ///< frames returned with image_cam1
+  /// Frames returned mono (image_cam1 empty): no cam1 image within the
+  /// tolerance of their stamp, or it could not be read or decoded.
+  std::size_t frames_missing_cam1 = 0;
+  /// cam1 images paired with no frame (no cam0 image of their stamp).
+  std::size_t cam1_unmatched = 0;
+};
+
+/// A cam1 image belongs to the cam0 frame whose stamp is within this of its
+/// own (both readers' default): 1 ms.
+constexpr Duration kStereoStampTolerance = 1000000;
 
 class STAGVIO_EXPORT IDataset {
  public:
@@ -75,6 +94,13 @@ class STAGVIO_EXPORT IDataset {
   /// Image rows passed over because their stamp repeated the previous row's
   /// (documented recovery, counted in `stagvio run`'s summary).
   virtual std::size_t duplicateImagesSkipped() const { return 0; }
+
+  /// True when the dataset was opened for a stereo rig: frames carry
+  /// `image_cam1` (empty for a frame whose cam1 image is missing).
+  virtual bool isStereo() const { return false; }
+  /// The pairing so far (frames returned by nextImage up to now; a bag
+  /// counts the cam1 messages after the last frame once its end is reached).
+  virtual StereoPairingCounts stereoCounts() const { return {}; }
 };
 
 /// Largest forward jump between consecutive stamps of one stream (images,
@@ -88,5 +114,12 @@ constexpr Duration kMaxStampJump = 3600LL * 1000000000LL;
 /// IoError for other paths, and Error when a bag is given but stagvio was
 /// built without ROS bag support (CMake option STAGVIO_WITH_ROSBAG).
 STAGVIO_EXPORT std::unique_ptr<IDataset> openDataset(const std::string& path, const RosbagDatasetOptions& bag_options);
+
+/// Opens `path` for the rig of `config` (a name of its own: `openDataset(path,
+/// {})` stays unambiguous): a folder with eurocOptions(config),
+/// a bag with rosbagOptions(config). A stereo config (`config.cam1`, VINS-
+/// Fusion's num_of_cam: 2) reads the second camera too (mav0/cam1, or the
+/// bag's image1_topic); a mono config reads cam0 only, as the overload above.
+STAGVIO_EXPORT std::unique_ptr<IDataset> openDatasetFor(const std::string& path, const Config& config);
 
 }  // namespace stagvio::dataset

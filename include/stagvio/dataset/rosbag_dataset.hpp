@@ -31,6 +31,13 @@
 ///  - segmentation: a colour sensor_msgs/Image (VIODE /cam0/segmentation,
 ///    one colour per object) or CompressedImage; see `dynamic_colors`.
 ///
+/// Stereo (`image1_topic` set): each frame also carries the second
+/// camera's message whose stamp is within `stereo_tolerance` of its own; a
+/// frame without one (none on the topic, or undecodable) is returned mono
+/// and counted, as are the image1 messages of no frame (stereoCounts()).
+/// An image1 image of another size than image1_width x image1_height
+/// throws Error (not IoError: replay() stops on it).
+///
 /// Errors (IoError) name the bag, the topic and the message index: missing
 /// topic, wrong message type, unknown encoding, undecodable image, wrong
 /// image size, unreadable or corrupt bag.
@@ -50,6 +57,9 @@ namespace stagvio::dataset {
 
 struct STAGVIO_EXPORT RosbagDatasetOptions {
   std::string image_topic = "/cam0/image_raw";  ///< sensor_msgs/Image or CompressedImage
+  /// The second camera of a stereo rig (sensor_msgs/Image or
+  /// CompressedImage); "" = mono. rosbagOptions sets it for a stereo config.
+  std::string image1_topic;
   /// sensor_msgs/Imu with both gyro and accel. Leave empty and set
   /// accel_topic + gyro_topic for split IMU topics.
   std::string imu_topic = "/imu0";
@@ -64,6 +74,11 @@ struct STAGVIO_EXPORT RosbagDatasetOptions {
   /// Expected camera image size, px; 0 = accept any (the pipeline checks it too).
   int image_width = 0;
   int image_height = 0;
+  /// Expected image1 size, px; 0 = accept any (rosbagOptions: cam1's camera).
+  int image1_width = 0;
+  int image1_height = 0;
+  /// An image1 message belongs to the frame whose stamp is within this, ns.
+  Duration stereo_tolerance = kStereoStampTolerance;
   /// mono16 / 16UC1 images: grey8 = clamp(value * mono16_scale); 0 refuses them.
   double mono16_scale = 1.0 / 256.0;
   /// Segmentation colours (R, G, B, each 0..255) of the dynamic objects. The
@@ -81,6 +96,9 @@ struct STAGVIO_EXPORT RosbagDatasetOptions {
 
 /// The `stagvio.rosbag` section of a config (docs/datasets.md): defaults
 /// for absent keys; ConfigError naming the key for unknown keys or bad values.
+/// A stereo config (`config.cam1`) also sets image1_topic from the top-level
+/// VINS-Fusion key `image1_topic` (default /cam1/image_raw, VIODE's) and
+/// image1_width/height from cam1's camera; a mono config ignores image1_topic.
 STAGVIO_EXPORT RosbagDatasetOptions rosbagOptions(const Config& config);
 
 class STAGVIO_EXPORT RosbagDataset final : public IDataset {
@@ -109,6 +127,8 @@ class STAGVIO_EXPORT RosbagDataset final : public IDataset {
   /// The segmentation topic as instance ids (null without segmentation_topic).
   /// Look-ups must come in non-decreasing stamp order (the source streams).
   std::shared_ptr<segmentation::IInstanceImageSource> instanceImages() override;
+  bool isStereo() const override;
+  StereoPairingCounts stereoCounts() const override;
 
   /// Maps a colour segmentation image (CV_8UC3, BGR order as OpenCV stores
   /// it) to instance ids (CV_16UC1) with `dynamic_colors` (RGB). Exposed for

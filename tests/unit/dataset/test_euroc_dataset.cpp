@@ -3,13 +3,16 @@
 
 #include <filesystem>
 #include <fstream>
+#include <tuple>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "stagvio/dataset/euroc_dataset.hpp"
+#include "stagvio/pipeline/config.hpp"
 #include "stagvio/detection/replay_detector.hpp"
 #include "stagvio/sim/simulation.hpp"
 #include "support/test_util.hpp"
+#include "support/thrown_by.hpp"
 #include "support/tiny_sequence.hpp"
 
 namespace stagvio::dataset {
@@ -239,6 +242,161 @@ TEST(EurocDataset, ReadsTheRealEurocSliceWhenPresent) {
   while (ds.nextImu(&s)) ++n;
   EXPECT_GT(n, 28000u);  // the whole 145 s sequence at 200 Hz
   EXPECT_FALSE(ds.groundTruthPath().empty());
+}
+
+// Stereo: cam1 paired with cam0 by stamp; missing ones counted, never fatal.
+// A folder of 8x6 grey images: cam0 rows at `stamps0`, cam1 rows at
+// `stamps1`, a file named after each stamp whose grey level tells its stamp
+// (half-seconds plus the last digit; cam1's 100 brighter) so that a pairing
+// can be checked.
+fs::path stereoFolder(const std::string& name, const std::vector<Timestamp>& stamps0,
+                      const std::vector<Timestamp>& stamps1, cv::Size cam1_size = cv::Size(8, 6)) {
+  const fs::path d = tempDir(name);
+  writeFile(d / "mav0/imu0/data.csv", "#t\n100,0,0,0,0,0,9.8\n");
+  for (const auto& [cam, stamps, size] :
+       {std::tuple{"cam0", stamps0, cv::Size(8, 6)}, std::tuple{"cam1", stamps1, cam1_size}}) {
+    std::string csv = "#timestamp [ns],filename\n";
+    fs::create_directories(d / "mav0" / cam / "data");
+    for (const Timestamp t : stamps) {
+      csv += std::to_string(t) + "," + std::to_string(t) + ".png\n";
+      const double grey = static_cast<double>((t / 500000000) % 100 + t % 10) + (cam[3] == '1' ? 100 : 0);
+      const cv::Mat img(size, CV_8UC1, cv::Scalar(grey));
+      cv::imwrite((d / "mav0" / cam / "data" / (std::to_string(t) + ".png")).string(), img);
+    }
+    writeFile(d / "mav0" / cam / "data.csv", csv);
+  }
+  return d;
+}
+
+EurocDatasetOptions stereoOptions() {
+  EurocDatasetOptions o;
+  o.stereo = true;
+  o.cam1_width = 8;
+  o.cam1_height = 6;
+  return o;
+}
+
+TEST(EurocStereo, FramesCarryCam1OfTheirStampAndMissingOnesAreCounted) {
+  // cam1: 1001 within 1 ms of 1000; no row for 2000 (frame mono); 2500 of no
+  // frame; 3000 exact; 4000's file deleted (unreadable: mono); 9000 of no frame.
+  const Timestamp ms = 1000000;
+  const fs::path d = stereoFolder("stereo_pairs", {1000 * ms, 2000 * ms, 3000 * ms, 4000 * ms},
+                                  {1000 * ms + 1001, 2500 * ms, 3000 * ms, 4000 * ms, 9000 * ms});
+  fs::remove(d / "mav0/cam1/data" / (std::to_string(4000 * ms) + ".png"));
+  EurocDataset ds(d.string(), stereoOptions());
+  EXPECT_TRUE(ds.isStereo());
+  EXPECT_EQ(ds.imageCount(), 4u);
+  EXPECT_EQ(ds.stereoCounts().cam1_unmatched, 2u);  // 2500 ms and 9000 ms, known up front
+  std::vector<bool> stereo;
+  ImageFrame f;
+  while (ds.nextImage(&f)) {
+    stereo.push_back(f.isStereo());
+    if (f.isStereo()) {
+      EXPECT_EQ(f.image_cam1.type(), CV_8UC1);
+      EXPECT_EQ(f.image_cam1.size(), cv::Size(8, 6));
+      EXPECT_EQ(f.image_cam1.at<std::uint8_t>(0, 0), 100 + f.image.at<std::uint8_t>(0, 0) + (f.seq == 0 ? 1 : 0))
+          << "frame " << f.seq << " paired with another stamp's cam1 image";
+    }
+  }
+  EXPECT_EQ(stereo, (std::vector<bool>{true, false, true, false}));
+  const StereoPairingCounts c = ds.stereoCounts();
+  EXPECT_EQ(c.frames, 2u);
+  EXPECT_EQ(c.frames_missing_cam1, 2u);
+  EXPECT_EQ(c.cam1_unmatched, 2u);
+  EXPECT_EQ(ds.imageEntry(1).path_cam1, "");
+
+  // 2 ms apart is beyond the tolerance: that frame is mono too.
+  const fs::path far = stereoFolder("stereo_far", {1000 * ms, 2000 * ms}, {1000 * ms, 2002 * ms});
+  EurocDataset ds_far(far.string(), stereoOptions());
+  while (ds_far.nextImage(&f)) {
+  }
+  EXPECT_EQ(ds_far.stereoCounts().frames, 1u);
+  EXPECT_EQ(ds_far.stereoCounts().frames_missing_cam1, 1u);
+  EXPECT_EQ(ds_far.stereoCounts().cam1_unmatched, 1u);
+  fs::remove_all(d);
+  fs::remove_all(far);
+}
+
+TEST(EurocStereo, MonoReadOfAStereoFolderIsUnchanged) {
+  const fs::path d = stereoFolder("stereo_as_mono", {100, 200}, {100, 200});
+  EurocDataset ds(d.string());
+  EXPECT_FALSE(ds.isStereo());
+  ImageFrame f;
+  std::size_t n = 0;
+  while (ds.nextImage(&f)) {
+    EXPECT_FALSE(f.isStereo());
+    ++n;
+  }
+  EXPECT_EQ(n, 2u);
+  const StereoPairingCounts c = ds.stereoCounts();
+  EXPECT_EQ(c.frames + c.frames_missing_cam1 + c.cam1_unmatched, 0u);
+  EXPECT_EQ(ds.imageEntry(0).path_cam1, "");
+  fs::remove_all(d);
+}
+
+TEST(EurocStereo, WrongCam1SizeAndMissingCam1FolderAreClearErrors) {
+  const fs::path d = stereoFolder("stereo_size", {100, 200}, {100, 200}, cv::Size(6, 6));
+  EurocDataset ds(d.string(), stereoOptions());
+  ImageFrame f;
+  // Not an IoError (a skippable frame): a size mismatch stops the run.
+  std::string e = test::thrownBy([&] { ds.nextImage(&f); });
+  EXPECT_EQ(e.rfind("Error: ", 0), 0u) << e;
+  EXPECT_NE(e.find("100.png is 6x6, cam1's camera (cam1_calib) is 8x6"), std::string::npos) << e;
+
+  fs::remove_all(d / "mav0/cam1");
+  e = ioErrorOf([&] { EurocDataset(d.string(), stereoOptions()); });
+  EXPECT_NE(e.find((d / "mav0" / "cam1").string()), std::string::npos) << e;
+  EXPECT_NE(e.find("does not exist"), std::string::npos) << e;
+  // A mono read does not need it.
+  EXPECT_NO_THROW(EurocDataset(d.string(), EurocDatasetOptions()));
+  EurocDatasetOptions bad = stereoOptions();
+  bad.stereo_tolerance = -1;
+  EXPECT_THROW(EurocDataset(d.string(), bad), InvalidArgumentError);
+  fs::remove_all(d);
+}
+
+TEST(EurocStereo, OpenDatasetForAConfigReadsCam1ForAStereoRigOnly) {
+  const fs::path d = tempDir("stereo_sim");
+  test::writeTinySequence(d.string(), /*stereo=*/true);
+  Config stereo = loadConfig((d / "config.yaml").string());
+  ASSERT_TRUE(stereo.cam1.has_value());
+  const EurocDatasetOptions o = eurocOptions(stereo);
+  EXPECT_TRUE(o.stereo);
+  EXPECT_EQ(o.cam1_width, 188);
+  EXPECT_EQ(o.cam1_height, 120);
+  std::unique_ptr<IDataset> ds = openDatasetFor(d.string(), stereo);
+  ImageFrame f;
+  std::size_t n = 0;
+  while (ds->nextImage(&f)) {
+    EXPECT_TRUE(f.isStereo()) << f.seq;
+    EXPECT_GT(cv::norm(f.image, f.image_cam1, cv::NORM_L1), 0.0) << "cam1 is rendered from its own pose";
+    ++n;
+  }
+  EXPECT_EQ(n, 11u);
+  EXPECT_EQ(ds->stereoCounts().frames, 11u);
+  EXPECT_EQ(ds->stereoCounts().frames_missing_cam1, 0u);
+  EXPECT_EQ(ds->stereoCounts().cam1_unmatched, 0u);
+  Config mono = stereo;
+  mono.cam1.reset();
+  EXPECT_FALSE(openDatasetFor(d.string(), mono)->isStereo());
+  fs::remove_all(d);
+}
+
+TEST(EurocStereo, ReadsTheRealEurocSliceAsStereoWhenPresent) {
+  const fs::path root = test::sharedDataDir("euroc-v1_01-micro");
+  if (root.empty() || !fs::exists(root / "mav0/cam1")) {
+    GTEST_SKIP() << "shared EuRoC slice not found (set STAGVIO_SHARED_DIR); a user's clone does not have it";
+  }
+  const Config config = loadConfig(test::sourceDir() + "/config/euroc_stereo.yaml");
+  std::unique_ptr<IDataset> ds = openDatasetFor(root.string(), config);
+  ImageFrame f;
+  ASSERT_TRUE(ds->nextImage(&f));
+  EXPECT_EQ(f.image_cam1.size(), cv::Size(752, 480));
+  while (ds->nextImage(&f)) {
+  }
+  EXPECT_EQ(ds->stereoCounts().frames, 95u);
+  EXPECT_EQ(ds->stereoCounts().frames_missing_cam1, 0u);
+  EXPECT_EQ(ds->stereoCounts().cam1_unmatched, 0u);
 }
 
 }  // namespace

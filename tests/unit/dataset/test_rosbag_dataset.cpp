@@ -28,6 +28,7 @@
 #endif
 
 #include "support/test_util.hpp"
+#include "support/thrown_by.hpp"
 #include "support/tiny_sequence.hpp"
 
 namespace stagvio::dataset {
@@ -117,6 +118,36 @@ TEST(RosbagDataset, ConfigSectionIsParsedAndStrict) {
                 [&] { (void)rosbagOptions(parseConfig(head + "stagvio:\n  rosbag: { dynamic_colors: [[1, 2]] }\n", "t.yaml")); })
                 .find("stagvio.rosbag.dynamic_colors"),
             std::string::npos);
+}
+
+TEST(RosbagDataset, StereoConfigSetsTheSecondTopicFromVinsFusionsImage1Topic) {
+  const fs::path d = tempDir("stereo_cfg");
+  std::ofstream(d / "cam1.yaml") << "%YAML:1.0\nmodel_type: PINHOLE\nimage_width: 640\nimage_height: 400\n"
+                                    "projection_parameters: {fx: 300, fy: 300, cx: 320, cy: 200}\n";
+  const std::string head =
+      "%YAML:1.0\nimage_width: 752\nimage_height: 480\nprojection_parameters: {fx: 376, fy: 376, cx: 376, cy: 240}\n";
+  const std::string stereo = "num_of_cam: 2\ncam1_calib: cam1.yaml\nbody_T_cam1: !!opencv-matrix\n   rows: 4\n"
+                             "   cols: 4\n   dt: d\n   data: [1, 0, 0, 0.1,  0, 1, 0, 0,  0, 0, 1, 0,  0, 0, 0, 1]\n";
+  auto options = [&](const std::string& yaml) {
+    std::ofstream(d / "main.yaml") << yaml;
+    return rosbagOptions(loadConfig((d / "main.yaml").string()));
+  };
+  // Mono: no second topic, whatever image1_topic says (VINS-Fusion's mono configs keep it).
+  EXPECT_EQ(options(head + "image1_topic: /right\n").image1_topic, "");
+  // Stereo: VIODE's /cam1/image_raw by default, cam1's size as the expected size.
+  RosbagDatasetOptions b = options(head + stereo);
+  EXPECT_EQ(b.image1_topic, "/cam1/image_raw");
+  EXPECT_EQ(b.image1_width, 640);
+  EXPECT_EQ(b.image1_height, 400);
+  EXPECT_EQ(b.stereo_tolerance, kStereoStampTolerance);
+  EXPECT_EQ(options(head + stereo + "image1_topic: /right/image\n").image1_topic, "/right/image");
+  EXPECT_NE(errorOf<ConfigError>([&] { (void)options(head + stereo + "image1_topic: /cam0/image_raw\n"); })
+                .find("key 'image1_topic': is the first camera's topic"),
+            std::string::npos);
+  EXPECT_NE(errorOf<ConfigError>([&] { (void)options(head + stereo + "image1_topic: \"\"\n"); })
+                .find("key 'image1_topic': empty"),
+            std::string::npos);
+  fs::remove_all(d);
 }
 
 TEST(RosbagDataset, ShippedBagConfigsMatchTheDatasets) {
@@ -589,6 +620,107 @@ TEST_F(RosbagDatasetBag, OpenDatasetReadsABag) {
   EXPECT_TRUE(ds->hasGroundTruth());
   EXPECT_NE(ds->instanceImages(), nullptr);
   EXPECT_TRUE(ds->configPath().empty());
+}
+
+// Stereo: a second image topic paired with the first by stamp.
+TEST(RosbagStereo, FramesCarryTheSecondTopicsImageOfTheirStampAndMissingOnesAreCounted) {
+  const fs::path d = tempDir("stereo");
+  const fs::path path = d / "stereo.bag";
+  const cv::Size size(16, 12);
+  const Timestamp ms = 1000000;
+  {
+    rosbag::Bag bag;
+    bag.open(path.string(), rosbag::bagmode::Write);
+    // cam0 at kT0 + 0, 50, 100, 150, 200 ms; grey level 10 k, cam1's 10 k + 5.
+    for (int k = 0; k < 5; ++k) {
+      const Timestamp t = kT0 + k * 50 * ms;
+      bag.write("/cam0/image_raw", rosTime(t), rawImage(cv::Mat(size, CV_8UC1, cv::Scalar(10 * k)), "mono8", t));
+    }
+    auto right = [&](Timestamp t, int k, cv::Size s) {
+      bag.write("/cam1/image_raw", rosTime(t), rawImage(cv::Mat(s, CV_8UC1, cv::Scalar(10 * k + 5)), "mono8", t));
+    };
+    right(kT0 - 30 * ms, 9, size);         // before every frame: unmatched
+    right(kT0 + 400 * 1000, 0, size);      // 0.4 ms after frame 0: paired
+    // frame 1 (50 ms): none -> mono
+    right(kT0 + 75 * ms, 9, size);         // between frames 1 and 2: unmatched
+    right(kT0 + 100 * ms, 2, size);        // exact
+    sensor_msgs::Image broken = rawImage(cv::Mat(size, CV_8UC1), "mono8", kT0 + 150 * ms);
+    broken.data.resize(10);                // frame 3's: undecodable -> mono
+    bag.write("/cam1/image_raw", rosTime(kT0 + 150 * ms), broken);
+    right(kT0 + 200 * ms - 300 * 1000, 4, size);  // 0.3 ms before frame 4: paired
+    right(kT0 + 500 * ms, 9, size);        // after the last frame: unmatched
+    for (int i = 0; i <= 50; ++i) {
+      const Timestamp t = kT0 + i * 5 * ms;
+      bag.write("/imu0", rosTime(t), imuMsg(t, Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 9.81)));
+    }
+    bag.close();
+  }
+  RosbagDatasetOptions o;
+  o.image1_topic = "/cam1/image_raw";
+  o.image1_width = size.width;
+  o.image1_height = size.height;
+  RosbagDataset ds(path.string(), o);
+  EXPECT_TRUE(ds.isStereo());
+  EXPECT_EQ(ds.imageCount(), 5u);
+  std::vector<int> right_grey;
+  ImageFrame f;
+  while (ds.nextImage(&f)) {
+    EXPECT_EQ(f.image.size(), size);
+    right_grey.push_back(f.isStereo() ? f.image_cam1.at<std::uint8_t>(0, 0) : -1);
+    if (f.isStereo()) {
+      EXPECT_EQ(f.image_cam1.size(), size);
+    }
+  }
+  EXPECT_EQ(right_grey, (std::vector<int>{5, -1, 25, -1, 45}));
+  const StereoPairingCounts c = ds.stereoCounts();
+  EXPECT_EQ(c.frames, 3u);
+  EXPECT_EQ(c.frames_missing_cam1, 2u);
+  EXPECT_EQ(c.cam1_unmatched, 3u);  // before, between, after (the last counted at the end)
+  EXPECT_FALSE(ds.nextImage(&f));
+  EXPECT_EQ(ds.stereoCounts().cam1_unmatched, 3u) << "the end is counted once";
+
+  // Mono options on the same bag: no second topic read.
+  RosbagDataset mono(path.string(), RosbagDatasetOptions());
+  EXPECT_FALSE(mono.isStereo());
+  ASSERT_TRUE(mono.nextImage(&f));
+  EXPECT_FALSE(f.isStereo());
+
+  // cam1 of another size than its camera: an error that stops the run (not an IoError).
+  o.image1_width = 20;
+  RosbagDataset wrong(path.string(), o);
+  const std::string e = test::thrownBy([&] { wrong.nextImage(&f); });
+  EXPECT_EQ(e.rfind("Error: ", 0), 0u) << e;
+  EXPECT_NE(e.find("/cam1/image_raw message 1: image is 16x12, cam1's camera (cam1_calib) is 20x12"),
+            std::string::npos)
+      << e;
+  // The second topic ends first: the frames after its end are mono, and
+  // reading on after either stream's end stays at the end.
+  const fs::path short_path = d / "short.bag";
+  {
+    rosbag::Bag bag;
+    bag.open(short_path.string(), rosbag::bagmode::Write);
+    for (int k = 0; k < 3; ++k) {
+      const Timestamp t = kT0 + k * 50 * ms;
+      bag.write("/cam0/image_raw", rosTime(t), rawImage(cv::Mat(size, CV_8UC1, cv::Scalar(1)), "mono8", t));
+      if (k == 0) bag.write("/cam1/image_raw", rosTime(t), rawImage(cv::Mat(size, CV_8UC1, cv::Scalar(2)), "mono8", t));
+      bag.write("/imu0", rosTime(t), imuMsg(t, Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 9.81)));
+    }
+    bag.close();
+  }
+  o.image1_width = size.width;
+  RosbagDataset short_ds(short_path.string(), o);
+  std::vector<bool> stereo;
+  while (short_ds.nextImage(&f)) stereo.push_back(f.isStereo());
+  EXPECT_EQ(stereo, (std::vector<bool>{true, false, false}));
+  EXPECT_FALSE(short_ds.nextImage(&f));
+  EXPECT_EQ(short_ds.stereoCounts().frames_missing_cam1, 2u);
+  EXPECT_EQ(short_ds.stereoCounts().cam1_unmatched, 0u);
+
+  // A second topic the bag does not have: named when the bag is opened.
+  o.image1_topic = "/right";
+  EXPECT_NE(errorOf<IoError>([&] { RosbagDataset(path.string(), o); }).find("topic /right not found"),
+            std::string::npos);
+  fs::remove_all(d);
 }
 
 #endif  // STAGVIO_TEST_HAVE_ROSBAG
