@@ -68,6 +68,15 @@ RunSummary::RunSummary(const RunFacts& f, const RunRecorder& rec, dataset::IData
   j["frames_tracked"] = tot.tracked;
   j["frames_missing"] = f.replay.frames_missing;
   j["frames_duplicate_skipped"] = ds.duplicateImagesSkipped();
+  // A stereo rig's pairing of cam1 with cam0 (null for a mono read).
+  const dataset::StereoPairingCounts stereo = ds.stereoCounts();
+  if (ds.isStereo()) {
+    j["stereo"] = ordered_json{{"frames", stereo.frames},
+                               {"frames_missing_cam1", stereo.frames_missing_cam1},
+                               {"cam1_unmatched", stereo.cam1_unmatched}};
+  } else {
+    j["stereo"] = nullptr;
+  }
   j["imu_rejected"] = f.replay.imu_rejected;
   j["wall_s"] = r4(f.wall_s);
   j["fps"] = r4(tot.frames / f.wall_s);
@@ -122,6 +131,10 @@ RunSummary::RunSummary(const RunFacts& f, const RunRecorder& rec, dataset::IData
                            r.time_imu_only_s, " s IMU-only");
   if (r.last_failure != estimation::BackendFailure::kNone) health += "; last failure: " + r.last_failure_message;
   lines_.push_back(health);
+  if (ds.isStereo()) {
+    lines_.push_back(cat("stereo: ", stereo.frames, " frames with a cam1 image, ", stereo.frames_missing_cam1,
+                         " without (processed mono), ", stereo.cam1_unmatched, " cam1 images of no frame"));
+  }
   if (ds.duplicateImagesSkipped() > 0) {
     lines_.push_back(cat("skipped ", ds.duplicateImagesSkipped(), " image rows with a duplicated timestamp"));
   }
