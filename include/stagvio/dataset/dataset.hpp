@@ -58,7 +58,9 @@ class STAGVIO_EXPORT IDataset {
   /// Next camera frame as 8-bit grey (seq = its index in the camera stream);
   /// false at the end. Throws IoError naming the frame when it cannot be read
   /// or decoded; the stream has then moved past it, so a caller may skip the
-  /// frame and continue.
+  /// frame and continue. A stereo read (isStereo) throws Error, not IoError,
+  /// when a cam1 image has another size than cam1's camera: that would
+  /// repeat on every frame, so replay() stops on it.
   virtual bool nextImage(ImageFrame* frame) = 0;
   /// Where the frame returned by the last nextImage() (or the one that just
   /// failed) came from: a file path, or "BAG topic TOPIC message N".
