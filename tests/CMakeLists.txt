@@ -33,6 +33,7 @@ add_executable(stagvio_tests
   unit/frontend/test_front_end.cpp
   unit/frontend/test_klt_appearance_check.cpp
   unit/frontend/test_klt_templates.cpp
+  unit/frontend/test_stereo_matcher.cpp
   unit/pipeline/test_async_pipeline.cpp
   unit/pipeline/test_config.cpp
   unit/pipeline/test_options_description.cpp

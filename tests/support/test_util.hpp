@@ -9,7 +9,32 @@
 #include <random>
 #include <string>
 
+#include "stagvio/core/camera.hpp"
+
 namespace stagvio::test {
+
+/// A distortion-free pinhole camera of `width` x `height` px with focal
+/// length `f` px and the principal point at the image centre.
+inline CameraOptions centredPinhole(int width, int height, double f) {
+  CameraOptions o;
+  o.image_width = width;
+  o.image_height = height;
+  o.fx = o.fy = f;
+  o.cx = width / 2.0;
+  o.cy = height / 2.0;
+  return o;
+}
+
+/// The message of the `E` that `f()` throws, or "" when it throws none.
+template <typename E, typename F>
+std::string messageOf(F&& f) {
+  try {
+    f();
+  } catch (const E& e) {
+    return e.what();
+  }
+  return "";
+}
 
 /// A random, corner-rich texture (blurred blobs and rectangles).
 inline cv::Mat texturedImage(cv::Size size, unsigned seed = 1) {

@@ -43,7 +43,9 @@ struct STAGVIO_EXPORT StereoMatcherOptions {
   /// Depth (cam0 z) of the triangulated pair, m: 0 < min_depth_m < max_depth_m.
   double min_depth_m = 0.2;
   double max_depth_m = 150.0;
-  /// Depth at which the LK search is seeded in the right image, m, > 0.
+  /// Depth (cam0 z; the range along the ray for a bearing at or beyond
+  /// 90 deg of a fisheye) at which the LK search is seeded in the right
+  /// image, m, > 0. A seed cam1 does not image starts at the left pixel.
   double seed_depth_m = 10.0;
 
   template <class V>
@@ -67,10 +69,12 @@ struct STAGVIO_EXPORT StereoMatcherOptions {
 struct StereoMatchStats {
   int candidates = 0;        ///< features given
   int matched = 0;           ///< given a cam1 observation
-  int lost = 0;              ///< LK did not converge or left the right image
-  int rejected_round_trip = 0;
-  int rejected_epipolar = 0;
-  int rejected_depth = 0;
+  /// LK did not converge, ended within 1 px of the right image's edge (as
+  /// KltFeatureTracker's default border_px), or cam1 cannot undistort the pixel.
+  int lost = 0;
+  int rejected_round_trip = 0;  ///< the right-to-left search did not return within forward_backward_threshold_px
+  int rejected_epipolar = 0;    ///< farther than max_epipolar_error_px from the epipolar plane
+  int rejected_depth = 0;       ///< parallel rays, behind a camera, or cam0 depth outside [min_depth_m, max_depth_m]
 };
 
 class STAGVIO_EXPORT StereoMatcher {
@@ -85,12 +89,29 @@ class STAGVIO_EXPORT StereoMatcher {
   StereoMatcher& operator=(StereoMatcher&&) noexcept;
 
   /// Sets or clears `cam1` of every feature in `features` (their `pixel`
-  /// is in `image_cam0`). Throws InvalidArgumentError when an image is
-  /// empty, not CV_8UC1 or not of its camera's size.
+  /// is in `image_cam0`, `bearing` is its unit bearing in cam0, as
+  /// IFeatureTracker gives them). A match's observation holds the LK pixel
+  /// in image_cam1 and its undistorted `normalized` and unit `bearing`
+  /// through cam1's model. Throws InvalidArgumentError when an image is
+  /// empty, not CV_8UC1 or not of its camera's size, or `features` is null.
   StereoMatchStats match(const cv::Mat& image_cam0, const cv::Mat& image_cam1, Features* features) const;
+
+  /// The epipolar check's figure: the distance of `bearing_cam1` from the
+  /// plane through both camera centres and the ray `bearing_cam0`
+  /// (sin of the angle, times cam1's focal length), px.
+  double epipolarErrorPx(const Eigen::Vector3d& bearing_cam0, const Eigen::Vector3d& bearing_cam1) const;
+  /// The depth check's point: midpoint of the closest points of the two
+  /// rays, in cam0. False for (near-)parallel rays and for a point behind
+  /// either camera.
+  bool triangulate(const Eigen::Vector3d& bearing_cam0, const Eigen::Vector3d& bearing_cam1,
+                   Eigen::Vector3d* p_cam0) const;
 
   const StereoMatcherOptions& options() const;
   const Pose3& T_cam0_cam1() const;
+  /// The intrinsics given to the constructor (their image sizes are what
+  /// `match` and a stereo Pipeline require of each image).
+  const CameraOptions& cam0() const;
+  const CameraOptions& cam1() const;
 
  private:
   struct Impl;

@@ -22,15 +22,9 @@ namespace stagvio::frontend::klt_test {
 
 constexpr double kF = 200.0;
 
-inline std::shared_ptr<const CameraModel> camera320() {
-  CameraOptions o;
-  o.image_width = 320;
-  o.image_height = 240;
-  o.fx = o.fy = kF;
-  o.cx = 160.0;
-  o.cy = 120.0;
-  return makeCamera(o);
-}
+inline CameraOptions options320() { return test::centredPinhole(320, 240, kF); }
+
+inline std::shared_ptr<const CameraModel> camera320() { return makeCamera(options320()); }
 
 inline Eigen::Matrix3d intrinsics() {
   Eigen::Matrix3d K;
