@@ -41,6 +41,7 @@ add_executable(stagvio_tests
   unit/pipeline/test_pipeline.cpp
   unit/pipeline/test_stage_contracts.cpp
   unit/pipeline/test_stage_registry.cpp
+  unit/pipeline/test_stereo_pipeline.cpp
   unit/segmentation/test_prompt_to_mask.cpp
   unit/segmentation/test_sam_like_segmenter.cpp
   unit/sim/test_sim.cpp

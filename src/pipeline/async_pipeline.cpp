@@ -168,7 +168,9 @@ Status AsyncPipeline::onImage(const ImageFrame& frame) {
     d.space_cv.wait(lk, [&] { return d.in_flight < d.opt.queue_capacity; });
   }
   auto job = std::make_shared<FrameJob>();
-  job->frame = {frame.stamp, frame.seq, frame.image.clone(), frame.image_cam1.clone()};
+  // A mono pipeline does not use a right image (acceptImage counted it).
+  job->frame = {frame.stamp, frame.seq, frame.image.clone(),
+                d.core.stereoMatcher() != nullptr ? frame.image_cam1.clone() : cv::Mat()};
   job->missing = missing + d.dropped_since_output;
   job->hint = hint;
   d.dropped_since_output = 0;

@@ -32,13 +32,17 @@ std::string toString(const FrameDiagnostics& d) {
      << " enc=" << (d.encoder_ran ? 1 : 0) << " cover=" << 100.0 * d.mask_coverage_raw << "%->"
      << 100.0 * d.mask_coverage_refined << "% feat tracked=" << d.features_tracked
      << " masked=" << d.features_dropped_by_mask << " added=" << d.features_added
-     << " total=" << d.features_total << " est=" << d.estimator_status << " seg=" << d.estimator_segment;
+     << " total=" << d.features_total;
+  if (d.stereo_matched) os << " stereo=" << d.features_stereo;
+  os << " est=" << d.estimator_status << " seg=" << d.estimator_segment;
   if (!d.estimator_reason.empty()) os << " reason=" << d.estimator_reason;
   if (d.frames_missing_before > 0) os << " missing_before=" << d.frames_missing_before;
   os << std::setprecision(2) << " | ms det=" << d.timings.detect_ms << " prm=" << d.timings.prompt_ms
      << " enc=" << d.timings.encode_ms << " dec=" << d.timings.decode_ms << " ref=" << d.timings.refine_ms
      << " klt=" << d.timings.track_features_ms << " red=" << d.timings.redistribute_ms
-     << " est=" << d.timings.estimate_ms << " tot=" << d.timings.total_ms;
+     << " est=" << d.timings.estimate_ms;
+  if (d.stereo_matched) os << " stereo=" << d.timings.stereo_ms;
+  os << " tot=" << d.timings.total_ms;
   return os.str();
 }
 
@@ -48,7 +52,7 @@ std::string diagnosticsCsvHeader() {
          "features_dropped_by_mask,features_added,features_total,estimator_status,estimator_segment,estimator_reason,detect_ms,prompt_ms,"
          "encode_ms,decode_ms,refine_ms,track_features_ms,redistribute_ms,estimate_ms,total_ms,"
          "camera_motion,camera_rotation_deg,gt_visible,raw_matched,raw_iou,raw_false,prompt_matched,prompt_iou,"
-         "prompt_false,detector_missed,bridged,features_on_dynamic,estimator_message";
+         "prompt_false,detector_missed,bridged,features_on_dynamic,features_stereo,stereo_ms,estimator_message";
 }
 
 std::string toCsvRow(const FrameDiagnostics& d) {
@@ -72,6 +76,9 @@ std::string toCsvRow(const FrameDiagnostics& d) {
   }
   os << ',';
   if (d.has_dynamic_truth) os << d.features_on_dynamic;
+  os << ',';
+  if (d.stereo_matched) os << d.features_stereo << ',' << d.timings.stereo_ms;
+  else os << ',';
   os << ',' << csvField(d.estimator_message);
   return os.str();
 }

@@ -25,6 +25,20 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// The stereo matcher's cam0 must be the camera the Pipeline checks images
+// against and the feature tracker's bearings come from.
+bool sameIntrinsics(const CameraOptions& a, const CameraOptions& b) {
+  return a.model_type == b.model_type && a.image_width == b.image_width && a.image_height == b.image_height &&
+         a.fx == b.fx && a.fy == b.fy && a.cx == b.cx && a.cy == b.cy && a.distortion == b.distortion;
+}
+
+std::string describe(const CameraOptions& c) {
+  std::ostringstream os;
+  os << c.model_type << ' ' << c.image_width << 'x' << c.image_height << " fx " << c.fx << " fy " << c.fy << " cx "
+     << c.cx << " cy " << c.cy;
+  return os.str();
+}
+
 double msSince(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
@@ -58,6 +72,7 @@ auto timed(const char* stage, double* ms, F&& f) -> decltype(f()) {
 struct Pipeline::Impl {
   PipelineOptions options;
   cv::Size image_size;  // the camera's
+  cv::Size image_size_cam1;  // the stereo matcher's cam1 (stereo pipelines only)
   PipelineStages stages;
   OutputCallback callback;
   PipelineStats stats;
@@ -117,6 +132,15 @@ Pipeline::Pipeline(const CameraOptions& camera, const PipelineOptions& options, 
   for (const auto& [ptr, name] : required) {
     if (ptr == nullptr) throw InvalidArgumentError(std::string("Pipeline: stage '") + name + "' is null");
   }
+  if (stages.stereo_matcher) {
+    const CameraOptions& c0 = stages.stereo_matcher->cam0();
+    if (!sameIntrinsics(c0, camera)) {
+      throw InvalidArgumentError("Pipeline: the stereo matcher's cam0 (" + describe(c0) +
+                                 ") is not the Pipeline's camera (" + describe(camera) + "; or the distortion differs)");
+    }
+    const CameraOptions& c1 = stages.stereo_matcher->cam1();
+    impl_->image_size_cam1 = cv::Size(c1.image_width, c1.image_height);
+  }
   impl_->options = options;
   impl_->image_size = cv::Size(camera.image_width, camera.image_height);
   impl_->camera = camera;
@@ -154,6 +178,7 @@ const segmentation::ISegmenter& Pipeline::segmenter() const { return *impl_->sta
 const refinement::IMaskRefiner& Pipeline::maskRefiner() const { return *impl_->stages.mask_refiner; }
 const frontend::IFeatureTracker& Pipeline::featureTracker() const { return *impl_->stages.feature_tracker; }
 const frontend::IFeatureRedistributor& Pipeline::redistributor() const { return *impl_->stages.redistributor; }
+const frontend::StereoMatcher* Pipeline::stereoMatcher() const { return impl_->stages.stereo_matcher.get(); }
 const estimation::IEstimator& Pipeline::estimator() const { return *impl_->stages.estimator; }
 estimation::IEstimator& Pipeline::estimator() { return *impl_->stages.estimator; }
 
@@ -226,6 +251,21 @@ Status detail::PipelineCore::acceptImage(Pipeline& pipeline, const ImageFrame& f
        << ", the camera is " << d.image_size.width << 'x' << d.image_size.height;
     return reject(Status::InvalidArgument(os.str()));
   }
+  const bool stereo = d.stages.stereo_matcher != nullptr;
+  if (stereo && frame.isStereo()) {
+    const cv::Mat& right = frame.image_cam1;
+    if (right.type() != CV_8UC1) {
+      return reject(Status::InvalidArgument("image_cam1 at t=" + std::to_string(frame.stamp) +
+                                            " ns is not CV_8UC1 grayscale (type " + std::to_string(right.type()) +
+                                            "); convert with cv::cvtColor"));
+    }
+    if (right.size() != d.image_size_cam1) {
+      std::ostringstream os;
+      os << "image_cam1 at t=" << frame.stamp << " ns is " << right.cols << 'x' << right.rows << ", cam1 is "
+         << d.image_size_cam1.width << 'x' << d.image_size_cam1.height;
+      return reject(Status::InvalidArgument(os.str()));
+    }
+  }
   if (d.has_image && frame.stamp <= d.last_image_stamp) {
     std::ostringstream os;
     os << "image at t=" << frame.stamp << " ns is not after the previous one at t=" << d.last_image_stamp << " ns";
@@ -244,6 +284,8 @@ Status detail::PipelineCore::acceptImage(Pipeline& pipeline, const ImageFrame& f
   d.last_seq = frame.seq;
   ++d.stats.images_accepted;
   d.stats.frames_missing += missing;
+  if (stereo && !frame.isStereo()) ++d.stats.stereo_frames_mono;
+  if (!stereo && frame.isStereo()) ++d.stats.images_cam1_ignored;
   *missing_out = missing;
   // The camera-motion hint of this frame, from what the caller's thread saw
   // since the previous image (the gyro, optionally the image motion).
@@ -432,6 +474,14 @@ void Pipeline::Impl::frontEnd(const ImageFrame& frame, detail::PerceptionResult&
   });
   out.features = stages.feature_tracker->features();
   diag.features_total = static_cast<int>(out.features.size());
+  // The right image of a stereo rig: cam1 of the gated features.
+  if (stages.stereo_matcher && frame.isStereo()) {
+    const frontend::StereoMatchStats st = timed("stereo_matcher", &t.stereo_ms, [&] {
+      return stages.stereo_matcher->match(frame.image, frame.image_cam1, &out.features);
+    });
+    diag.stereo_matched = true;
+    diag.features_stereo = st.matched;
+  }
 }
 
 // Back-end: P_t^static -> x_t. Reads only the features frontEnd left in r.

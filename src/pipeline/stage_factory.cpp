@@ -43,6 +43,16 @@ std::unique_ptr<frontend::IFeatureRedistributor> makeRedistributor(const Config&
 }
 std::unique_ptr<estimation::IEstimator> makeEstimator(const Config& c) { return make<estimation::IEstimator>(c); }
 
+std::unique_ptr<frontend::StereoMatcher> makeStereoMatcher(const Config& c) {
+  if (!c.cam1) return nullptr;
+  try {
+    return std::make_unique<frontend::StereoMatcher>(c.stereo, c.camera, c.cam1->camera,
+                                                     c.T_body_cam.inverse() * c.cam1->T_body_cam);
+  } catch (const InvalidArgumentError& e) {
+    throw ConfigError((c.source_path.empty() ? std::string("config") : c.source_path) + ": " + e.what());
+  }
+}
+
 PipelineStages makeStages(const Config& c) { return makeStages(c, nullptr); }
 
 PipelineStages makeStages(const Config& c, std::shared_ptr<segmentation::IInstanceImageSource> instances) {
@@ -54,6 +64,7 @@ PipelineStages makeStages(const Config& c, std::shared_ptr<segmentation::IInstan
   s.feature_tracker = makeFeatureTracker(c);
   s.redistributor = makeRedistributor(c);
   s.estimator = makeEstimator(c);
+  s.stereo_matcher = makeStereoMatcher(c);
   return s;
 }
 

@@ -20,6 +20,7 @@ struct StageTimings {
   double refine_ms = 0.0;
   double track_features_ms = 0.0;
   double redistribute_ms = 0.0;
+  double stereo_ms = 0.0;  ///< the left-right matcher (0 on mono frames)
   double estimate_ms = 0.0;
   double total_ms = 0.0;
 
@@ -32,6 +33,7 @@ struct StageTimings {
     refine_ms += o.refine_ms;
     track_features_ms += o.track_features_ms;
     redistribute_ms += o.redistribute_ms;
+    stereo_ms += o.stereo_ms;
     estimate_ms += o.estimate_ms;
     total_ms += o.total_ms;
     return *this;
@@ -54,6 +56,10 @@ struct FrameDiagnostics {
   int features_dropped_by_mask = 0;    ///< Eq. 7
   int features_added = 0;              ///< by the redistributor
   int features_total = 0;              ///< passed to the estimator
+  /// The stereo matcher ran on this frame (a stereo pipeline's frame with a
+  /// right image). False: the CSV cells features_stereo and stereo_ms are empty.
+  bool stereo_matched = false;
+  int features_stereo = 0;             ///< of features_total, with a cam1 observation
   std::string estimator_status;
   int estimator_segment = 0;       ///< estimation::EstimatorOutput::segment
   std::string estimator_reason;    ///< estimation::EstimatorOutput::reason ("" when nominal)

@@ -27,6 +27,7 @@
 #include "stagvio/estimation/estimator.hpp"
 #include "stagvio/frontend/feature_redistributor.hpp"
 #include "stagvio/frontend/feature_tracker.hpp"
+#include "stagvio/frontend/stereo_matcher.hpp"
 #include "stagvio/refinement/mask_refiner.hpp"
 #include "stagvio/tracking/prompt_tracker.hpp"
 #include "stagvio/segmentation/segmenter.hpp"
@@ -83,7 +84,7 @@ struct STAGVIO_EXPORT PipelineOptions {
   Status validate() const;
 };
 
-/// The stages, each replaceable. All must be non-null.
+/// The stages, each replaceable. All must be non-null but `stereo_matcher`.
 struct PipelineStages {
   std::unique_ptr<detection::IDetector> detector;
   std::unique_ptr<tracking::IPromptTracker> prompt_tracker;
@@ -92,16 +93,25 @@ struct PipelineStages {
   std::unique_ptr<frontend::IFeatureTracker> feature_tracker;
   std::unique_ptr<frontend::IFeatureRedistributor> redistributor;
   std::unique_ptr<estimation::IEstimator> estimator;
+  /// A stereo rig's left-right matcher; null: a monocular pipeline. Its
+  /// cam0() must be the Pipeline's camera; its cam1() sets the size every
+  /// right image (ImageFrame::image_cam1) must have. It runs after the
+  /// feature tracker, the mask gating and the redistributor, and sets
+  /// `cam1` of the features the estimator receives (PipelineOutput::features).
+  std::unique_ptr<frontend::StereoMatcher> stereo_matcher;
 };
 
 class STAGVIO_EXPORT Pipeline final : public IPipeline {
  public:
   /// Every image must be of the camera's size (camera.image_width x
   /// image_height, >= 16 px each). Throws InvalidArgumentError when the
-  /// camera or the options are invalid or a stage is null.
+  /// camera or the options are invalid, a required stage is null, or the
+  /// stereo matcher's cam0 is not `camera`.
   Pipeline(const CameraOptions& camera, const PipelineOptions& options, PipelineStages stages);
   /// Builds every stage from a loaded config (see config.hpp and
-  /// stage_factory.hpp). Throws ConfigError / InvalidArgumentError.
+  /// stage_factory.hpp); with `config.cam1` set, a stereo pipeline
+  /// (makeStereoMatcher: T_cam0_cam1 = T_body_cam^-1 T_body_cam1,
+  /// `config.stereo`'s options). Throws ConfigError / InvalidArgumentError.
   static Pipeline fromConfig(const Config& config);
   /// As above; an oracle segmenter reads `instances` (a dataset's ground-truth
   /// instance images) instead of the config's instances_dir when non-null.
@@ -130,7 +140,17 @@ class STAGVIO_EXPORT Pipeline final : public IPipeline {
   /// empty image, an image that is not CV_8UC1, of another size than the
   /// camera's, or whose stamp is not after the previous accepted image's.
   /// A gap in `seq` is accepted and reported (the frames are missing; KLT
-  /// tracks across the gap). When a stage throws, the frame is counted in
+  /// tracks across the gap).
+  ///
+  /// Stereo: on a pipeline with a stereo matcher, a frame's image_cam1 is
+  /// checked like the left image (CV_8UC1, cam1's size; otherwise the frame
+  /// is rejected, kInvalidArgument naming image_cam1) and matched; a frame
+  /// without image_cam1 is processed as mono and counted in
+  /// `stats().stereo_frames_mono`. On a mono pipeline a frame's image_cam1
+  /// is not used: the frame is processed as mono and counted in
+  /// `stats().images_cam1_ignored`.
+  ///
+  /// When a stage throws, the frame is counted in
   /// `stats().images_failed` and a kInternal status names the stage; the
   /// stages may then hold partial state for that frame.
   Status onImage(const ImageFrame& frame) override;
@@ -152,6 +172,8 @@ class STAGVIO_EXPORT Pipeline final : public IPipeline {
   const refinement::IMaskRefiner& maskRefiner() const;
   const frontend::IFeatureTracker& featureTracker() const;
   const frontend::IFeatureRedistributor& redistributor() const;
+  /// The stereo matcher, or null for a monocular pipeline.
+  const frontend::StereoMatcher* stereoMatcher() const;
   const estimation::IEstimator& estimator() const override;
   /// The estimator, writable: for a host that seeds it (e.g. an initial
   /// state from ground truth) between frames, on the pipeline's thread.

@@ -34,7 +34,7 @@ struct PipelineOutput {
   Detections detections;
   Prompts prompts;
   cv::Mat dynamic_mask;  ///< M_t^ref, CV_8UC1 255 = dynamic
-  Features features;     ///< P_t^static, what the estimator received
+  Features features;     ///< P_t^static, what the estimator received (with `cam1` where the stereo matcher matched)
   Features dropped_features;  ///< tracked into this frame but inside M_t^ref (Eq. 7)
   FrameDiagnostics diagnostics;
 };
@@ -51,6 +51,12 @@ struct PipelineStats {
   std::uint64_t images_rejected = 0;
   std::uint64_t images_failed = 0;   ///< accepted but a stage threw
   std::uint64_t frames_missing = 0;  ///< total seq gaps between accepted frames
+  /// Stereo pipeline: accepted frames without a right image
+  /// (ImageFrame::image_cam1 empty), processed as mono.
+  std::uint64_t stereo_frames_mono = 0;
+  /// Mono pipeline: accepted frames that carried a right image, processed
+  /// as mono (the right image unused).
+  std::uint64_t images_cam1_ignored = 0;
   /// Estimator health over the processed frames. The interval from a frame
   /// to the next processed one counts with the first frame's status (as
   /// OpenLORIS-Scene's correct rate does), so the three times sum to the

@@ -31,7 +31,13 @@ STAGVIO_EXPORT std::unique_ptr<refinement::IMaskRefiner> makeMaskRefiner(const C
 STAGVIO_EXPORT std::unique_ptr<frontend::IFeatureTracker> makeFeatureTracker(const Config& config);
 STAGVIO_EXPORT std::unique_ptr<frontend::IFeatureRedistributor> makeRedistributor(const Config& config);
 STAGVIO_EXPORT std::unique_ptr<estimation::IEstimator> makeEstimator(const Config& config);
-/// All seven.
+/// The left-right matcher of a stereo rig: null when `config.cam1` is
+/// absent (mono), else a frontend::StereoMatcher with `config.stereo`,
+/// cam0 = config.camera, cam1 = config.cam1->camera and T_cam0_cam1 =
+/// config.T_body_cam^-1 * config.cam1->T_body_cam. Throws ConfigError
+/// naming the config and the reason (invalid options or camera, no baseline).
+STAGVIO_EXPORT std::unique_ptr<frontend::StereoMatcher> makeStereoMatcher(const Config& config);
+/// All seven, and the stereo matcher (null for mono).
 STAGVIO_EXPORT PipelineStages makeStages(const Config& config);
 /// As above, but an oracle segmenter reads `instances` (e.g. a dataset's
 /// dataset::IDataset::instanceImages()) instead of segmenter.oracle.instances_dir.
