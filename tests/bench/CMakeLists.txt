@@ -29,3 +29,10 @@ set_source_files_properties(bench_front_end.cpp bench_pipeline.cpp PROPERTIES
 add_executable(stagvio_track_drift track_drift.cpp)
 stagvio_target_defaults(stagvio_track_drift)
 target_link_libraries(stagvio_track_drift PRIVATE stagvio_internal opencv_imgproc)
+
+# stagvio_stereo_gating: the share of the stereo matcher's cam1 observations
+# on moving objects of a simulated stereo sequence, against cam0's
+# (docs/frontend.md, "Stereo matching"). Prints figures.
+add_executable(stagvio_stereo_gating stereo_gating.cpp)
+stagvio_target_defaults(stagvio_stereo_gating)
+target_link_libraries(stagvio_stereo_gating PRIVATE stagvio_internal opencv_imgcodecs)
