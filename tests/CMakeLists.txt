@@ -34,6 +34,7 @@ add_executable(stagvio_tests
   unit/frontend/test_front_end.cpp
   unit/frontend/test_klt_appearance_check.cpp
   unit/frontend/test_klt_templates.cpp
+  unit/frontend/test_stereo_matcher.cpp
   unit/pipeline/test_async_pipeline.cpp
   unit/pipeline/test_config.cpp
   unit/pipeline/test_config_stereo.cpp
@@ -42,6 +43,7 @@ add_executable(stagvio_tests
   unit/pipeline/test_pipeline.cpp
   unit/pipeline/test_stage_contracts.cpp
   unit/pipeline/test_stage_registry.cpp
+  unit/pipeline/test_stereo_pipeline.cpp
   unit/segmentation/test_prompt_to_mask.cpp
   unit/segmentation/test_sam_like_segmenter.cpp
   unit/sim/test_sim.cpp
