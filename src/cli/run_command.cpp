@@ -36,6 +36,7 @@ struct RunArgs {
   bool async = false;     // AsyncPipeline: perception, front-end and estimator on three workers
   bool realtime = false;  // replay at the dataset's rate, dropping what cannot be kept up with
   bool no_wheel = false;  // ignore the dataset's wheel speeds
+  bool mono = false;      // run a stereo rig's config on cam0 alone
 };
 
 // The paper's comparisons as one switch (see `stagvio run --help`).
@@ -79,6 +80,7 @@ Config loadRunConfig(const RunArgs& a, std::unique_ptr<dataset::IDataset>* ds) {
   Config config;
   if (!a.config.empty()) {
     config = loadConfig(a.config);
+    if (a.mono) config.cam1.reset();
     *ds = dataset::openDatasetFor(a.dataset, config);
   } else {
     if (!fs::is_directory(a.dataset)) {
@@ -89,6 +91,7 @@ Config loadRunConfig(const RunArgs& a, std::unique_ptr<dataset::IDataset>* ds) {
       throw ConfigError(a.dataset + " has no config.yaml: pass --config FILE (e.g. config/euroc.yaml)");
     }
     config = loadConfig((*ds)->configPath());
+    if (a.mono) config.cam1.reset();
     // The folder's own config is a stereo rig's (stagvio sim --stereo): read cam1 too.
     if (config.cam1) *ds = dataset::openDatasetFor(a.dataset, config);
   }
@@ -211,6 +214,7 @@ int runDataset(const RunArgs& a) {
   facts.async = a.async;
   facts.realtime = a.realtime;
   facts.no_wheel = a.no_wheel;
+  facts.mono = a.mono;
   facts.td = config.td;
   facts.stats = pipeline->stats();
   facts.estimator = pipeline->estimator().report();
@@ -272,6 +276,7 @@ void registerRunCommand(CLI::App& app, int* exit_code) {
                 "(summary.json frames_dropped)");
   cmd->add_flag("--quiet", a->quiet, "No progress bar");
   cmd->add_flag("--no-wheel", a->no_wheel, "Ignore the dataset's wheel speeds (mav0/wheel0), if any");
+  cmd->add_flag("--mono", a->mono, "Run a stereo rig's config on cam0 alone (cam1 and its images ignored)");
   cmd->callback([a, exit_code] { *exit_code = runDataset(*a); });
 }
 

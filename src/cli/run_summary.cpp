@@ -135,6 +135,7 @@ RunSummary::RunSummary(const RunFacts& f, const RunRecorder& rec, dataset::IData
     lines_.push_back(cat("stereo: ", stereo.frames, " frames with a cam1 image, ", stereo.frames_missing_cam1,
                          " without (processed mono), ", stereo.cam1_unmatched, " cam1 images of no frame"));
   }
+  if (f.mono) lines_.push_back("run on cam0 alone (--mono): a stereo rig's cam1 is ignored");
   if (ds.duplicateImagesSkipped() > 0) {
     lines_.push_back(cat("skipped ", ds.duplicateImagesSkipped(), " image rows with a duplicated timestamp"));
   }

@@ -20,7 +20,7 @@ double peakRssMiB();
 /// Everything a run's summary reports.
 struct RunFacts {
   std::string mode;
-  bool async = false, realtime = false, no_wheel = false;
+  bool async = false, realtime = false, no_wheel = false, mono = false;
   Duration td = 0;
   double wall_s = 0.0;
   double rss_start = -1, rss_p10 = -1, rss_p50 = -1, rss_end = -1, rss_peak = -1;
