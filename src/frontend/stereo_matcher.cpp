@@ -130,7 +130,18 @@ StereoMatchStats StereoMatcher::match(const cv::Mat& image_cam0, const cv::Mat& 
   const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, o.max_iterations, o.epsilon);
   std::vector<cv::Mat> pyr0, pyr1;
   const int levels0 = cv::buildOpticalFlowPyramid(image_cam0, pyr0, win, o.max_pyramid_level);
-  const int levels1 = cv::buildOpticalFlowPyramid(image_cam1, pyr1, win, o.max_pyramid_level);
+  // Two sensors rarely share gain and exposure (EuRoC V1_01's pair differs
+  // by 15 grey levels in mean and 8 % in contrast), and LK assumes constant
+  // brightness: the right image is mapped to the left's mean and contrast.
+  cv::Scalar mean0, std0, mean1, std1;
+  cv::meanStdDev(image_cam0, mean0, std0);
+  cv::meanStdDev(image_cam1, mean1, std1);
+  cv::Mat cam1_matched = image_cam1;
+  if (std1[0] > 1e-6) {
+    const double gain = std0[0] / std1[0];
+    image_cam1.convertTo(cam1_matched, CV_8U, gain, mean0[0] - gain * mean1[0]);
+  }
+  const int levels1 = cv::buildOpticalFlowPyramid(cam1_matched, pyr1, win, o.max_pyramid_level);
   const int levels = std::min(levels0, levels1);
 
   const std::size_t n = features->size();

@@ -626,21 +626,31 @@ TEST(VisualInertialInitialization, ReentrantAfterReset) {
   }
 }
 
-TEST(VisualInertialInitialization, StillStartOnTheRealEurocSliceStaysPut) {
+class EurocSliceStillStart : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(EurocSliceStillStart, StaysPut) {
   const std::filesystem::path root = test::sharedDataDir("euroc-v1_01-micro");
   if (root.empty() || !std::filesystem::exists(root / "mav0")) {
     GTEST_SKIP() << "shared EuRoC slice not found (set STAGVIO_SHARED_DIR); a user's clone does not have it";
   }
-  Config c = loadConfig(test::sourceDir() + "/config/euroc.yaml");
+  Config c = loadConfig(test::sourceDir() + "/config/" + GetParam());
   c.estimator_type = "sliding_window";
+  const bool stereo = c.cam1.has_value();
   Pipeline p = Pipeline::fromConfig(c);
+  EXPECT_EQ(dynamic_cast<const SlidingWindowEstimator&>(p.estimator()).isStereo(), stereo);
   std::vector<EstimatorOutput> outs;
-  p.setOutputCallback([&](const PipelineOutput& o) { outs.push_back(o.estimate); });
-  dataset::EurocDataset ds(root.string());
-  const dataset::ReplayResult r = dataset::replay(ds, p);
+  double stereo_share = 0.0;
+  p.setOutputCallback([&](const PipelineOutput& o) {
+    outs.push_back(o.estimate);
+    int n = 0;
+    for (const Feature& f : o.features) n += f.cam1.has_value();
+    stereo_share += o.features.empty() ? 0.0 : static_cast<double>(n) / static_cast<double>(o.features.size());
+  });
+  std::unique_ptr<dataset::IDataset> ds = dataset::openDatasetFor(root.string(), c);
+  const dataset::ReplayResult r = dataset::replay(*ds, p);
   EXPECT_EQ(r.imu_rejected, 0u);
   EXPECT_EQ(r.frames_missing, 0u);
-  ASSERT_EQ(outs.size(), ds.imageCount());
+  ASSERT_EQ(outs.size(), ds->imageCount());
   int first = -1;
   double drift = 0.0, speed = 0.0;
   for (std::size_t i = 0; i < outs.size(); ++i) {
@@ -653,13 +663,26 @@ TEST(VisualInertialInitialization, StillStartOnTheRealEurocSliceStaysPut) {
                              outs[static_cast<std::size_t>(first)].state.T_world_body.translation()).norm());
     speed = std::max(speed, outs[i].state.v_world.norm());
   }
-  std::printf("EuRoC V1_01 slice: initialized at frame %d of %zu, max position drift %.4f m, max speed %.4f m/s\n",
-              first, outs.size(), drift, speed);
+  stereo_share /= static_cast<double>(outs.size());
+  std::printf("EuRoC V1_01 slice (%s): initialized at frame %d of %zu, max position drift %.4f m, max speed %.4f m/s, "
+              "features with a cam1 observation %.1f %%\n",
+              GetParam(), first, outs.size(), drift, speed, 100.0 * stereo_share);
   ASSERT_GE(first, 0);
   EXPECT_LT(first, 40);  // 1 s of IMU at 200 Hz, 20 Hz camera
-  EXPECT_LT(drift, 0.05);
+  EXPECT_LT(drift, stereo ? 0.005 : 0.05);
   EXPECT_LT(speed, 0.05);
+  if (stereo) {
+    EXPECT_EQ(ds->stereoCounts().frames, 95u);
+    EXPECT_GT(stereo_share, 0.35);  // 43 % measured: features near the left edge leave cam1, weak corners fail the round trip
+  } else {
+    EXPECT_EQ(stereo_share, 0.0);
+  }
 }
+
+INSTANTIATE_TEST_SUITE_P(MonoAndStereo, EurocSliceStillStart, ::testing::Values("euroc.yaml", "euroc_stereo.yaml"),
+                         [](const ::testing::TestParamInfo<const char*>& i) {
+                           return std::string(i.param) == "euroc.yaml" ? std::string("mono") : std::string("stereo");
+                         });
 
 }  // namespace
 }  // namespace stagvio::estimation
