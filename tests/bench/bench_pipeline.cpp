@@ -5,6 +5,9 @@
 // (b) Yolo-Fastest 1.1 from ../shared/models (skipped when absent). Arg 0:
 // Pipeline, 1: AsyncPipeline (blocking: every frame processed, so the
 // counters compare the same work). Counter fps = frames / wall time.
+// BM_Pipeline_ReplayStereo: the same drive with a stereo rig (cam1 rendered,
+// the left-right matcher and the stereo back-end), against BM_Pipeline_Replay
+// in the same run.
 //
 //   ./build/tests/bench/stagvio_bench --benchmark_filter=BM_Pipeline
 #include <benchmark/benchmark.h>
@@ -30,11 +33,14 @@ struct Recorded {
   std::vector<ImuSample> imu;
 };
 
-const Recorded& recorded() {
-  static const Recorded r = [] {
-    Recorded out;
-    out.dir = (std::filesystem::temp_directory_path() / "stagvio_bench_pipeline_seq").string();
-    sim::SimulationOptions o;
+Recorded record(bool stereo) {
+  Recorded out;
+  out.dir = (std::filesystem::temp_directory_path() /
+             (stereo ? "stagvio_bench_pipeline_seq_stereo" : "stagvio_bench_pipeline_seq"))
+                .string();
+  sim::SimulationOptions o;
+  o.stereo = stereo;
+  {
     o.scene.environment = sim::Environment::kDay;
     o.scene.level = sim::DynamicLevel::kHigh;
     o.scene.duration_s = 10.0;
@@ -42,15 +48,20 @@ const Recorded& recorded() {
     o.trajectory.still_s = 2.0;
     o.trajectory.launch_s = 2.0;
     sim::writeSimulation(o, out.dir);
-    const Config defaults;  // a folder: the bag topics are not used
-    auto ds = dataset::openDataset(out.dir, dataset::rosbagOptions(defaults));
-    ImageFrame f;
-    while (ds->nextImage(&f)) out.frames.push_back(f);
-    ImuSample s;
-    while (ds->nextImu(&s)) out.imu.push_back(s);
-    return out;
-  }();
-  return r;
+  }
+  auto ds = dataset::openDatasetFor(out.dir, loadConfig(out.dir + "/config.yaml"));
+  ImageFrame f;
+  while (ds->nextImage(&f)) out.frames.push_back(f);
+  ImuSample s;
+  while (ds->nextImu(&s)) out.imu.push_back(s);
+  return out;
+}
+
+const Recorded& recorded(bool stereo = false) {
+  static const Recorded mono = record(false);
+  if (!stereo) return mono;
+  static const Recorded st = record(true);
+  return st;
 }
 
 std::string yoloDir() {
@@ -67,8 +78,8 @@ void feedAll(P& p, const Recorded& r) {
   }
 }
 
-void pipelineBench(benchmark::State& state, bool yolo) {
-  const Recorded& r = recorded();
+void pipelineBench(benchmark::State& state, bool yolo, bool stereo = false) {
+  const Recorded& r = recorded(stereo);
   Config c = loadConfig(r.dir + "/config.yaml");
   if (yolo) {
     const std::string m = yoloDir();
@@ -84,7 +95,7 @@ void pipelineBench(benchmark::State& state, bool yolo) {
     c.replay_detections_file = r.dir + "/mav0/stagvio/detections.csv";
   }
   const bool async = state.range(0) == 1;
-  double frames = 0, seconds = 0, estimate_ms = 0, track_ms = 0, detect_ms = 0;
+  double frames = 0, seconds = 0, estimate_ms = 0, track_ms = 0, detect_ms = 0, stereo_ms = 0;
   for (auto _ : state) {
     Pipeline p = Pipeline::fromConfig(c);
     auto count = [&](const PipelineOutput& o) {
@@ -92,6 +103,7 @@ void pipelineBench(benchmark::State& state, bool yolo) {
       estimate_ms += o.diagnostics.timings.estimate_ms;
       track_ms += o.diagnostics.timings.track_features_ms;
       detect_ms += o.diagnostics.timings.detect_ms;
+      stereo_ms += o.diagnostics.timings.stereo_ms;
     };
     const auto t0 = std::chrono::steady_clock::now();
     if (async) {
@@ -109,11 +121,15 @@ void pipelineBench(benchmark::State& state, bool yolo) {
   state.counters["estimate_ms"] = estimate_ms / std::max(frames, 1.0);
   state.counters["track_ms"] = track_ms / std::max(frames, 1.0);
   state.counters["detect_ms"] = detect_ms / std::max(frames, 1.0);
-  state.SetLabel(std::string(async ? "async" : "sync") + (yolo ? ", Yolo-Fastest" : ", replayed detections"));
+  if (stereo) state.counters["stereo_ms"] = stereo_ms / std::max(frames, 1.0);
+  state.SetLabel(std::string(async ? "async" : "sync") + (yolo ? ", Yolo-Fastest" : ", replayed detections") +
+                 (stereo ? ", stereo" : ""));
 }
 
 void BM_Pipeline_Replay(benchmark::State& state) { pipelineBench(state, false); }
 BENCHMARK(BM_Pipeline_Replay)->Arg(0)->Arg(1)->Iterations(2)->Unit(benchmark::kSecond)->UseRealTime();
+void BM_Pipeline_ReplayStereo(benchmark::State& state) { pipelineBench(state, false, true); }
+BENCHMARK(BM_Pipeline_ReplayStereo)->Arg(0)->Arg(1)->Iterations(2)->Unit(benchmark::kSecond)->UseRealTime();
 void BM_Pipeline_YoloFastest(benchmark::State& state) { pipelineBench(state, true); }
 BENCHMARK(BM_Pipeline_YoloFastest)->Arg(0)->Arg(1)->Iterations(2)->Unit(benchmark::kSecond)->UseRealTime();
 

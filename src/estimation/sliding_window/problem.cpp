@@ -1,7 +1,6 @@
 #include "estimation/sliding_window/problem.hpp"
 
 #include <algorithm>
-#include <cstdlib>
 #include <memory>
 #include <string>
 #include <unordered_map>
@@ -41,7 +40,6 @@ std::vector<VisualTerm> visualTerms(Window& w, const SlidingWindowEstimatorOptio
     if (opt.estimate_td) blocks.push_back(w.td);
     if (k > 0) terms.push_back({reprojection(opt, anchor, anchor.m, o, o.m), blocks});
     if (!o.has_cam1) continue;
-    if (k > 0 && std::getenv("STAGVIO_EXP_ANCHOR_ONLY")) continue;
     if (k == 0) {
       auto f = std::make_unique<StereoAnchorFactor>(anchor.m, o.m_cam1, w.T_cam1_cam0, opt.residual, sqrtInfo(opt));
       if (opt.estimate_anchor_bearing) f->estimateAnchorBearing();
