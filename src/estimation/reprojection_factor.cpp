@@ -46,6 +46,21 @@ bool projectionResidual(ReprojectionResidual type, const Vector3d& P, const Vect
   return true;
 }
 
+// d(residual)/d(landmark block) for the point P = R (m_i / rho) + t in the
+// observing camera: [rho] or, with the anchor bearing, [rho, dx, dy]
+// (m_i = anchor point + (dx, dy, 0)); row-major 2 x 1 or 2 x 3.
+void landmarkJacobian(const Eigen::Matrix<double, 2, 3>& reduce, const Matrix3d& R, const Vector3d& m_i, double rho,
+                      bool anchor_bearing, double* jacobian) {
+  if (anchor_bearing) {
+    Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J(jacobian);
+    J.col(0) = reduce * (R * (-m_i / (rho * rho)));
+    J.rightCols<2>() = reduce * R.leftCols<2>() / rho;
+  } else {
+    Map<Eigen::Vector2d> J(jacobian);
+    J = reduce * (R * (-m_i / (rho * rho)));
+  }
+}
+
 }  // namespace
 
 ReprojectionFactor::ReprojectionFactor(const Eigen::Vector2d& m_i, const Eigen::Vector2d& m_j,
@@ -82,14 +97,7 @@ bool StereoAnchorFactor::evaluate(double const* const* parameters, double* resid
   Eigen::Matrix<double, 2, 3> reduce;
   if (!projectionResidual(type_, P, m_c_, b_c_, tangent_, sqrt_information_, residuals, &reduce)) return false;
   if (jacobians == nullptr || jacobians[0] == nullptr) return true;
-  if (anchor_bearing_) {
-    Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J(jacobians[0]);
-    J.col(0) = reduce * (R_c_cam0_ * (-m_i / (rho * rho)));
-    J.rightCols<2>() = reduce * R_c_cam0_.leftCols<2>() / rho;
-  } else {
-    Map<Eigen::Vector2d> J(jacobians[0]);
-    J = reduce * (R_c_cam0_ * (-m_i / (rho * rho)));
-  }
+  landmarkJacobian(reduce, R_c_cam0_, m_i, rho, anchor_bearing_, jacobians[0]);
   return true;
 }
 
@@ -199,14 +207,7 @@ bool ReprojectionFactor::evaluate(double const* const* parameters, double* resid
   }
   if (jacobians[3] != nullptr) {  // inverse depth (and the anchor offset: P_ci = m_i / rho)
     const Matrix3d R_cj_ci = RbcT_RjT * c.Ri * c.Rbc;
-    if (anchor_bearing_) {
-      Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J(jacobians[3]);
-      J.col(0) = reduce * (R_cj_ci * (-m_i / (rho * rho)));
-      J.rightCols<2>() = reduce * R_cj_ci.leftCols<2>() / rho;
-    } else {
-      Map<Eigen::Vector2d> J(jacobians[3]);
-      J = reduce * (R_cj_ci * (-m_i / (rho * rho)));
-    }
+    landmarkJacobian(reduce, R_cj_ci, m_i, rho, anchor_bearing_, jacobians[3]);
   }
   if (has_td_ && jacobians[4] != nullptr) {  // td: dm_i/dtd = -v_i moves P_ci, dm_j/dtd = -v_j the target
     Map<Eigen::Vector2d> J(jacobians[4]);
