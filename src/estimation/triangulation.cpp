@@ -21,4 +21,14 @@ bool DltTriangulator::solve(Eigen::Vector3d* X) const {
   return X->allFinite();
 }
 
+double stereoDepth(const Eigen::Vector2d& m0, const Eigen::Vector2d& m1, const Pose3& T_cam0_cam1) {
+  const Eigen::Vector3d r0(m0.x(), m0.y(), 1.0);
+  const Eigen::Vector3d r1 = T_cam0_cam1.rotation() * Eigen::Vector3d(m1.x(), m1.y(), 1.0);
+  Eigen::Matrix<double, 3, 2> A;
+  A.col(0) = r0;
+  A.col(1) = -r1;
+  const Eigen::Vector2d z = (A.transpose() * A).ldlt().solve(A.transpose() * T_cam0_cam1.translation());
+  return z[0];
+}
+
 }  // namespace stagvio::estimation

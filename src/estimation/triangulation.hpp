@@ -5,6 +5,8 @@
 
 #include <Eigen/Core>
 
+#include "stagvio/core/pose.hpp"
+
 namespace stagvio::estimation {
 
 /// Collects one point's observations, then solves the homogeneous system
@@ -25,5 +27,10 @@ class DltTriangulator {
   Eigen::MatrixXd A_;
   int rows_ = 0;
 };
+
+/// Depth in cam0 of a point seen at m0 (cam0's unit plane) and m1 (cam1's):
+/// the two rays' closest approach, z0 r0 - z1 r1 = c1 in cam0's frame.
+/// Not finite, or <= 0, when the rays are parallel or meet behind the rig.
+double stereoDepth(const Eigen::Vector2d& m0, const Eigen::Vector2d& m1, const Pose3& T_cam0_cam1);
 
 }  // namespace stagvio::estimation

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "estimation/init/closed_form_initializer.hpp"
+#include "estimation/triangulation.hpp"
 #include "internal/validation.hpp"
 
 namespace stagvio::estimation {
@@ -110,14 +111,7 @@ Status stereoScale(const std::vector<InitializerFrame>& frames, const SfmResult&
       const auto x = sfm.points.find(id);
       if (m0 == frames[k].observations.end() || x == sfm.points.end()) continue;
       const double z_sfm = (T_cam_ref * x->second).z();
-      // The depths of both rays at their closest approach: z0 r0 - z1 r1 = c1.
-      const Vector3d r0(m0->second.x(), m0->second.y(), 1.0);
-      const Vector3d r1 = T_cam0_cam1.rotation() * Vector3d(m1.x(), m1.y(), 1.0);
-      Eigen::Matrix<double, 3, 2> A;
-      A.col(0) = r0;
-      A.col(1) = -r1;
-      const Eigen::Vector2d z = (A.transpose() * A).ldlt().solve(A.transpose() * c1);
-      const double q = z_sfm / z[0];
+      const double q = z_sfm / stereoDepth(m0->second, m1, T_cam0_cam1);
       if (!(z_sfm > 0.0) || !std::isfinite(q)) continue;
       samples.push_back({z_sfm, q});
     }

@@ -32,6 +32,11 @@ struct SceneOptions {
   double focal_px = 376.0;
   int width = 752, height = 480;
   bool stationary = false;      ///< platform at rest at the trajectory's start pose
+  /// stationary: the depth range of the wall in front of the camera, m.
+  double wall_near_m = 6.0, wall_far_m = 16.0;
+  /// stationary: drift from the start pose at this constant world velocity
+  /// (m/s) instead of resting: the IMU reads exactly as at rest.
+  Eigen::Vector3d creep_velocity = Eigen::Vector3d::Zero();
   /// Camera clock offset td (VINS convention t_imu = t_cam + td): the
   /// frames' stamps are true time - td (truth.stamp stays the true time).
   double time_offset_s = 0.0;
@@ -107,7 +112,8 @@ inline Sequence makeSequence(const SceneOptions& o) {
     }
     sim::KinematicState k = traj.at(o.stationary ? 0.0 : t);
     if (o.stationary) {
-      k.v_world.setZero();
+      k.p_world += o.creep_velocity * t;
+      k.v_world = o.creep_velocity;
       k.a_world.setZero();
       k.omega_body.setZero();
     }
@@ -134,7 +140,8 @@ inline Sequence makeSequence(const SceneOptions& o) {
     const Pose3 T_wc = k.T_world_body() * seq.T_body_cam;
     points.clear();
     for (int i = 0; i < o.landmarks; ++i) {
-      const Eigen::Vector3d pc((uni(rng) - 0.5) * 16.0, (uni(rng) - 0.5) * 10.0, 6.0 + 10.0 * uni(rng));
+      const Eigen::Vector3d pc((uni(rng) - 0.5) * 16.0, (uni(rng) - 0.5) * 10.0,
+                               o.wall_near_m + (o.wall_far_m - o.wall_near_m) * uni(rng));
       points.push_back(T_wc * pc);
     }
   }

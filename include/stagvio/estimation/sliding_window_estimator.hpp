@@ -158,6 +158,23 @@ struct STAGVIO_EXPORT InitializationOptions {
   int min_static_features = 15;
   double min_static_fraction = 0.1;
   double stationary_parallax_quantile = 0.8;
+  /// A stereo rig's still start may need only stereo_alignment_samples IMU
+  /// samples (in [1, alignment_samples]; 0.25 s at 200 Hz), because its
+  /// visual evidence is metric. On mono a quiet IMU and still features over
+  /// a short interval are also what constant velocity past far features
+  /// looks like; with depths the translation is bounded in metres: of the
+  /// features tracked over that interval, those whose cam1 depth in the
+  /// newest frame is below still_max_depth_baselines stereo baselines
+  /// (> 0; at least min_static_features of them) give |displacement| x
+  /// depth, and its stationary_parallax_quantile must be <=
+  /// max_still_translation_m (m, > 0). The other checks (IMU std, parallax,
+  /// features tracked) are those of the full interval. Too few near stereo
+  /// features, or a larger translation: the still start waits for
+  /// alignment_samples as on mono. On the real EuRoC V1_01 slice (rotors
+  /// spinning up after 0.25 s) it starts at 0.25 s instead of 1.65 s.
+  int stereo_alignment_samples = 50;
+  double still_max_depth_baselines = 40.0;
+  double max_still_translation_m = 0.005;
   /// After a still start, hold the state (zero velocity, the levelled
   /// attitude) while the platform stays still: each frame's IMU interval
   /// mean within max_alignment_accel_std / max_alignment_gyro_std of the
@@ -264,6 +281,13 @@ struct STAGVIO_EXPORT InitializationOptions {
       opt::closed(0.0, 1.0));
     v("stationary_parallax_quantile", stationary_parallax_quantile, "still start: quantile of their displacements",
       opt::leftOpen(0.0, 1.0));
+    v("stereo_alignment_samples", stereo_alignment_samples,
+      "still start on a stereo rig: IMU samples when near features bound the translation",
+      opt::rule<int>("in [1, alignment_samples]", [max = alignment_samples](int n) { return n >= 1 && n <= max; }));
+    v("still_max_depth_baselines", still_max_depth_baselines,
+      "stereo still start: features nearer than this many baselines bound the translation", opt::positive());
+    v("max_still_translation_m", max_still_translation_m, "stereo still start: translation limit over the interval",
+      opt::positive("m"));
     v("min_frames", min_frames, "visual-inertial: tried once the window holds this many frames", opt::atLeast(3));
     v("min_span_s", min_span_s, "visual-inertial: time the buffered frames must span", opt::nonNegative("s"));
     v("max_span_s", max_span_s, "visual-inertial: the buffer grows up to this while the scale is unobservable",

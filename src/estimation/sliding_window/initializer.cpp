@@ -7,6 +7,7 @@
 #include "estimation/sliding_window/health_monitor.hpp"
 #include "estimation/sliding_window/keyframe_policy.hpp"
 #include "estimation/static_alignment.hpp"
+#include "estimation/triangulation.hpp"
 #include "estimation/visual_inertial_initializer.hpp"
 
 namespace stagvio::estimation::sw {
@@ -50,15 +51,46 @@ double bufferParallaxPx(const Window& w, const Frame& a, const Frame& b, double 
   return n > 0 ? sum / n * focal_length_px : 0.0;
 }
 
-bool StillStart::tryStationary(const std::deque<ImuSample>& imu_buffer, const Window& w,
-                               const SlidingWindowEstimatorOptions& opt, Timestamp stamp, NavState* state,
-                               std::string* message) {
+namespace {
+
+/// The camera's translation between frames a and b (a: older) from the
+/// features whose cam1 depth z in b is below max_depth_m: without rotation
+/// (at rest there is none; a rotation only inflates the figure) a point's
+/// normalized displacement times z is m_b t_z - t_xy, linear in t; solved by
+/// least squares, so that per-feature noise averages out.
+struct MetricEvidence {
+  int near = 0;  ///< features with a usable cam1 depth
+  double translation_m = 0.0;
+};
+MetricEvidence metricEvidence(const Window& w, const Frame& a, const Frame& b, double max_depth_m) {
+  const Pose3 T_cam0_cam1 = w.T_cam1_cam0.inverse();
+  Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+  Vector3d g = Vector3d::Zero();
+  MetricEvidence e;
+  for (const auto& [id, l] : w.landmarks) {
+    const auto [oa, ob] = observationsIn(l, a.id, b.id);
+    if (oa == nullptr || ob == nullptr || !ob->has_cam1) continue;
+    const double z = stereoDepth(ob->m, ob->m_cam1, T_cam0_cam1);
+    if (!(z > 0.0) || z > max_depth_m) continue;
+    Eigen::Matrix<double, 2, 3> J;
+    J << -1.0, 0.0, ob->m.x(), 0.0, -1.0, ob->m.y();
+    H += J.transpose() * J;
+    g += J.transpose() * ((ob->m - oa->m) * z);
+    ++e.near;
+  }
+  if (e.near >= 3) e.translation_m = H.ldlt().solve(g).norm();
+  return e;
+}
+
+/// The still-start test over the last n IMU samples; on success `*stats`
+/// holds their means. `metric`: the stereo rig's translation bound too.
+bool stillOver(const std::deque<ImuSample>& imu_buffer, const Window& w, const SlidingWindowEstimatorOptions& opt,
+               Timestamp stamp, std::size_t n, bool metric, StaticImuStats* stats, std::string* message) {
   const InitializationOptions& io = opt.initialization;
   const auto& window = w.frames;
   std::vector<const ImuSample*> s;
   for (const ImuSample& x : imu_buffer)
     if (x.stamp <= stamp) s.push_back(&x);
-  const std::size_t n = static_cast<std::size_t>(io.alignment_samples);
   if (s.size() < n) {
     std::ostringstream os;
     os << "still start: " << s.size() << " of " << n << " IMU samples";
@@ -83,17 +115,13 @@ bool StillStart::tryStationary(const std::deque<ImuSample>& imu_buffer, const Wi
       return false;
     }
   }
-  const StaticImuStats stats = staticImuStats(s);  // shared with StrapdownEstimator
-  const Vector3d& mean_acc = stats.mean_accel;
-  const Vector3d& mean_gyro = stats.mean_gyro;
-  const double std_norm = stats.accel_norm_std;
-  const double std_gyro = stats.gyro_std;
+  *stats = staticImuStats(s);  // shared with StrapdownEstimator
   std::ostringstream os;
-  if (std_norm > io.max_alignment_accel_std || mean_acc.norm() < 1e-3) {
-    os << "still start refused: platform moving (accel norm std " << std_norm << " > " << io.max_alignment_accel_std
-       << " m/s^2)";
-  } else if (std_gyro > io.max_alignment_gyro_std) {
-    os << "still start refused: platform rotating (gyro std " << std_gyro << " > " << io.max_alignment_gyro_std
+  if (stats->accel_norm_std > io.max_alignment_accel_std || stats->mean_accel.norm() < 1e-3) {
+    os << "still start refused: platform moving (accel norm std " << stats->accel_norm_std << " > "
+       << io.max_alignment_accel_std << " m/s^2)";
+  } else if (stats->gyro_std > io.max_alignment_gyro_std) {
+    os << "still start refused: platform rotating (gyro std " << stats->gyro_std << " > " << io.max_alignment_gyro_std
        << " rad/s)";
   } else if (window.front()->stamp > s.front()->stamp) {
     // The visual evidence must cover the IMU's still interval.
@@ -114,15 +142,45 @@ bool StillStart::tryStationary(const std::deque<ImuSample>& imu_buffer, const Wi
     } else if (e.parallax_px > io.max_stationary_parallax_px) {
       os << "still start refused: visual parallax " << e.parallax_px << " px (quantile "
          << io.stationary_parallax_quantile << ") > max_stationary_parallax_px " << io.max_stationary_parallax_px;
+    } else if (metric) {
+      const double max_depth = io.still_max_depth_baselines * w.T_cam1_cam0.translation().norm();
+      const MetricEvidence m = metricEvidence(w, *ref, *window.back(), max_depth);
+      if (m.near < io.min_static_features) {
+        os << m.near << " features with a cam1 depth below " << max_depth << " m (min_static_features "
+           << io.min_static_features << ")";
+      } else if (!(m.translation_m <= io.max_still_translation_m)) {
+        os << "translation " << m.translation_m << " m > max_still_translation_m " << io.max_still_translation_m;
+      }
     }
   }
-  if (!os.str().empty()) {
-    *message = os.str();
-    return false;
+  *message = os.str();
+  return message->empty();
+}
+
+}  // namespace
+
+bool StillStart::tryStationary(const std::deque<ImuSample>& imu_buffer, const Window& w,
+                               const SlidingWindowEstimatorOptions& opt, Timestamp stamp, NavState* state,
+                               std::string* message) {
+  const InitializationOptions& io = opt.initialization;
+  StaticImuStats stats;
+  bool still = false;
+  if (w.stereo && io.stereo_alignment_samples < io.alignment_samples) {
+    std::string metric_message;
+    still = stillOver(imu_buffer, w, opt, stamp, static_cast<std::size_t>(io.stereo_alignment_samples), true, &stats,
+                      &metric_message);
+    if (!still) {
+      still = stillOver(imu_buffer, w, opt, stamp, static_cast<std::size_t>(io.alignment_samples), false, &stats,
+                        message);
+      if (!still) *message += " (stereo over " + std::to_string(io.stereo_alignment_samples) + " samples: " + metric_message + ")";
+    }
+  } else {
+    still = stillOver(imu_buffer, w, opt, stamp, static_cast<std::size_t>(io.alignment_samples), false, &stats, message);
   }
+  if (!still) return false;
   *state = levelledState(stamp, stats);
-  still_accel = mean_acc;
-  still_gyro = mean_gyro;
+  still_accel = stats.mean_accel;
+  still_gyro = stats.mean_gyro;
   return true;
 }
 

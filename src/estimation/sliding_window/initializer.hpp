@@ -46,8 +46,9 @@ struct StillStart {
   Eigen::Vector3d still_accel = Eigen::Vector3d::Zero(), still_gyro = Eigen::Vector3d::Zero();
   std::map<FeatureId, Eigen::Vector2d> still_reference;
 
-  /// Still start over the last alignment_samples IMU samples and the
-  /// buffered frames; false with `*message` set.
+  /// Still start over the last alignment_samples IMU samples (a stereo
+  /// rig: stereo_alignment_samples first, with the metric translation
+  /// bound) and the buffered frames; false with `*message` set.
   bool tryStationary(const std::deque<ImuSample>& imu_buffer, const Window& w,
                      const SlidingWindowEstimatorOptions& opt, Timestamp stamp, NavState* state,
                      std::string* message);

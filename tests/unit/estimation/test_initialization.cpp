@@ -668,7 +668,12 @@ TEST_P(EurocSliceStillStart, StaysPut) {
               "features with a cam1 observation %.1f %%\n",
               GetParam(), first, outs.size(), drift, speed, 100.0 * stereo_share);
   ASSERT_GE(first, 0);
-  EXPECT_LT(first, 40);  // 1 s of IMU at 200 Hz, 20 Hz camera
+  // Mono: 1 s of IMU at 200 Hz (the rotors spin up after 0.25 s); stereo:
+  // stereo_alignment_samples (0.25 s) with the translation bounded in metres.
+  EXPECT_LT(first, stereo ? 11 : 40);
+  if (stereo) {
+    EXPECT_GE(outs.size() - static_cast<std::size_t>(first), 90u);
+  }
   EXPECT_LT(drift, stereo ? 0.005 : 0.05);
   EXPECT_LT(speed, 0.05);
   if (stereo) {

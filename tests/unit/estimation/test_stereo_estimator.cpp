@@ -163,5 +163,68 @@ TEST(StereoEstimator, FeaturesWithoutCam1ObservationsStillTrack) {
   EXPECT_LT(r.ate_rmse, 0.01 * r.path_m);
 }
 
+estimation_test::SceneOptions nearWall(unsigned seed) {
+  estimation_test::SceneOptions so = stereoDrive(3.0, seed);
+  so.stationary = true;
+  so.wall_near_m = 2.0;  // indoors, as the EuRoC rooms
+  so.wall_far_m = 5.0;
+  return so;
+}
+
+TEST(StereoEstimator, StillStartInAQuarterSecondWhenNearFeaturesBoundTheTranslation) {
+  for (unsigned seed : {21u, 22u}) {
+    const estimation_test::Sequence seq = estimation_test::makeSequence(nearWall(seed));
+    const StereoRun st = runFromScratch(seq, {}, true);
+    const StereoRun mono = runFromScratch(seq, {}, false);
+    print("stereo at rest", st);
+    print("mono at rest", mono);
+    EXPECT_EQ(st.report.method, "stationary");
+    // 50 IMU samples at 200 Hz, the first frame covering them at 10 Hz.
+    EXPECT_NEAR(st.init_time_s, 0.3, 1e-9);
+    EXPECT_EQ(mono.report.method, "stationary");
+    EXPECT_GE(mono.init_time_s, 1.0);  // alignment_samples: 1 s
+  }
+}
+
+TEST(StereoEstimator, StillStartRefusesACreepTheIMUCannotSee) {
+  // Constant velocity reads as rest on the IMU; at 3 cm/s across the view the
+  // parallax over 0.3 s stays below max_stationary_parallax_px, and only the
+  // stereo depths show that the camera moved 9 mm.
+  estimation_test::SceneOptions so = nearWall(23);
+  const estimation_test::Sequence still = estimation_test::makeSequence(so);
+  const Pose3 T_world_cam = still.frames.front().truth.T_world_body * still.T_body_cam;
+  so.creep_velocity = 0.03 * (T_world_cam.rotation() * Vector3d::UnitX());
+  const estimation_test::Sequence creep = estimation_test::makeSequence(so);
+  const StereoRun st = runFromScratch(creep, {}, true);
+  print("stereo creeping", st);
+  EXPECT_NE(st.report.method, "stationary") << "started still at " << st.init_time_s << " s";
+  // Without the metric bound the same short interval starts still, wrongly.
+  SlidingWindowEstimatorOptions loose;
+  loose.initialization.max_still_translation_m = 1.0;
+  const StereoRun blind = runFromScratch(creep, loose, true);
+  print("stereo creeping, no translation bound", blind);
+  EXPECT_EQ(blind.report.method, "stationary");
+  EXPECT_NEAR(blind.init_time_s, 0.3, 1e-9);
+}
+
+TEST(StereoEstimator, StillStartWithoutNearFeaturesWaitsForTheFullInterval) {
+  // A wall 6-16 m away: under 40 baselines none of it, so the stereo rig's
+  // still start needs alignment_samples as on mono.
+  estimation_test::SceneOptions so = stereoDrive(3.0, 24);
+  so.stationary = true;
+  const StereoRun st = runFromScratch(estimation_test::makeSequence(so), {}, true);
+  print("stereo at rest, far wall", st);
+  EXPECT_EQ(st.report.method, "stationary");
+  EXPECT_GE(st.init_time_s, 1.0);
+}
+
+TEST(StereoEstimator, StereoAlignmentSamplesAboveAlignmentSamplesNamesTheKey) {
+  SlidingWindowEstimatorOptions o;
+  o.initialization.stereo_alignment_samples = o.initialization.alignment_samples + 1;
+  const Status st = o.validate();
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("stereo_alignment_samples"), std::string::npos) << st.message();
+}
+
 }  // namespace
 }  // namespace stagvio::estimation
