@@ -206,16 +206,17 @@ if(STAGVIO_BUILD_CLI)
     --out ${CMAKE_CURRENT_BINARY_DIR}/x)
   set_tests_properties(cli.sim_rejects_bad_stereo_baseline PROPERTIES
     PASS_REGULAR_EXPRESSION "SimulationOptions.stereo_baseline_m: must be in \\(0, 2\\] m")
-  # The benchmark suite's quick mode (one Table 1 cell, 6 s at 376x240, four modes): sim, run, eval, rows, reducer.
+  # The benchmark suite's quick mode (one Table 1 cell, 6 s at 376x240, four modes and stag on the stereo rig):
+  # sim, run, eval, rows, reducer.
   # Debian's python3 (python3-matplotlib for the plots), not a pyenv shim.
   find_program(STAGVIO_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
   find_program(STAGVIO_PYTHON3 python3)
   if(STAGVIO_PYTHON3)
     add_test(NAME bench.quick_suite_runs_and_reduces COMMAND ${STAGVIO_PYTHON3}
-      ${PROJECT_SOURCE_DIR}/scripts/benchmarks/bench.py --suite quick --fresh --jobs 2
+      ${PROJECT_SOURCE_DIR}/scripts/benchmarks/bench.py --suite quick --stereo --fresh --jobs 2
       --stagvio $<TARGET_FILE:stagvio_cli> --out ${CMAKE_CURRENT_BINARY_DIR}/bench_quick)
     set_tests_properties(bench.quick_suite_runs_and_reduces PROPERTIES TIMEOUT 300
-      PASS_REGULAR_EXPRESSION "bench: wrote .*benchmarks.md \\([46] rows, [1-4] with ATE\\)")
+      PASS_REGULAR_EXPRESSION "bench: wrote .*benchmarks.md \\([57] rows, [1-5] with ATE\\)")
   endif()
   add_test(NAME cli.run_sim_fixture COMMAND stagvio_cli sim --env day --level high --duration 1.5 --width 376
     --height 240 --seed 5 --quiet --out ${CMAKE_CURRENT_BINARY_DIR}/run_seq)

@@ -46,20 +46,23 @@ YOLO_FASTEST = os.path.join(SHARED, "models", "yolo-fastest-1.1", "yolo-fastest-
 
 
 # ---------------------------------------------------------------- suites
-def seq_spec(env, level, seed, duration, motion="drive", width=752, height=480):
-    return {"env": env, "level": level, "seed": seed, "duration": duration, "motion": motion,
-            "width": width, "height": height}
+def seq_spec(env, level, seed, duration, motion="drive", width=752, height=480, stereo=False):
+    s = {"env": env, "level": level, "seed": seed, "duration": duration, "motion": motion,
+         "width": width, "height": height}
+    if stereo:
+        s["stereo"] = True  # `stagvio sim --stereo`: its cam0 is the mono sequence's, and it runs as a stereo rig
+    return s
 
 
 def seq_name(s):
-    return "%s-%s-%s-s%d-%gs-%dx%d" % (s["motion"], s["env"], s["level"], s["seed"], s["duration"], s["width"],
-                                       s["height"])
+    return "%s-%s-%s-s%d-%gs-%dx%d%s" % (s["motion"], s["env"], s["level"], s["seed"], s["duration"], s["width"],
+                                         s["height"], "-stereo" if s.get("stereo") else "")
 
 
 def job(table, seq, mode="stag", segmenter="box", n_max=None, d_min=None, k=None, encoder=None):
     j = {"table": table, "seq": seq, "mode": mode, "segmenter": segmenter, "n_max": n_max, "d_min": d_min, "k": k,
          "encoder": encoder}
-    parts = [table, seq_name(seq), mode, segmenter]
+    parts = [table, seq_name(seq), mode, segmenter]  # a stereo sequence names the job too
     if n_max is not None:
         parts.append("n%d-d%d" % (n_max, d_min))
     if k is not None:
@@ -87,6 +90,15 @@ def t5_jobs(max_frames=0):
         return []
     # The tracker's defaults, and track births at the detector's own threshold (0.3, config/detect-yolo-fastest.yaml).
     return [t5_job(max_frames), t5_job(max_frames, 0.3)]
+
+
+def with_stereo(jobs):
+    """--stereo: each Table 1 job of mode stag with box masks gets a twin on the stereo version of its sequence."""
+    twins = []
+    for j in jobs:
+        if j["table"] == "t1" and j["mode"] == "stag" and j["segmenter"] == "box" and not j["seq"].get("stereo"):
+            twins.append(job("t1", dict(j["seq"], stereo=True), "stag", "box"))
+    return jobs + twins
 
 
 def suite_jobs(suite):
@@ -275,6 +287,8 @@ def job_line(j, out, stagvio):
            "--out", seq_dir]
     # From rest (2 s still, 3 s launch), so that the estimator initializes without ground truth.
     sim += ["--still", "2", "--launch", "3"]
+    if s.get("stereo"):
+        sim += ["--stereo"]
     # Sequences are shared by jobs: the first job to come writes it, under a lock.
     sim_cmd = "mkdir -p %s && flock %s sh -c %s" % (
         q(os.path.join(out, "seq")), q(seq_dir + ".lock"),
@@ -310,6 +324,9 @@ def make_config(a):
         text = f.read()
     head = text.split("\nstagvio:")[0].rstrip() + "\n"
     seq = os.path.abspath(a.seq)
+    # A stereo sequence's cam1_calib is relative to its config.yaml; the job's config lives in the run folder.
+    head = re.sub(r"^cam1_calib:[ \t]*(\S+)", lambda m: "cam1_calib: " + os.path.join(seq, m.group(1)), head,
+                  flags=re.M)
     lines = ["stagvio:",
              "  detector:",
              "    type: replay",
@@ -563,6 +580,8 @@ def main():
     ap.add_argument("--doc", help="Markdown file to write (default: OUT/benchmarks.md)")
     ap.add_argument("--img", help="folder for the PNG plots (default: OUT/img)")
     ap.add_argument("--title", default=None, help="what was run, for the document's header")
+    ap.add_argument("--stereo", action="store_true", help="Table 1 gets a column `stag-stereo`: every stag job with "
+                    "box masks also runs on the stereo version of its sequence (`stagvio sim --stereo`)")
     ap.add_argument("--tables", help="only these tables' jobs (comma-separated: t1,t3,t4,t4t,t5); the reducer then "
                     "writes them into their own marked section of --doc, leaving the suite's section alone")
     a = ap.parse_args()
@@ -578,6 +597,8 @@ def main():
     if a.fresh and os.path.isdir(out):
         shutil.rmtree(out)
     jobs = suite_jobs(a.suite)
+    if a.stereo:
+        jobs = with_stereo(jobs)
     section = None
     if a.tables:
         section = ",".join(sorted(set(a.tables.split(","))))
@@ -596,7 +617,8 @@ def main():
     sys.path.insert(0, HERE)
     import reduce as reducer
     # The document names the campaign folder OUT: a generated page holds no path of the machine it ran on.
-    cmd = "scripts/benchmarks/bench.py --suite %s%s --out OUT" % (a.suite, " --tables " + section if section else "")
+    cmd = "scripts/benchmarks/bench.py --suite %s%s%s --out OUT" % (a.suite, " --stereo" if a.stereo else "",
+                                                                  " --tables " + section if section else "")
     reducer.write(out, jobs, a.doc or os.path.join(out, "benchmarks.md"), a.img or os.path.join(out, "img"), cmd,
                   a.suite, a.title, section)
     return rc

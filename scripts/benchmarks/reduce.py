@@ -13,7 +13,12 @@ import statistics
 BEGIN, END = "<!-- bench:begin -->", "<!-- bench:end -->"
 LEVELS = ["none", "low", "mid", "high"]
 ENVS = ["day", "night", "parking"]
-MODES = ["stag", "no-stabilization", "no-mask", "baseline"]
+MODES = ["stag", "no-stabilization", "no-mask", "baseline", "stag-stereo"]
+
+
+def mode_of(r):
+    """The row's column: its mode, `stag-stereo` for a stereo sequence (bench.py --stereo)."""
+    return r["mode"] + ("-stereo" if r.get("seq", {}).get("stereo") else "")
 
 
 def rows_of(out, jobs):
@@ -110,7 +115,7 @@ def table1(md, rows, cmd, img, plt):
         md.append("|---|---|" + "---|" * len(cells) + "---|")
         for seg in segs:
             for m in MODES:
-                sel = [r for r in rs if r["mode"] == m and r["segmenter"] == seg]
+                sel = [r for r in rs if mode_of(r) == m and r["segmenter"] == seg]
                 if not sel:
                     continue
                 line, means = [], {}
@@ -125,7 +130,7 @@ def table1(md, rows, cmd, img, plt):
                     ms = [means[c] for c in cells if c[0] == env and c in means]
                     if len(ms) > 1 and min(ms) > 0:
                         spreads.append("%s %.1f×" % (env, max(ms) / min(ms)))
-                shown_seg = seg if m in ("stag", "no-stabilization") else "—"
+                shown_seg = seg if m in ("stag", "no-stabilization", "stag-stereo") else "—"
                 md.append("| %s | %s | %s | %s |" % (m, shown_seg, " | ".join(line), ", ".join(spreads) or "—"))
         md.append("")
         md.append("Same runs: ATE RMSE Sim(3) [m] / tracked share of the time [%] / OpenLORIS correct rate CR "
@@ -135,7 +140,7 @@ def table1(md, rows, cmd, img, plt):
         md.append("|---|---|" + "---|" * len(cells))
         for seg in segs:
             for m in MODES:
-                sel = [r for r in rs if r["mode"] == m and r["segmenter"] == seg]
+                sel = [r for r in rs if mode_of(r) == m and r["segmenter"] == seg]
                 if not sel:
                     continue
                 line = []
@@ -147,14 +152,14 @@ def table1(md, rows, cmd, img, plt):
                     line.append("%s / %s / %s" % ("%.3f" % statistics.mean(s3) if s3 else "—",
                                                   "%.0f" % (100 * statistics.mean(tr)) if tr else "—",
                                                   "%.0f" % (100 * statistics.mean(cr)) if cr else "—"))
-                md.append("| %s | %s | %s |" % (m, seg if m in ("stag", "no-stabilization") else "—",
+                md.append("| %s | %s | %s |" % (m, seg if m in ("stag", "no-stabilization", "stag-stereo") else "—",
                                                 " | ".join(line)))
         md.append("")
 
 
 def table2(md, rows, cmd, img, plt):
     t1 = [r for r in rows if r["table"] == "t1" and r["seq"]["level"] == "high"
-          and r["mode"] in ("stag", "no-stabilization")]
+          and mode_of(r) in ("stag", "no-stabilization")]
     if not t1:
         return
     header(md, "Table 2 analog — stabilization ablation, level high (per-frame ATE, SE(3)-aligned, seeds pooled)",
@@ -167,7 +172,7 @@ def table2(md, rows, cmd, img, plt):
         for m in ["no-stabilization", "stag"]:
             v = []
             for r in t1:
-                if (r["seq"]["motion"], r["seq"]["env"], r["segmenter"]) == g and r["mode"] == m:
+                if (r["seq"]["motion"], r["seq"]["env"], r["segmenter"]) == g and mode_of(r) == m:
                     v += r.get("per_frame_ate_se3", [])
             s = dist_stats(v)
             if s is None:
@@ -207,7 +212,7 @@ def table3(md, rows, cmd, img, plt):
     for m in ["baseline", "stag"]:
         v, vn, vd, grid = [], [], [], {}
         for r in t3:
-            if r["mode"] != m:
+            if mode_of(r) != m:
                 continue
             a = ate(r)
             a = FAIL if a is None else a
@@ -222,7 +227,7 @@ def table3(md, rows, cmd, img, plt):
                     "iqr": percentile(v, 0.75) - percentile(v, 0.25), "min": best, "max": max(v),
                     "lt05": sum(1 for x in v if x < 0.5) / len(v), "gt1": sum(1 for x in v if x > 1.0) / len(v),
                     "within2": sum(1 for x in v if x <= 2 * best) / len(v), "rn": pearson(v, vn),
-                    "rd": pearson(v, vd), "n": len(v), "fail": sum(1 for r in t3 if r["mode"] == m and ate(r) is None),
+                    "rd": pearson(v, vd), "n": len(v), "fail": sum(1 for r in t3 if mode_of(r) == m and ate(r) is None),
                     "grid": grid}
     md.append("%d configurations per method: N_max ∈ {%s}, D_min ∈ {%s} px. ATE RMSE SE(3) [m]; a run without a "
               "trajectory counts as %g m." % (len(ns) * len(ds), ", ".join(map(str, ns)),
@@ -390,7 +395,7 @@ def table6(md, rows, cmd, img, plt):
     md.append("| mode | runs | " + " | ".join(stages) + " | fps |")
     md.append("|---|---|" + "---|" * (len(stages) + 1))
     for m in MODES:
-        sel = [r["summary"] for r in t1 if r["mode"] == m]
+        sel = [r["summary"] for r in t1 if mode_of(r) == m]
         if not sel:
             continue
         md.append("| %s | %d | %s | %.1f |" % (m, len(sel), " | ".join(

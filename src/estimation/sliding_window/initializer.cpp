@@ -237,9 +237,23 @@ bool initialStateAt(const std::optional<NavState>& pending, const ImuPropagator&
 
 namespace {
 
+/// A stereo rig's buffer holds the right-camera views a stereo
+/// initialization needs (stereo_scale_min_points); without them (the right
+/// camera dark, unmatched or not delivered) it initializes as mono would:
+/// min_span_s, and the scale from the IMU.
+bool stereoBuffer(const Window& w, const SlidingWindowEstimatorOptions& opt) {
+  if (!w.stereo) return false;
+  int n = 0;
+  const int needed = opt.initialization.visual_inertial.stereo_scale_min_points;
+  for (const auto& [id, l] : w.landmarks)
+    for (const Observation& o : l.obs)
+      if (o.has_cam1 && ++n >= needed) return true;
+  return false;
+}
+
 /// The span the visual-inertial attempt needs (stereo: stereo_min_span_s).
 double minSpanS(const Window& w, const SlidingWindowEstimatorOptions& opt) {
-  return w.stereo ? opt.initialization.stereo_min_span_s : opt.initialization.min_span_s;
+  return stereoBuffer(w, opt) ? opt.initialization.stereo_min_span_s : opt.initialization.min_span_s;
 }
 
 /// The SfM / alignment over the buffered window (tryVisualInertial's
@@ -273,7 +287,8 @@ bool alignWindow(Window& w, const SlidingWindowEstimatorOptions& opt, double g_n
         std::max(vio.alignment.max_relative_scale_std, opt.initialization.full_span_max_relative_scale_std);
   }
   const Status st =
-      initializeVisualInertial(frames, poseFromArray(w.extrinsic), g_norm, vio, &r, w.stereo ? &w.T_cam1_cam0 : nullptr);
+      initializeVisualInertial(frames, poseFromArray(w.extrinsic), g_norm, vio, &r,
+                               stereoBuffer(w, opt) ? &w.T_cam1_cam0 : nullptr);
   // Sticky until the window is cleared: a later SfM refusal says nothing
   // about the scale, and the span must keep growing.
   if (r.relative_scale_std > vio.alignment.max_relative_scale_std) w.vi_needs_span = true;
@@ -315,7 +330,7 @@ bool tryVisualInertial(Window& w, const SlidingWindowEstimatorOptions& opt, doub
   const double span = toSeconds(window.back()->stamp - window.front()->stamp);
   if (span < minSpanS(w, opt)) {
     std::ostringstream os;
-    os << "visual-inertial: buffered frames span " << span << " s < " << (w.stereo ? "stereo_min_span_s " : "min_span_s ")
+    os << "visual-inertial: buffered frames span " << span << " s < " << (stereoBuffer(w, opt) ? "stereo_min_span_s " : "min_span_s ")
        << minSpanS(w, opt);
     *message = os.str();
     return false;

@@ -163,6 +163,25 @@ TEST(StereoEstimator, FeaturesWithoutCam1ObservationsStillTrack) {
   EXPECT_LT(r.ate_rmse, 0.01 * r.path_m);
 }
 
+TEST(StereoEstimator, WithoutAnyCam1ObservationInitializesAsMono) {
+  // The right camera dark while moving: the stereo estimator starts as the
+  // monocular one does (min_span_s, the IMU's scale), not never.
+  estimation_test::SceneOptions so = stereoDrive(10.0, 6);
+  so.trajectory = estimation_test::dynamicDrive();
+  estimation_test::Sequence seq = estimation_test::makeSequence(so);
+  for (auto& f : seq.frames)
+    for (Feature& ft : f.features) ft.cam1.reset();
+  const StereoRun st = runFromScratch(seq, {}, true);
+  const StereoRun mono = runFromScratch(seq, {}, false);
+  print("stereo rig, no cam1", st);
+  print("mono", mono);
+  ASSERT_GE(mono.init_time_s, 0.0) << mono.last_message;
+  EXPECT_EQ(st.report.method, "visual_inertial");
+  EXPECT_DOUBLE_EQ(st.init_time_s, mono.init_time_s);
+  EXPECT_EQ(st.tracked, mono.tracked);
+  EXPECT_NEAR(st.ate_rmse, mono.ate_rmse, 1e-6);
+}
+
 estimation_test::SceneOptions nearWall(unsigned seed) {
   estimation_test::SceneOptions so = stereoDrive(3.0, seed);
   so.stationary = true;
