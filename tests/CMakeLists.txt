@@ -198,6 +198,12 @@ if(STAGVIO_BUILD_CLI)
     --duration 0.5 --width 188 --height 120 --seed 4 --quiet --out ${CMAKE_CURRENT_BINARY_DIR}/cli_sim_stereo)
   set_tests_properties(cli.sim_stereo_writes_cam1 PROPERTIES
     PASS_REGULAR_EXPRESSION "wrote .*cli_sim_stereo: env=day level=high seed=4 frames=11 .* stereo=0.200")
+  set_tests_properties(cli.sim_stereo_writes_cam1 PROPERTIES FIXTURES_SETUP cli_sim_stereo)
+  # stagvio run on it: a stereo rig, every frame paired, the matcher's share and time printed.
+  add_test(NAME cli.run_stereo_reports_the_matcher COMMAND stagvio_cli run ${CMAKE_CURRENT_BINARY_DIR}/cli_sim_stereo
+    --out ${CMAKE_CURRENT_BINARY_DIR}/cli_run_stereo)
+  set_tests_properties(cli.run_stereo_reports_the_matcher PROPERTIES FIXTURES_REQUIRED cli_sim_stereo
+    PASS_REGULAR_EXPRESSION "stereo: 11 frames with a cam1 image.*stereo: [1-9][0-9.]*% of the features matched in cam1 over 11 frames, matcher [0-9.]+ ms/frame")
   add_test(NAME cli.sim_stereo_baseline_needs_stereo COMMAND stagvio_cli sim --stereo-baseline 0.2
     --out ${CMAKE_CURRENT_BINARY_DIR}/x)
   set_tests_properties(cli.sim_stereo_baseline_needs_stereo PROPERTIES

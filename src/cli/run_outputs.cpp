@@ -117,6 +117,11 @@ void RunRecorder::onOutput(const PipelineOutput& o) {
   totals_.sums.timings += o.diagnostics.timings;
   totals_.sums.features_total += o.diagnostics.features_total;
   totals_.sums.mask_coverage_refined += o.diagnostics.mask_coverage_refined;
+  if (o.diagnostics.stereo_matched) {
+    ++totals_.stereo_frames;
+    totals_.stereo_frame_features += o.diagnostics.features_total;
+    totals_.sums.features_stereo += o.diagnostics.features_stereo;
+  }
   if (o.estimate.status == estimation::EstimatorStatus::kTracking) {
     ++totals_.tracked;
     if (!totals_.has_first) {

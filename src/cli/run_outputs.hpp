@@ -42,6 +42,8 @@ struct RunTotals {
   long frames = 0, tracked = 0;
   FrameDiagnostics sums;  ///< timings, features and mask coverage summed
   long features_with_truth = 0, features_on_dynamic = 0;  ///< frames with instance images
+  long stereo_frames = 0;  ///< frames the stereo matcher ran on (sums.features_stereo, timings.stereo_ms over them)
+  long stereo_frame_features = 0;  ///< their features_total
   bool has_first = false;
   NavState first_tracked;  ///< the state at initialization
 };

@@ -71,9 +71,17 @@ RunSummary::RunSummary(const RunFacts& f, const RunRecorder& rec, dataset::IData
   // A stereo rig's pairing of cam1 with cam0 (null for a mono read).
   const dataset::StereoPairingCounts stereo = ds.stereoCounts();
   if (ds.isStereo()) {
+    // The matcher's share of the features it was given, and its time, over the frames it ran on.
+    const double matched_share = tot.stereo_frame_features > 0 ? static_cast<double>(tot.sums.features_stereo) /
+                                                                   static_cast<double>(tot.stereo_frame_features)
+                                                             : 0.0;
+    const double matcher_ms = tot.stereo_frames > 0 ? t.stereo_ms / static_cast<double>(tot.stereo_frames) : 0.0;
     j["stereo"] = ordered_json{{"frames", stereo.frames},
                                {"frames_missing_cam1", stereo.frames_missing_cam1},
-                               {"cam1_unmatched", stereo.cam1_unmatched}};
+                               {"cam1_unmatched", stereo.cam1_unmatched},
+                               {"frames_matched", tot.stereo_frames},
+                               {"features_matched_share", r4(matched_share)},
+                               {"matcher_ms", r4(matcher_ms)}};
   } else {
     j["stereo"] = nullptr;
   }
@@ -84,7 +92,8 @@ RunSummary::RunSummary(const RunFacts& f, const RunRecorder& rec, dataset::IData
   j["mean_ms"] = ordered_json{{"detect", r4(t.detect_ms * inv)},         {"prompt", r4(t.prompt_ms * inv)},
                               {"encode", r4(t.encode_ms * inv)},         {"decode", r4(t.decode_ms * inv)},
                               {"refine", r4(t.refine_ms * inv)},         {"track_features", r4(t.track_features_ms * inv)},
-                              {"redistribute", r4(t.redistribute_ms * inv)}, {"estimate", r4(t.estimate_ms * inv)},
+                              {"redistribute", r4(t.redistribute_ms * inv)}, {"stereo", r4(t.stereo_ms * inv)},
+                              {"estimate", r4(t.estimate_ms * inv)},
                               {"total", r4(t.total_ms * inv)}};
   j["mean_features"] = r4(tot.sums.features_total * inv);
   j["mean_mask_coverage"] = r4(tot.sums.mask_coverage_refined * inv);
@@ -134,6 +143,12 @@ RunSummary::RunSummary(const RunFacts& f, const RunRecorder& rec, dataset::IData
   if (ds.isStereo()) {
     lines_.push_back(cat("stereo: ", stereo.frames, " frames with a cam1 image, ", stereo.frames_missing_cam1,
                          " without (processed mono), ", stereo.cam1_unmatched, " cam1 images of no frame"));
+    if (tot.stereo_frames > 0) {
+      lines_.push_back(cat("stereo: ", 100.0 * static_cast<double>(tot.sums.features_stereo) /
+                                           static_cast<double>(std::max<long>(tot.stereo_frame_features, 1)),
+                           "% of the features matched in cam1 over ", tot.stereo_frames, " frames, matcher ",
+                           t.stereo_ms / static_cast<double>(tot.stereo_frames), " ms/frame"));
+    }
   }
   if (f.mono) lines_.push_back("run on cam0 alone (--mono): a stereo rig's cam1 is ignored");
   if (ds.duplicateImagesSkipped() > 0) {
