@@ -266,6 +266,16 @@ if(STAGVIO_BUILD_CLI)
       -DBAG=${CMAKE_CURRENT_BINARY_DIR}/run_seq.bag -DOUT=${CMAKE_CURRENT_BINARY_DIR}/run_bag_out
       -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_run_bag.cmake)
     set_tests_properties(cli.run_bag_matches_folder_run PROPERTIES FIXTURES_REQUIRED "run_seq;run_bag")
+    # The same on a stereo rig: /cam1/image_raw in the bag, every frame paired on both inputs.
+    add_test(NAME cli.run_stereo_bag_fixture COMMAND ${CMAKE_COMMAND} -E chdir ${CMAKE_CURRENT_BINARY_DIR} sh -c
+      "$<TARGET_FILE:stagvio_cli> sim --stereo --env day --level high --duration 1.5 --width 376 --height 240 --seed 5 --quiet --out run_stereo_seq && $<TARGET_FILE:stagvio_euroc_to_bag> run_stereo_seq run_stereo_seq.bag")
+    set_tests_properties(cli.run_stereo_bag_fixture PROPERTIES FIXTURES_SETUP run_stereo_bag
+      PASS_REGULAR_EXPRESSION "wrote .*run_stereo_seq.bag: 31 frames \\(stereo\\)")
+    add_test(NAME cli.run_stereo_bag_matches_folder_run COMMAND ${CMAKE_COMMAND}
+      -DSTAGVIO=$<TARGET_FILE:stagvio_cli> -DSEQ=${CMAKE_CURRENT_BINARY_DIR}/run_stereo_seq
+      -DBAG=${CMAKE_CURRENT_BINARY_DIR}/run_stereo_seq.bag -DOUT=${CMAKE_CURRENT_BINARY_DIR}/run_stereo_bag_out
+      -DSTEREO=1 -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_run_bag.cmake)
+    set_tests_properties(cli.run_stereo_bag_matches_folder_run PROPERTIES FIXTURES_REQUIRED run_stereo_bag)
   else()
     add_test(NAME cli.run_bag_without_rosbag_support_is_a_clear_error COMMAND ${CMAKE_COMMAND}
       -DSTAGVIO=$<TARGET_FILE:stagvio_cli> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/run_nobag

@@ -1,6 +1,7 @@
 # `stagvio run` on the fixture sequence converted to a ROS 1 bag must
 # reproduce the run on the folder (same frames, IMU, detections, oracle masks
-# from the segmentation topic, ground truth from /odometry).
+# from the segmentation topic, ground truth from /odometry). -DSTEREO=1: a
+# stereo sequence, cam1 from /cam1/image_raw.
 get_filename_component(stem "${BAG}" NAME_WE)
 get_filename_component(dir "${BAG}" DIRECTORY)
 set(results "")
@@ -37,8 +38,22 @@ foreach(kind folder bag)
       message(FATAL_ERROR "${kind}: no memory figure rss_mib.${key} in summary.json:\n${summary}")
     endif()
   endforeach()
+  if(STEREO)
+    # A stereo rig on both inputs: every frame paired with its cam1 image and matched.
+    foreach(key frames frames_matched)
+      string(JSON n ERROR_VARIABLE json_error GET "${summary}" stereo ${key})
+      if(json_error OR NOT n EQUAL 31)
+        message(FATAL_ERROR "${kind}: stereo.${key} is '${n}', not 31:\n${summary}")
+      endif()
+    endforeach()
+    string(JSON share GET "${summary}" stereo features_matched_share)
+    set(${kind}_stereo_share ${share})
+  endif()
   message(STATUS "${kind}: ${stdout}")
 endforeach()
+if(STEREO AND (NOT bag_stereo_share STREQUAL folder_stereo_share OR folder_stereo_share STREQUAL "0"))
+  message(FATAL_ERROR "stereo matches: folder ${folder_stereo_share}, bag ${bag_stereo_share}")
+endif()
 if(NOT folder_frames EQUAL 31 OR NOT bag_frames EQUAL folder_frames OR NOT bag_frames_tracked EQUAL folder_frames_tracked)
   message(FATAL_ERROR "frames: folder ${folder_frames} (${folder_frames_tracked} tracked), bag ${bag_frames} (${bag_frames_tracked} tracked)")
 endif()

@@ -1,5 +1,6 @@
 // Test helper: converts an EuRoC/ASL folder written by `stagvio sim` into a
-// ROS 1 bag with VIODE's topic names (/cam0/image_raw mono8, /imu0,
+// ROS 1 bag with VIODE's topic names (/cam0/image_raw mono8, /cam1/image_raw
+// for a stereo folder (`stagvio sim --stereo`), /imu0,
 // /odometry, /cam0/segmentation as an rgb8 colour image with instance id k
 // drawn as RGB (k % 256, k / 256, 0)), plus two configs next to the bag:
 // BAG_folder.yaml (the folder run, oracle segmenter on the instance PNGs)
@@ -58,7 +59,9 @@ int main(int argc, char** argv) {
   }
   try {
     const fs::path seq = fs::absolute(argv[1]), out = fs::absolute(argv[2]);
-    stagvio::dataset::EurocDataset ds(seq.string());
+    stagvio::dataset::EurocDatasetOptions options;
+    options.stereo = fs::is_directory(seq / "mav0" / "cam1");
+    stagvio::dataset::EurocDataset ds(seq.string(), options);
     const std::string instances = ds.instancesDir();
     if (instances.empty() || ds.groundTruthPath().empty()) throw std::runtime_error("needs a stagvio sim sequence");
     rosbag::Bag bag;
@@ -67,6 +70,10 @@ int main(int argc, char** argv) {
     for (std::size_t i = 0; i < ds.imageCount(); ++i) {
       const stagvio::ImageFrame f = ds.loadImage(i);
       bag.write("/cam0/image_raw", rosTime(f.stamp), rawImage(f.image, "mono8", f.stamp));
+      if (options.stereo) {
+        if (!f.isStereo()) throw std::runtime_error("no cam1 image for t=" + std::to_string(f.stamp));
+        bag.write("/cam1/image_raw", rosTime(f.stamp), rawImage(f.image_cam1, "mono8", f.stamp));
+      }
       if (!segmentation) continue;
       const cv::Mat ids = cv::imread(instances + "/" + std::to_string(f.stamp) + ".png", cv::IMREAD_UNCHANGED);
       if (ids.type() != CV_16UC1) throw std::runtime_error("bad instance image for t=" + std::to_string(f.stamp));
@@ -127,6 +134,9 @@ int main(int argc, char** argv) {
     std::string base = readText(seq / "config.yaml");
     base = replaceOnce(base, "file: mav0/stagvio/detections.csv", "file: " + (seq / "mav0/stagvio/detections.csv").string());
     if (segmentation) base = replaceOnce(base, "    type: box\n", "    type: oracle\n");
+    if (options.stereo) {
+      base = replaceOnce(base, "cam1_calib: cam1_pinhole.yaml", "cam1_calib: " + (seq / "cam1_pinhole.yaml").string());
+    }
     const std::string oracle_line = "    oracle: { instances_dir: mav0/cam0/instances }\n";
     const std::string folder = replaceOnce(base, oracle_line, "    oracle: { instances_dir: " + instances + " }\n");
     std::string colours;
@@ -141,7 +151,8 @@ int main(int argc, char** argv) {
     const fs::path stem = out.parent_path() / out.stem();
     std::ofstream(stem.string() + "_folder.yaml") << folder;
     std::ofstream(stem.string() + "_bag.yaml") << bag_cfg;
-    std::cout << "wrote " << out.string() << ": " << ds.imageCount() << " frames, " << max_id << " instance ids\n";
+    std::cout << "wrote " << out.string() << ": " << ds.imageCount() << " frames" << (options.stereo ? " (stereo)" : "")
+              << ", " << max_id << " instance ids\n";
     return 0;
   } catch (const std::exception& e) {
     std::cerr << "stagvio_euroc_to_bag: " << e.what() << '\n';
