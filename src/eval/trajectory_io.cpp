@@ -6,6 +6,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <sstream>
@@ -23,7 +24,15 @@ struct Line {
   std::string text;
 };
 
+// No trajectory line is this long; a longer one is not a trajectory file.
+constexpr std::size_t kMaxLineBytes = 1 << 16;
+
 std::vector<Line> readLines(const std::string& path) {
+  std::error_code ec;
+  // A device or pipe (/dev/urandom) would be read until memory runs out.
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec)) {
+    throw IoError(path + ": not a regular file; a trajectory is read from a file");
+  }
   std::ifstream in(path);
   if (!in) throw IoError(path + ": cannot open trajectory file");
   std::vector<Line> lines;
@@ -31,6 +40,10 @@ std::vector<Line> readLines(const std::string& path) {
   int n = 0;
   while (std::getline(in, s)) {
     ++n;
+    if (s.size() > kMaxLineBytes) {
+      throw IoError(path + ":" + std::to_string(n) + ": a line of " + std::to_string(s.size()) +
+                    " bytes; not a trajectory file");
+    }
     if (!s.empty() && s.back() == '\r') s.pop_back();
     lines.push_back({n, s});
   }
@@ -169,13 +182,23 @@ Trajectory finish(const std::vector<RawStamp>& raw, const std::vector<Pose3>& po
   Trajectory t;
   t.stamps.reserve(raw.size());
   t.T_world_body = poses;
+  std::size_t repeats = 0, first_repeat = 0;
   for (std::size_t i = 0; i < raw.size(); ++i) {
     const Timestamp ns = toNanoseconds(raw[i], seconds, path);
     if (!t.stamps.empty() && ns < t.stamps.back()) {
       fail(path, raw[i].line, "timestamp " + raw[i].token + " is before the previous pose's");
     }
+    if (!t.stamps.empty() && ns == t.stamps.back() && repeats++ == 0) first_repeat = i;
     t.stamps.push_back(ns);
     t.stamps_s.push_back(seconds ? raw[i].value : raw[i].value / 1e9);  // evo: float(column) [/ 1e9]
+  }
+  // A repeated stamp is kept, as evo does (ORB-SLAM's V102 result has some);
+  // poses that mostly share stamps would all be matched to a few
+  // ground-truth poses and give a meaningless ATE.
+  if (repeats * 10 > raw.size()) {
+    fail(path, raw[first_repeat].line,
+         "timestamp " + raw[first_repeat].token + " repeats the previous pose's, and " + std::to_string(repeats) +
+             " of the " + std::to_string(raw.size()) + " poses repeat a stamp (more than 10 %)");
   }
   return t;
 }

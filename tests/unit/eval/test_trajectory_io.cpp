@@ -150,6 +150,17 @@ TEST_F(EvalIo, MalformedLinesNameFileAndLine) {
   const std::string bad_order = write("bad4.txt", "2 0 0 0 0 0 0 1\n1 0 0 0 0 0 0 1\n");
   const std::string e4 = errorOf(bad_order);
   EXPECT_NE(e4.find("bad4.txt:2: timestamp 1 is before the previous"), std::string::npos) << e4;
+  // A repeated stamp is kept (evo's reference results have some); mostly repeated ones are an error.
+  std::string few = "1 0 0 0 0 0 0 1\n1 0 0 0 0 0 0 1\n", many = "2 0 0 0 0 0 0 1\n2 1 0 0 0 0 0 1\n";
+  for (int k = 3; k < 13; ++k) few += std::to_string(k) + " 0 0 0 0 0 0 1\n";
+  EXPECT_EQ(readTrajectory(write("repeat1.txt", few)).size(), 12u);
+  const std::string same = write("bad4b.txt", many);
+  EXPECT_NE(errorOf(same).find("bad4b.txt:2: timestamp 2 repeats the previous pose's, and 1 of the 2 poses"),
+            std::string::npos)
+      << errorOf(same);
+  EXPECT_NE(errorOf("/dev/zero").find("/dev/zero: not a regular file"), std::string::npos) << errorOf("/dev/zero");
+  const std::string long_line = write("bad4c.txt", "1 0 0 0 0 0 0 1\n" + std::string(70000, '7') + "\n");
+  EXPECT_NE(errorOf(long_line).find("bad4c.txt:2: a line of 70000 bytes"), std::string::npos) << errorOf(long_line);
 
   const std::string bad_kitti = write("bad5.txt", "1 0 0 0 0 1 0 0 0 0 1 0\n1 0 0 0 0 1 0 0 0 0 1\n");
   tum.format = TrajectoryFormat::kKitti;
