@@ -172,7 +172,9 @@ bool StillStart::tryStationary(const std::deque<ImuSample>& imu_buffer, const Wi
     if (!still) {
       still = stillOver(imu_buffer, w, opt, stamp, static_cast<std::size_t>(io.alignment_samples), false, &stats,
                         message);
-      if (!still) *message += " (stereo over " + std::to_string(io.stereo_alignment_samples) + " samples: " + metric_message + ")";
+      if (!still) {
+        *message += " (stereo over " + std::to_string(io.stereo_alignment_samples) + " samples: " + metric_message + ")";
+      }
     }
   } else {
     still = stillOver(imu_buffer, w, opt, stamp, static_cast<std::size_t>(io.alignment_samples), false, &stats, message);
