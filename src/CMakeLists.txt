@@ -115,6 +115,7 @@ stagvio_objects(stagvio
   estimation/init/closed_form_gate.cpp
   estimation/init/closed_form_initializer.cpp
   estimation/marginalization.cpp
+  estimation/marginal_covariance.cpp
   estimation/reprojection_factor.cpp
   estimation/sliding_window/calibration.cpp
   estimation/sliding_window/health_monitor.cpp
@@ -124,6 +125,7 @@ stagvio_objects(stagvio
   estimation/sliding_window/problem.cpp
   estimation/sliding_window/recovery.cpp
   estimation/sliding_window/triangulation.cpp
+  estimation/sliding_window/uncertainty.cpp
   estimation/sliding_window/wheel_speed.cpp
   estimation/sliding_window/window.cpp
   estimation/triangulation.cpp

@@ -25,6 +25,7 @@ add_executable(stagvio_tests
   unit/estimation/test_sliding_window_problem.cpp
   unit/estimation/test_sliding_window_estimator.cpp
   unit/estimation/test_stereo_estimator.cpp
+  unit/estimation/test_uncertainty.cpp
   unit/estimation/test_wheel_speed.cpp
   unit/eval/test_association.cpp
   unit/eval/test_metrics.cpp

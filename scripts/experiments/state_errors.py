@@ -93,7 +93,7 @@ def main():
     if len(est) < 2 or not gt or not imu:
         sys.exit("state_errors.py: need >= 2 estimated states, ground truth and IMU rows")
     if len(est[0]) < 17:
-        sys.exit("state_errors.py: %s has %d columns, expected the 18 of states.csv" % (a.states, len(est[0])))
+        sys.exit("state_errors.py: %s has %d columns, expected the 24 of states.csv" % (a.states, len(est[0])))
     gt_t = [g[0] for g in gt]
     imu_t = [m[0] for m in imu]
     t0 = gt[0][0]

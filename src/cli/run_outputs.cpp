@@ -65,7 +65,8 @@ RunRecorder::RunRecorder(std::ostream* states, std::ostream* diagnostics, std::o
     has_gt_boxes_ = true;
   }
   if (!visualize.empty()) vis_ = std::make_unique<Visualizer>(visualize);
-  *states_ << "stamp_ns,p_x,p_y,p_z,q_w,q_x,q_y,q_z,v_x,v_y,v_z,bg_x,bg_y,bg_z,ba_x,ba_y,ba_z,segment\n";
+  *states_ << "stamp_ns,p_x,p_y,p_z,q_w,q_x,q_y,q_z,v_x,v_y,v_z,bg_x,bg_y,bg_z,ba_x,ba_y,ba_z,segment,"
+              "cov_p_xx,cov_p_xy,cov_p_xz,cov_p_yy,cov_p_yz,cov_p_zz\n";
   *diagnostics_ << diagnosticsCsvHeader() << '\n';
 }
 
@@ -137,9 +138,33 @@ void RunRecorder::onOutput(const PipelineOutput& o) {
              << T.translation().z() << ',' << q.w() << ',' << q.x() << ',' << q.y() << ',' << q.z() << ','
              << x.v_world.x() << ',' << x.v_world.y() << ',' << x.v_world.z() << ',' << x.bias_gyro.x() << ','
              << x.bias_gyro.y() << ',' << x.bias_gyro.z() << ',' << x.bias_accel.x() << ',' << x.bias_accel.y() << ','
-             << x.bias_accel.z() << ',' << o.estimate.segment << '\n';
+             << x.bias_accel.z() << ',' << o.estimate.segment;
+    // The position covariance's upper triangle (m^2), empty without one.
+    if (o.estimate.uncertainty.valid) {
+      const Eigen::Matrix3d P = o.estimate.uncertainty.positionCovariance();
+      *states_ << ',' << P(0, 0) << ',' << P(0, 1) << ',' << P(0, 2) << ',' << P(1, 1) << ',' << P(1, 2) << ','
+               << P(2, 2) << '\n';
+    } else {
+      *states_ << ",,,,,,\n";
+    }
     trajectory_.stamps.push_back(stamp);
     trajectory_.T_world_body.push_back(T);
+    const estimation::StateUncertainty& u = o.estimate.uncertainty;
+    if (u.valid) {
+      UncertaintySample s;
+      s.stamp = stamp;
+      s.segment = o.estimate.segment;
+      s.p_world = T.translation();
+      s.q_world_body = q;
+      s.position_covariance = u.positionCovariance();
+      s.position_std_m = u.position_std_m;
+      s.yaw_std_rad = u.yaw_std_rad;
+      s.scale_std = u.scale_std;
+      s.scale_baseline = u.scale_baseline;
+      s.scale_baseline_start = u.scale_baseline_start;
+      s.observability = u.observability;
+      uncertainty_.push_back(s);
+    }
     positions_.push_back(T.translation());
   }
   if (vis_) {

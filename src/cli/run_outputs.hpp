@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "stagvio/core/nav_state.hpp"
+#include "stagvio/estimation/estimator.hpp"
 #include "stagvio/eval/trajectory.hpp"
 #include "stagvio/pipeline/pipeline_interface.hpp"
 #include "stagvio/tracking/prompt_quality.hpp"
@@ -35,6 +36,20 @@ class Visualizer {
   bool video_ = false;
   std::string video_tmp_;
   cv::VideoWriter writer_;
+};
+
+/// The estimate and its uncertainty at a tracked frame with a covariance
+/// (summary.json "uncertainty").
+struct UncertaintySample {
+  Timestamp stamp = 0;  ///< the estimate's (IMU clock)
+  int segment = 0;
+  Eigen::Vector3d p_world = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond q_world_body = Eigen::Quaterniond::Identity();
+  Eigen::Matrix3d position_covariance = Eigen::Matrix3d::Zero();
+  double position_std_m = 0.0, yaw_std_rad = 0.0, scale_std = 0.0;
+  Eigen::Vector3d scale_baseline = Eigen::Vector3d::Zero();
+  Timestamp scale_baseline_start = 0;
+  estimation::Observability observability = estimation::Observability::kUnknown;
 };
 
 /// Sums over the processed frames, for summary.json.
@@ -67,6 +82,7 @@ class RunRecorder {
 
   const RunTotals& totals() const { return totals_; }
   const eval::Trajectory& trajectory() const { return trajectory_; }
+  const std::vector<UncertaintySample>& uncertainty() const { return uncertainty_; }
   bool hasPromptQuality() const { return has_gt_boxes_; }
   bool hasDynamicTruth() const { return !instances_dir_.empty(); }
   tracking::PromptQualityComparisonResult promptQuality() const { return prompt_quality_.result(); }
@@ -76,6 +92,7 @@ class RunRecorder {
   std::ostream* diagnostics_;
   RunTotals totals_;
   eval::Trajectory trajectory_;
+  std::vector<UncertaintySample> uncertainty_;
   std::vector<Eigen::Vector3d> positions_;
   bool has_gt_boxes_ = false;
   GroundTruthBoxes gt_boxes_;

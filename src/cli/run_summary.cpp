@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fstream>
 #include <iomanip>
+#include <optional>
 #include <sstream>
 #include <sys/resource.h>
 #include <unistd.h>
@@ -53,6 +54,116 @@ std::string cat(const T&... parts) {
   os << std::fixed << std::setprecision(2);
   (os << ... << parts);
   return os.str();
+}
+
+/// The ground truth's pose at `t`, interpolated (false outside it).
+bool poseAt(const eval::Trajectory& gt, Timestamp t, Pose3* T) {
+  const auto it = std::lower_bound(gt.stamps.begin(), gt.stamps.end(), t);
+  if (it == gt.stamps.end()) return false;
+  const std::size_t b = static_cast<std::size_t>(it - gt.stamps.begin());
+  if (gt.stamps[b] == t) {
+    *T = gt.T_world_body[b];
+    return true;
+  }
+  if (b == 0) return false;
+  const std::size_t a = b - 1;
+  const Timestamp span = gt.stamps[b] - gt.stamps[a];
+  if (span <= 0 || toSeconds(span) > 0.1) return false;  // a gap: no truth there
+  const double u = static_cast<double>(t - gt.stamps[a]) / static_cast<double>(span);
+  const Pose3& A = gt.T_world_body[a];
+  const Pose3& B = gt.T_world_body[b];
+  *T = Pose3(A.rotation().slerp(u, B.rotation()), (1.0 - u) * A.translation() + u * B.translation());
+  return true;
+}
+
+double mean(const std::vector<double>& v) {
+  double s = 0.0;
+  for (double x : v) s += x;
+  return v.empty() ? 0.0 : s / static_cast<double>(v.size());
+}
+
+/// summary.json "uncertainty" (docs/estimator.md, "Uncertainty"): the
+/// reported figures over the frames with a covariance and, against ground
+/// truth, their consistency. Each segment's estimate is aligned to the truth
+/// at its first such frame by position and yaw (the gauge the estimator's
+/// first-frame prior holds); the position NEES e^T P^-1 e is then averaged
+/// (3 for a consistent estimator), and each frame's window scale error,
+/// |baseline| / |true baseline| - 1, is checked against 3 scale_std.
+ordered_json uncertaintyJson(const std::vector<UncertaintySample>& samples, const eval::Trajectory* gt,
+                             std::vector<std::string>* lines) {
+  if (samples.empty()) return nullptr;
+  std::vector<double> pos_std, yaw_std, scale_std;
+  long good = 0, weak_scale = 0, weak_yaw = 0;
+  for (const UncertaintySample& s : samples) {
+    pos_std.push_back(s.position_std_m);
+    yaw_std.push_back(s.yaw_std_rad * 180.0 / M_PI);
+    if (std::isfinite(s.scale_std)) scale_std.push_back(s.scale_std);
+    good += s.observability == estimation::Observability::kGood;
+    weak_scale += s.observability == estimation::Observability::kWeakScale;
+    weak_yaw += s.observability == estimation::Observability::kWeakYaw;
+  }
+  const double n = static_cast<double>(samples.size());
+  const UncertaintySample& end = samples.back();
+  ordered_json j{{"frames", samples.size()},
+                 {"position_std_m", {{"mean", r4(mean(pos_std))}, {"end", r4(end.position_std_m)}}},
+                 {"yaw_std_deg", {{"mean", r4(mean(yaw_std))}, {"end", r4(end.yaw_std_rad * 180.0 / M_PI)}}},
+                 {"scale_std",
+                  {{"frames", scale_std.size()},
+                   {"mean", scale_std.empty() ? ordered_json(nullptr) : ordered_json(r4(mean(scale_std)))},
+                   {"end", std::isfinite(end.scale_std) ? ordered_json(r4(end.scale_std)) : ordered_json(nullptr)}}},
+                 {"observability", {{"good", r4(good / n)}, {"weak_scale", r4(weak_scale / n)}, {"weak_yaw", r4(weak_yaw / n)}}}};
+  std::string line = cat("uncertainty: position std ", mean(pos_std), " m mean, ", end.position_std_m, " m at the end; yaw std ",
+                         end.yaw_std_rad * 180.0 / M_PI, " deg at the end");
+  if (!scale_std.empty()) line += cat("; scale std ", 100.0 * mean(scale_std), " % mean");
+  line += cat("; observability good ", 100.0 * good / n, " %, weak scale ", 100.0 * weak_scale / n, " %, weak yaw ",
+              100.0 * weak_yaw / n, " %");
+  lines->push_back(line);
+  j["position_nees"] = nullptr;
+  j["scale_within_3_std"] = nullptr;
+  if (gt == nullptr) return j;
+  // Per segment: the position + yaw alignment at its first frame.
+  std::vector<double> nees;
+  long scale_checked = 0, scale_inside = 0;
+  int segment = -1;
+  Eigen::Matrix3d R_a = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t_a = Eigen::Vector3d::Zero();
+  bool aligned = false;
+  for (const UncertaintySample& s : samples) {
+    Pose3 T_gt;
+    if (!poseAt(*gt, s.stamp, &T_gt)) continue;
+    if (s.segment != segment || !aligned) {
+      segment = s.segment;
+      const Eigen::Matrix3d dR = s.q_world_body.toRotationMatrix() * T_gt.rotation().toRotationMatrix().transpose();
+      const double yaw = std::atan2(dR(1, 0) - dR(0, 1), dR(0, 0) + dR(1, 1));
+      R_a = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      t_a = s.p_world - R_a * T_gt.translation();
+      aligned = true;
+      continue;  // its error is zero by construction
+    }
+    const Eigen::Vector3d e = s.p_world - (R_a * T_gt.translation() + t_a);
+    const Eigen::LDLT<Eigen::Matrix3d> ldlt(s.position_covariance);
+    if (ldlt.info() == Eigen::Success && ldlt.isPositive()) nees.push_back(e.dot(ldlt.solve(e)));
+    Pose3 T_gt0;
+    if (std::isfinite(s.scale_std) && s.scale_std > 0.0 && poseAt(*gt, s.scale_baseline_start, &T_gt0)) {
+      const double true_len = (T_gt.translation() - T_gt0.translation()).norm();
+      if (true_len > 0.0) {
+        ++scale_checked;
+        scale_inside += std::abs(s.scale_baseline.norm() / true_len - 1.0) <= 3.0 * s.scale_std;
+      }
+    }
+  }
+  if (!nees.empty()) {
+    j["position_nees"] = ordered_json{{"mean", r4(mean(nees))}, {"frames", nees.size()}};
+    std::string l = cat("uncertainty vs ground truth: position NEES ", mean(nees), " (3 when consistent) over ",
+                        nees.size(), " frames");
+    if (scale_checked > 0) {
+      const double share = static_cast<double>(scale_inside) / static_cast<double>(scale_checked);
+      j["scale_within_3_std"] = r4(share);
+      l += cat("; window scale error within 3 std on ", 100.0 * share, " % of ", scale_checked, " frames");
+    }
+    lines->push_back(l);
+  }
+  return j;
 }
 
 }  // namespace
@@ -191,6 +302,20 @@ RunSummary::RunSummary(const RunFacts& f, const RunRecorder& rec, dataset::IData
     }
   }
 
+  // How sure the estimator said it was, and whether it was right.
+  std::vector<std::string> u_lines;
+  {
+    std::optional<eval::Trajectory> gt;
+    if (ds.hasGroundTruth() && !rec.uncertainty().empty()) {
+      try {
+        gt = ds.groundTruth();
+      } catch (const Error&) {
+        // No usable ground truth: the consistency figures are left out (the ATE line says why).
+      }
+    }
+    j["uncertainty"] = uncertaintyJson(rec.uncertainty(), gt ? &*gt : nullptr, &u_lines);
+  }
+
   // How the estimator initialized (docs/initialization.md).
   std::string init_line;
   {
@@ -277,6 +402,7 @@ RunSummary::RunSummary(const RunFacts& f, const RunRecorder& rec, dataset::IData
   for (const std::string* l : {&init_line, &ate_line, &pq_line}) {
     if (!l->empty()) lines_.push_back(*l);
   }
+  for (std::string& l : u_lines) lines_.push_back(std::move(l));
   lines_.push_back(cat("memory (RSS) ", f.rss_start, " MiB at start, ", f.rss_p10, " at 10 %, ", f.rss_p50,
                        " at 50 %, ", f.rss_end, " at the end; peak ", f.rss_peak, " MiB"));
 }

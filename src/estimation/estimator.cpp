@@ -44,4 +44,14 @@ const char* toString(EstimatorReason reason) {
   return "unknown";
 }
 
+const char* toString(Observability observability) {
+  switch (observability) {
+    case Observability::kUnknown: return "unknown";
+    case Observability::kGood: return "good";
+    case Observability::kWeakScale: return "weak_scale";
+    case Observability::kWeakYaw: return "weak_yaw";
+  }
+  return "unknown";
+}
+
 }  // namespace stagvio::estimation

@@ -1,6 +1,7 @@
 #include "stagvio/estimation/sliding_window_estimator.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <sstream>
 
@@ -13,6 +14,7 @@
 #include "estimation/sliding_window/problem.hpp"
 #include "estimation/sliding_window/recovery.hpp"
 #include "estimation/sliding_window/triangulation.hpp"
+#include "estimation/sliding_window/uncertainty.hpp"
 #include "estimation/sliding_window/wheel_speed.hpp"
 #include "estimation/sliding_window/window.hpp"
 #include "internal/validation.hpp"
@@ -35,6 +37,10 @@ Status SlidingWindowEstimatorOptions::validate() const {
 
 Status InitializationOptions::validate() const {
   return validateOptions(*this, "stagvio.estimator.sliding_window.initialization");
+}
+
+Status UncertaintyOptions::validate() const {
+  return validateOptions(*this, "stagvio.estimator.sliding_window.uncertainty");
 }
 
 Status WheelSpeedOptions::validate() const {
@@ -160,6 +166,7 @@ struct SlidingWindowEstimator::Impl {
       trimImu(stamp);
       out.status = EstimatorStatus::kTracking;
       out.state = w.frames.back()->state();
+      fillUncertainty(&out);
       out.message = "warm restart after " + failure.message + "; segment " + std::to_string(rec.segment);
       rstats.last_failure_message = out.message;
       return out;
@@ -249,6 +256,7 @@ struct SlidingWindowEstimator::Impl {
       startFrom(s, stamp, features, "external");
       out.status = EstimatorStatus::kTracking;
       out.state = window.back()->state();
+      fillUncertainty(&out);
       return out;
     }
     if (!window.empty() && stamp <= window.back()->stamp) {
@@ -276,6 +284,7 @@ struct SlidingWindowEstimator::Impl {
           if (ft.normalized.allFinite()) still.still_reference[ft.id] = ft.normalized;
         out.status = EstimatorStatus::kTracking;
         out.state = window.back()->state();
+        fillUncertainty(&out);
         return out;
       }
       reasons = message;
@@ -319,6 +328,7 @@ struct SlidingWindowEstimator::Impl {
           init_report.frames = static_cast<int>(window.size());
           out.status = EstimatorStatus::kTracking;
           out.state = window.back()->state();
+          fillUncertainty(&out);
           if (static_cast<int>(window.size()) > opt.window_size) {
             slideWindow(sw::secondNewestIsKeyframe(w, opt, opt.min_tracked_features));
           }
@@ -363,6 +373,14 @@ struct SlidingWindowEstimator::Impl {
 
   void repropagateIfNeeded() { report.repropagated = sw::repropagateIfNeeded(w, opt); }
 
+  /// out->uncertainty for the window's newest frame (UncertaintyOptions).
+  void fillUncertainty(EstimatorOutput* out) {
+    if (!opt.uncertainty.enabled) return;
+    const auto t0 = std::chrono::steady_clock::now();
+    (void)sw::newestUncertainty(w, calib, prior.get(), opt, &out->uncertainty);
+    report.uncertainty_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+
   // --------------------------------------------------------------- frame --
   EstimatorOutput addFrame(Timestamp camera_stamp, const Features& features) {
     auto& window = w.frames;
@@ -387,6 +405,7 @@ struct SlidingWindowEstimator::Impl {
         holdStill(stamp, features);
         out.status = EstimatorStatus::kTracking;
         out.state = window.back()->state();
+        fillUncertainty(&out);
         out.message = "still: state held (zero velocity)";
         return out;
       }
@@ -439,6 +458,7 @@ struct SlidingWindowEstimator::Impl {
     if (failure) return recover(stamp, features, failure);
     out.status = EstimatorStatus::kTracking;
     out.state = window.back()->state();
+    fillUncertainty(&out);
     if (imu_gap) {
       // Without visual support nothing measured the motion over the gap:
       // the state is the gap model's prediction (counted as IMU-only time).

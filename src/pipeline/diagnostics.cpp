@@ -1,5 +1,6 @@
 #include "stagvio/pipeline/diagnostics.hpp"
 
+#include <cmath>
 #include <iomanip>
 #include <sstream>
 
@@ -36,6 +37,7 @@ std::string toString(const FrameDiagnostics& d) {
   if (d.stereo_matched) os << " stereo=" << d.features_stereo;
   os << " est=" << d.estimator_status << " seg=" << d.estimator_segment;
   if (!d.estimator_reason.empty()) os << " reason=" << d.estimator_reason;
+  if (d.has_uncertainty) os << " std=" << std::setprecision(3) << d.position_std_m << "m " << d.observability << std::setprecision(1);
   if (d.frames_missing_before > 0) os << " missing_before=" << d.frames_missing_before;
   os << std::setprecision(2) << " | ms det=" << d.timings.detect_ms << " prm=" << d.timings.prompt_ms
      << " enc=" << d.timings.encode_ms << " dec=" << d.timings.decode_ms << " ref=" << d.timings.refine_ms
@@ -52,7 +54,8 @@ std::string diagnosticsCsvHeader() {
          "features_dropped_by_mask,features_added,features_total,estimator_status,estimator_segment,estimator_reason,detect_ms,prompt_ms,"
          "encode_ms,decode_ms,refine_ms,track_features_ms,redistribute_ms,estimate_ms,total_ms,"
          "camera_motion,camera_rotation_deg,gt_visible,raw_matched,raw_iou,raw_false,prompt_matched,prompt_iou,"
-         "prompt_false,detector_missed,bridged,features_on_dynamic,features_stereo,stereo_ms,estimator_message";
+         "prompt_false,detector_missed,bridged,features_on_dynamic,features_stereo,stereo_ms,position_std_m,yaw_std_deg,"
+         "scale_std,observability,estimator_message";
 }
 
 std::string toCsvRow(const FrameDiagnostics& d) {
@@ -79,6 +82,14 @@ std::string toCsvRow(const FrameDiagnostics& d) {
   os << ',';
   if (d.stereo_matched) os << d.features_stereo << ',' << d.timings.stereo_ms;
   else os << ',';
+  os << ',';
+  if (d.has_uncertainty) {
+    os << d.position_std_m << ',' << d.yaw_std_deg << ',';
+    if (std::isfinite(d.scale_std)) os << d.scale_std;
+    os << ',' << d.observability;
+  } else {
+    os << ",,,";
+  }
   os << ',' << csvField(d.estimator_message);
   return os.str();
 }

@@ -494,6 +494,14 @@ void Pipeline::Impl::estimate(const ImageFrame& frame, detail::PerceptionResult&
   diag.estimator_segment = out.estimate.segment;
   diag.estimator_reason = out.estimate.reason;
   diag.estimator_message = out.estimate.message;
+  const estimation::StateUncertainty& u = out.estimate.uncertainty;
+  diag.has_uncertainty = u.valid;
+  if (u.valid) {
+    diag.position_std_m = u.position_std_m;
+    diag.yaw_std_deg = u.yaw_std_rad * 180.0 / M_PI;
+    diag.scale_std = u.scale_std;
+    diag.observability = estimation::toString(u.observability);
+  }
 }
 
 detail::PerceptionResult detail::PipelineCore::perceive(Pipeline& pipeline, const ImageFrame& frame,

@@ -1,5 +1,6 @@
 // Back-end speed: per-frame cost of estimation::SlidingWindowEstimator::addFrame
-// (pre-integration, triangulation, Ceres solve, marginalization) on a
+// (pre-integration, triangulation, Ceres solve, marginalization, the newest
+// state's covariance) on a
 // synthetic sequence, window 10, up to 150 features, 20 Hz camera, default
 // solver options (dogleg, dense Schur, 8 iterations, no wall-clock budget).
 //
@@ -94,7 +95,7 @@ BENCHMARK(BM_Backend_ReferenceWorkload)->Unit(benchmark::kMillisecond)->Iteratio
 void BM_Backend_SlidingWindowFrame(benchmark::State& state) {
   const estimation_test::Sequence& seq = sequence(static_cast<int>(state.range(0)));
   const ImuNoiseOptions noise = estimation_test::noiseFor(seq);
-  std::vector<double> frame_ms, frame_cpu_ms, solve_ms, iterations;
+  std::vector<double> frame_ms, frame_cpu_ms, solve_ms, iterations, uncertainty_ms;
   int stalled = 0;  // solves that rejected every step (BackendSolverReport::stalled)
   // The reference before and after the frames (the load may change).
   const Reference ref_before = referenceWorkload();
@@ -118,6 +119,7 @@ void BM_Backend_SlidingWindowFrame(benchmark::State& state) {
         frame_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
         frame_cpu_ms.push_back(c1 - c0);
         solve_ms.push_back(1e3 * est.lastSolverReport().solve_time_s);
+        uncertainty_ms.push_back(1e3 * est.lastSolverReport().uncertainty_time_s);
         iterations.push_back(est.lastSolverReport().iterations);
         stalled += est.lastSolverReport().stalled;
       }
@@ -138,6 +140,9 @@ void BM_Backend_SlidingWindowFrame(benchmark::State& state) {
   state.counters["solve_ms_mean"] = mean(solve_ms);
   state.counters["solve_ms_p95"] = p95(solve_ms);
   state.counters["frames"] = static_cast<double>(seq.frames.size());
+  // The newest state's covariance (UncertaintyOptions), part of frame_ms.
+  state.counters["uncertainty_ms_mean"] = mean(uncertainty_ms);
+  state.counters["uncertainty_share"] = frame_ms.empty() ? 0.0 : mean(uncertainty_ms) / mean(frame_ms);
   state.counters["frame_cpu_ms_mean"] = mean(frame_cpu_ms);
   state.counters["iterations_mean"] = mean(iterations);
   state.counters["stalled_share"] = iterations.empty() ? 0.0 : stalled / static_cast<double>(iterations.size());

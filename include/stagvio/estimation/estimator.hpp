@@ -49,6 +49,50 @@ enum class EstimatorReason {
 /// written to diagnostics.csv and summary.json.
 STAGVIO_EXPORT const char* toString(EstimatorReason reason);
 
+/// How well the data constrain the newest state (StateUncertainty).
+enum class Observability {
+  kUnknown,    ///< no covariance on this frame (StateUncertainty::valid false)
+  kGood,       ///< within every bound the estimator documents
+  kWeakScale,  ///< the relative scale std is above the estimator's bound
+  kWeakYaw,    ///< the yaw std is above the bound (the scale is within its own)
+};
+/// Snake-case token ("unknown", "good", "weak_scale", "weak_yaw").
+STAGVIO_EXPORT const char* toString(Observability observability);
+
+/// How sure the estimator is of the newest state: its marginal covariance
+/// given everything the estimator keeps (window and prior), and figures
+/// derived from it. An estimator that computes none leaves `valid` false.
+struct StateUncertainty {
+  bool valid = false;
+  /// Covariance of the error of the newest state, 15 x 15, in the order
+  /// [dp, dtheta, dv, db_a, db_g]: p_world = p^ + dp, R_world_body =
+  /// Exp(dtheta) R^ (dtheta about the world axes, as nav_msgs/Odometry's
+  /// pose covariance), v_world = v^ + dv, biases additive. Units m, rad,
+  /// m/s, m/s^2, rad/s. The world frame's position and yaw are held by the
+  /// first frame's prior, so position and yaw variances grow with the
+  /// distance and time since it.
+  Eigen::Matrix<double, 15, 15> covariance = Eigen::Matrix<double, 15, 15>::Zero();
+  Eigen::Matrix<double, 6, 6> poseCovariance() const { return covariance.topLeftCorner<6, 6>(); }
+  Eigen::Matrix3d positionCovariance() const { return covariance.topLeftCorner<3, 3>(); }
+  Eigen::Matrix3d velocityCovariance() const { return covariance.block<3, 3>(6, 6); }
+  /// sqrt(trace) of the position covariance, m.
+  double position_std_m = 0.0;
+  /// Std of the rotation about the world's vertical, rad.
+  double yaw_std_rad = 0.0;
+  /// Relative std of the metric scale: of the translation from the oldest
+  /// state the estimator keeps to the newest, along that translation,
+  /// divided by its length (0.01: the scale is known to 1 %). NaN when the
+  /// translation is too short to tell (scale_baseline_m below the
+  /// estimator's bound).
+  double scale_std = 0.0;
+  /// That translation (world frame, m), its length, and the stamp of the
+  /// state it starts from (so a host with ground truth can check it).
+  Eigen::Vector3d scale_baseline = Eigen::Vector3d::Zero();
+  double scale_baseline_m = 0.0;
+  Timestamp scale_baseline_start = 0;
+  Observability observability = Observability::kUnknown;
+};
+
 struct EstimatorOutput {
   EstimatorStatus status = EstimatorStatus::kInitializing;
   NavState state;       ///< at the frame's stamp
@@ -61,6 +105,9 @@ struct EstimatorOutput {
   EstimatorReason reason_code = EstimatorReason::kNone;
   /// toString(reason_code), "" for kNone (the token for CSV/JSON).
   std::string reason;
+  /// How sure the estimate is (valid on the frames the estimator solved or
+  /// initialized, when it computes one).
+  StateUncertainty uncertainty;
 };
 
 /// What the initialization did (IEstimator::report()).

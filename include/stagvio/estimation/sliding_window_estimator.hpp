@@ -360,6 +360,33 @@ struct STAGVIO_EXPORT WheelSpeedOptions {
   Status validate() const;
 };
 
+/// The newest state's covariance (EstimatorOutput::uncertainty;
+/// docs/estimator.md, "Uncertainty"): the window's information at the
+/// solution (prior, IMU, wheel and robust-weighted reprojection terms), the
+/// landmarks eliminated, solved for the newest frame and the oldest frame's
+/// position. YAML: `sliding_window: { uncertainty: { KEY: VALUE } }`.
+struct STAGVIO_EXPORT UncertaintyOptions {
+  /// Compute it on every solved or initialized frame.
+  bool enabled = true;
+  /// observability is weak_scale above this relative scale std.
+  double weak_scale_std = 0.05;
+  /// ... weak_yaw above this yaw std, rad (5 deg).
+  double weak_yaw_std_rad = 0.0873;
+  /// The scale std needs the window to span at least this translation, m
+  /// (below: scale_std NaN, the scale not judged).
+  double min_scale_baseline_m = 1.0;
+
+  template <class V>
+  void visit(V& v) {
+    v("enabled", enabled, "compute the newest state's covariance");
+    v("weak_scale_std", weak_scale_std, "observability weak_scale above this relative scale std", opt::positive());
+    v("weak_yaw_std_rad", weak_yaw_std_rad, "observability weak_yaw above this yaw std", opt::positive("rad"));
+    v("min_scale_baseline_m", min_scale_baseline_m, "shortest window translation the scale std is judged on",
+      opt::positive("m"));
+  }
+  Status validate() const;
+};
+
 struct STAGVIO_EXPORT SlidingWindowEstimatorOptions {
   /// Frames kept before the newest (VINS-Mono's WINDOW_SIZE): the problem
   /// holds window_size + 1 frames. >= 2.
@@ -510,6 +537,7 @@ struct STAGVIO_EXPORT SlidingWindowEstimatorOptions {
 
   BackendSolverOptions solver;
   WheelSpeedOptions wheel_speed;
+  UncertaintyOptions uncertainty;
 
   template <class V>
   void visit(V& v) {
@@ -584,6 +612,7 @@ struct STAGVIO_EXPORT SlidingWindowEstimatorOptions {
     v("align_new_segments", align_new_segments, "align a cold-restarted segment to the lost one");
     v.map("solver", solver, "Ceres solver settings");
     v.map("wheel_speed", wheel_speed, "wheel-odometry speed factors (docs/estimator.md)");
+    v.map("uncertainty", uncertainty, "the newest state's covariance (docs/estimator.md)");
     v.removed("stationary_init", "use 'initialization: { mode: external }'");
     v.removed("alignment_samples", "use 'initialization: { alignment_samples: ... }'");
     v.removed("max_alignment_accel_std", "use 'initialization: { max_alignment_accel_std: ... }'");
@@ -616,6 +645,8 @@ struct BackendSolverReport {
   int visual_residuals = 0;
   int outliers_removed = 0;
   int repropagated = 0;        ///< pre-integrations re-integrated after the solve
+  /// Wall-clock time of the newest state's covariance (UncertaintyOptions), s.
+  double uncertainty_time_s = 0.0;
   bool second_newest_keyframe = false;
   /// "none", "oldest" or "second_newest".
   std::string marginalized = "none";

@@ -69,6 +69,15 @@ struct FrameDiagnostics {
   /// last CSV column, quoted when it holds a comma or a quote (RFC 4180),
   /// line breaks written as spaces (one line per frame).
   std::string estimator_message;
+  /// How sure the estimate is (estimation::StateUncertainty): filled when
+  /// the estimator gave a covariance for this frame; the CSV cells
+  /// position_std_m, yaw_std_deg, scale_std and observability are empty
+  /// otherwise (scale_std also when the window was too short to judge it).
+  bool has_uncertainty = false;
+  double position_std_m = 0.0;  ///< sqrt(trace) of the position covariance, m
+  double yaw_std_deg = 0.0;
+  double scale_std = 0.0;       ///< relative; NaN when not judged
+  std::string observability;    ///< "good", "weak_scale", "weak_yaw"
   /// Camera-motion hint given to the trackers: "none", "gyro" or "image".
   std::string camera_motion = "none";
   double camera_rotation_deg = 0.0;  ///< angle of the gyro hint's R_cam_prev_cam_cur, deg
