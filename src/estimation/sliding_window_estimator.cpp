@@ -77,6 +77,13 @@ struct SlidingWindowEstimator::Impl {
   BackendRecoveryStats rstats;
   sw::Recovery rec;        ///< segments, last good state, restart bookkeeping
   double gap_run_s = 0.0;  ///< IMU gap time of the current run of gap frames
+  /// The path since the window was (re)started, for the drift term of the
+  /// uncertainty (UncertaintyOptions::drift_per_meter).
+  struct SegmentPath {
+    bool started = false;
+    Vector3d last = Vector3d::Zero();
+    double length_m = 0.0;
+  } path;
 
   Impl(const SlidingWindowEstimatorOptions& o, const ImuNoiseOptions& n, const Pose3& T_bc)
       : opt(o),
@@ -94,6 +101,7 @@ struct SlidingWindowEstimator::Impl {
 
   void clearWindow() {
     w.clear();
+    path = SegmentPath();
     prior.reset();
     initialized = false;
     // The prior that carried the calibration information is gone: gate again.
@@ -377,7 +385,11 @@ struct SlidingWindowEstimator::Impl {
   void fillUncertainty(EstimatorOutput* out) {
     if (!opt.uncertainty.enabled) return;
     const auto t0 = std::chrono::steady_clock::now();
-    (void)sw::newestUncertainty(w, calib, prior.get(), opt, &out->uncertainty);
+    const Vector3d p = Eigen::Map<const Vector3d>(w.frames.back()->pose);
+    if (path.started) path.length_m += (p - path.last).norm();
+    path.started = true;
+    path.last = p;
+    (void)sw::newestUncertainty(w, calib, prior.get(), opt, path.length_m, &out->uncertainty);
     report.uncertainty_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
 

@@ -90,6 +90,17 @@ struct AsyncPipeline::Impl {
   void fail(const Status& s) {
     if (last_error.ok()) last_error = s;
   }
+  /// The calling thread is one of the workers: the output callback (or a
+  /// stage) feeding or flushing the pipeline, which would wait for itself.
+  bool onWorker() const {
+    const std::thread::id id = std::this_thread::get_id();
+    return id == perception_thread.get_id() || id == frontend_thread.get_id() || id == geometry_thread.get_id();
+  }
+  static Status reentered(const char* what) {
+    return Status::FailedPrecondition(std::string("AsyncPipeline::") + what +
+                                      " called from the output callback or a stage (a worker thread): it would "
+                                      "wait for that worker; feed the pipeline from the caller's thread");
+  }
 };
 
 AsyncPipeline::AsyncPipeline(const CameraOptions& camera, const PipelineOptions& options, PipelineStages stages,
@@ -113,6 +124,7 @@ void AsyncPipeline::setOutputCallback(OutputCallback callback) {
 
 Status AsyncPipeline::onImu(const ImuSample& sample) {
   Impl& d = *impl_;
+  if (d.onWorker()) return Impl::reentered("onImu");
   std::lock_guard<std::mutex> lk(d.m);
   PipelineStats& stats = detail::PipelineCore::stats(d.core);
   if (d.stopped) return Status::FailedPrecondition("AsyncPipeline::onImu after stop()");
@@ -133,6 +145,7 @@ Status AsyncPipeline::onImu(const ImuSample& sample) {
 
 Status AsyncPipeline::onWheelSpeed(const WheelSpeedSample& sample) {
   Impl& d = *impl_;
+  if (d.onWorker()) return Impl::reentered("onWheelSpeed");
   std::lock_guard<std::mutex> lk(d.m);
   PipelineStats& stats = detail::PipelineCore::stats(d.core);
   if (d.stopped) return Status::FailedPrecondition("AsyncPipeline::onWheelSpeed after stop()");
@@ -153,6 +166,7 @@ Status AsyncPipeline::onWheelSpeed(const WheelSpeedSample& sample) {
 
 Status AsyncPipeline::onImage(const ImageFrame& frame) {
   Impl& d = *impl_;
+  if (d.onWorker()) return Impl::reentered("onImage");
   std::unique_lock<std::mutex> lk(d.m);
   if (d.stopped) return Status::FailedPrecondition("AsyncPipeline::onImage after stop()");
   std::uint64_t missing = 0;
@@ -305,6 +319,10 @@ void AsyncPipeline::Impl::geometryLoop() {
 void AsyncPipeline::flush() {
   Impl& d = *impl_;
   std::unique_lock<std::mutex> lk(d.m);
+  if (d.onWorker()) {
+    d.fail(Impl::reentered("flush"));
+    return;
+  }
   d.idle_cv.wait(lk, [&] { return d.in_flight == 0 && d.geometry_queue.empty() && !d.geometry_busy; });
 }
 
@@ -312,6 +330,10 @@ void AsyncPipeline::stop() {
   Impl& d = *impl_;
   {
     std::lock_guard<std::mutex> lk(d.m);
+    if (d.onWorker()) {
+      d.fail(Impl::reentered("stop"));
+      return;
+    }
     if (d.quit) return;
     d.stopped = true;
   }

@@ -1,6 +1,7 @@
 #include "stagvio/pipeline/pipeline.hpp"
 
 #include <Eigen/Geometry>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <sstream>
@@ -24,6 +25,30 @@ Status PipelineOptions::validate() const {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+/// Holds the pipeline's `feeding` flag for one input call; false when
+/// another call holds it (re-entry from the output callback, or a second
+/// thread).
+class FeedGuard {
+ public:
+  explicit FeedGuard(std::atomic<bool>& flag) : flag_(flag), owner_(!flag.exchange(true)) {}
+  ~FeedGuard() {
+    if (owner_) flag_.store(false);
+  }
+  FeedGuard(const FeedGuard&) = delete;
+  FeedGuard& operator=(const FeedGuard&) = delete;
+  explicit operator bool() const { return owner_; }
+
+ private:
+  std::atomic<bool>& flag_;
+  bool owner_;
+};
+
+Status reentered(const char* what) {
+  return Status::FailedPrecondition(std::string("Pipeline::") + what +
+                                    " while another input call is under way (from the output callback, or a "
+                                    "second thread): a Pipeline is fed from one thread, one call at a time");
+}
 
 // The stereo matcher's cam0 must be the camera the Pipeline checks images
 // against and the feature tracker's bearings come from.
@@ -75,6 +100,9 @@ struct Pipeline::Impl {
   cv::Size image_size_cam1;  // the stereo matcher's cam1 (stereo pipelines only)
   PipelineStages stages;
   OutputCallback callback;
+  /// An input call is under way (FeedGuard): catches a second thread, or the
+  /// output callback, feeding the pipeline at the same time.
+  std::atomic<bool> feeding{false};
   PipelineStats stats;
   bool has_imu = false;
   Timestamp last_imu_stamp = 0;
@@ -184,6 +212,8 @@ estimation::IEstimator& Pipeline::estimator() { return *impl_->stages.estimator;
 
 Status Pipeline::onImu(const ImuSample& sample) {
   Impl& d = *impl_;
+  const FeedGuard guard(d.feeding);
+  if (!guard) return reentered("onImu");
   if (Status s = checkImuSample(sample, d.has_imu, d.last_imu_stamp); !s.ok()) {
     ++d.stats.imu_rejected;
     return s;
@@ -201,6 +231,8 @@ Status Pipeline::onImu(const ImuSample& sample) {
 
 Status Pipeline::onWheelSpeed(const WheelSpeedSample& sample) {
   Impl& d = *impl_;
+  const FeedGuard guard(d.feeding);
+  if (!guard) return reentered("onWheelSpeed");
   Status s = checkWheelSpeedSample(sample, d.has_wheel, d.last_wheel_stamp);
   if (s.ok()) s = d.stages.estimator->addWheelSpeed(sample);
   if (!s.ok()) {
@@ -214,6 +246,8 @@ Status Pipeline::onWheelSpeed(const WheelSpeedSample& sample) {
 }
 
 Status Pipeline::onImage(const ImageFrame& frame) {
+  const FeedGuard guard(impl_->feeding);
+  if (!guard) return reentered("onImage");
   std::uint64_t missing = 0;
   detail::CameraHint hint;
   if (Status s = detail::PipelineCore::acceptImage(*this, frame, &missing, &hint); !s.ok()) return s;

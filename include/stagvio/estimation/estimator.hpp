@@ -70,13 +70,17 @@ struct StateUncertainty {
   /// pose covariance), v_world = v^ + dv, biases additive. Units m, rad,
   /// m/s, m/s^2, rad/s. The world frame's position and yaw are held by the
   /// first frame's prior, so position and yaw variances grow with the
-  /// distance and time since it.
+  /// distance and time since it (an estimator documents what it adds to
+  /// its own information, e.g. a drift term).
   Eigen::Matrix<double, 15, 15> covariance = Eigen::Matrix<double, 15, 15>::Zero();
   Eigen::Matrix<double, 6, 6> poseCovariance() const { return covariance.topLeftCorner<6, 6>(); }
   Eigen::Matrix3d positionCovariance() const { return covariance.topLeftCorner<3, 3>(); }
   Eigen::Matrix3d velocityCovariance() const { return covariance.block<3, 3>(6, 6); }
   /// sqrt(trace) of the position covariance, m.
   double position_std_m = 0.0;
+  /// Path length since the segment's first frame, m (what a drift term
+  /// grows with).
+  double path_length_m = 0.0;
   /// Std of the rotation about the world's vertical, rad.
   double yaw_std_rad = 0.0;
   /// Relative std of the metric scale: of the translation from the oldest

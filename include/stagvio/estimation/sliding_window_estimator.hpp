@@ -364,7 +364,8 @@ struct STAGVIO_EXPORT WheelSpeedOptions {
 /// docs/estimator.md, "Uncertainty"): the window's information at the
 /// solution (prior, IMU, wheel and robust-weighted reprojection terms), the
 /// landmarks eliminated, solved for the newest frame and the oldest frame's
-/// position. YAML: `sliding_window: { uncertainty: { KEY: VALUE } }`.
+/// position; plus a drift term on the position the window cannot see.
+/// YAML: `sliding_window: { uncertainty: { KEY: VALUE } }`.
 struct STAGVIO_EXPORT UncertaintyOptions {
   /// Compute it on every solved or initialized frame.
   bool enabled = true;
@@ -375,6 +376,13 @@ struct STAGVIO_EXPORT UncertaintyOptions {
   /// The scale std needs the window to span at least this translation, m
   /// (below: scale_std NaN, the scale not judged).
   double min_scale_baseline_m = 1.0;
+  /// Position drift the window's linearization does not account for (its
+  /// marginalization gains information along the unobservable directions,
+  /// and the tracks' errors are not independent): (drift_per_meter x the
+  /// path since the segment's start)^2 is added to each position variance.
+  /// 0.001 brings the mean position NEES of the simulator's flights and
+  /// wheel drives to 3 (docs/estimator.md, "Uncertainty"). >= 0.
+  double drift_per_meter = 0.001;
 
   template <class V>
   void visit(V& v) {
@@ -383,6 +391,8 @@ struct STAGVIO_EXPORT UncertaintyOptions {
     v("weak_yaw_std_rad", weak_yaw_std_rad, "observability weak_yaw above this yaw std", opt::positive("rad"));
     v("min_scale_baseline_m", min_scale_baseline_m, "shortest window translation the scale std is judged on",
       opt::positive("m"));
+    v("drift_per_meter", drift_per_meter, "position std added per metre travelled (unmodelled drift)",
+      opt::nonNegative());
   }
   Status validate() const;
 };

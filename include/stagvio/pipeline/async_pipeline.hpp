@@ -32,8 +32,10 @@
 /// Threading contract: call `onImu`, `onImage`, `flush`, `stop` from one
 /// thread (or serialise them). The output callback runs on the estimator
 /// worker, one frame at a time, in frame order; it must not call back into
-/// the AsyncPipeline. Input images are copied, so the caller may reuse its
-/// buffers.
+/// the AsyncPipeline: an input call from it (or from a stage) returns
+/// kFailedPrecondition, and `flush` / `stop` from it return at once with
+/// that error kept for `lastError()`, instead of waiting for themselves.
+/// Input images are copied, so the caller may reuse its buffers.
 ///
 /// Errors: input checks are the same as `Pipeline`'s and run on the caller
 /// (a rejected input returns non-OK, nothing is queued). A stage that throws

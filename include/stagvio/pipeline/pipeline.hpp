@@ -9,6 +9,8 @@
 /// `onImage` from one thread (or serialise them yourself). Processing is
 /// synchronous and deterministic: `onImage` runs every stage for that frame
 /// and invokes the output callback on the calling thread before returning.
+/// An input call made while another runs (from the output callback, or a
+/// second thread) returns kFailedPrecondition and takes nothing.
 ///
 /// Input contract: IMU samples and images each arrive in strictly increasing
 /// stamp order; feed IMU samples up to (at least) an image's stamp before the

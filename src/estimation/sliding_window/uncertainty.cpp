@@ -13,13 +13,16 @@ namespace stagvio::estimation::sw {
 
 StateUncertainty uncertaintyFrom(const Eigen::Matrix<double, 15, 15>& cov_body, const Eigen::Matrix3d& R_world_body,
                                  const Eigen::Vector3d& translation, const Eigen::Matrix3d* translation_covariance,
-                                 const UncertaintyOptions& opt) {
+                                 double path_m, const UncertaintyOptions& opt) {
   StateUncertainty u;
   // R Exp(dtheta_body) = Exp(R dtheta_body) R: the world-frame rotation error.
   Eigen::Matrix<double, 15, 15> T = Eigen::Matrix<double, 15, 15>::Identity();
   T.block<3, 3>(3, 3) = R_world_body;
   u.covariance = T * cov_body * T.transpose();
   u.covariance = 0.5 * (u.covariance + u.covariance.transpose());
+  const double drift = opt.drift_per_meter * path_m;
+  u.covariance.topLeftCorner<3, 3>().diagonal().array() += drift * drift;
+  u.path_length_m = path_m;
   u.valid = true;
   u.position_std_m = std::sqrt(std::max(u.covariance.topLeftCorner<3, 3>().trace(), 0.0));
   u.yaw_std_rad = std::sqrt(std::max(u.covariance(5, 5), 0.0));
@@ -41,7 +44,7 @@ StateUncertainty uncertaintyFrom(const Eigen::Matrix<double, 15, 15>& cov_body, 
 }
 
 Status newestUncertainty(Window& w, const Calibration& calib, const PriorFactor* prior,
-                         const SlidingWindowEstimatorOptions& opt, StateUncertainty* out) {
+                         const SlidingWindowEstimatorOptions& opt, double path_m, StateUncertainty* out) {
   *out = StateUncertainty();
   if (w.frames.empty()) return Status::FailedPrecondition("no frame");
   MarginalCovariance mc;
@@ -103,7 +106,7 @@ Status newestUncertainty(Window& w, const Calibration& calib, const PriorFactor*
   }
   const bool has_t = w.frames.size() >= 2;
   *out = uncertaintyFrom(cov_newest, poseFromArray(newest.pose).rotation().toRotationMatrix(), p_new - p_old,
-                         has_t ? &cov_t : nullptr, opt.uncertainty);
+                         has_t ? &cov_t : nullptr, path_m, opt.uncertainty);
   out->scale_baseline_start = oldest.stamp;
   return Status::Ok();
 }

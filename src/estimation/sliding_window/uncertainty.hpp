@@ -13,19 +13,20 @@
 
 namespace stagvio::estimation::sw {
 
-/// Fills `out` for the newest frame of `w`. `prior`: the window's prior,
-/// null when the oldest pose is held constant (the gauge). Leaves `out`
-/// invalid (and returns the reason) when the covariance cannot be computed.
+/// Fills `out` for the newest frame of `w`, `path_m` along the segment.
+/// `prior`: the window's prior, null when the oldest pose is held constant
+/// (the gauge). Leaves `out` invalid (and returns the reason) when the
+/// covariance cannot be computed.
 Status newestUncertainty(Window& w, const Calibration& calib, const PriorFactor* prior,
-                         const SlidingWindowEstimatorOptions& opt, StateUncertainty* out);
+                         const SlidingWindowEstimatorOptions& opt, double path_m, StateUncertainty* out);
 
 /// The figures of StateUncertainty from the covariance of the newest state
 /// in the estimator's tangent ([dp, dtheta_body, dv, db_a, db_g], right
-/// perturbation), its rotation R_world_body, and the translation from the
+/// perturbation), its rotation R_world_body, the translation from the
 /// oldest kept position with the covariance of that translation (null
-/// with a single frame).
+/// with a single frame), and the path length the drift term grows with.
 StateUncertainty uncertaintyFrom(const Eigen::Matrix<double, 15, 15>& cov_body, const Eigen::Matrix3d& R_world_body,
                                  const Eigen::Vector3d& translation, const Eigen::Matrix3d* translation_covariance,
-                                 const UncertaintyOptions& opt);
+                                 double path_m, const UncertaintyOptions& opt);
 
 }  // namespace stagvio::estimation::sw

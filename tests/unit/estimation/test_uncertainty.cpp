@@ -186,7 +186,7 @@ TEST(StateUncertainty, RotationIsReportedAboutWorldAxesAndTheFlagsFollowTheBound
   const Eigen::Matrix3d R = so3::exp(Eigen::Vector3d(0, 0, M_PI / 2)).toRotationMatrix();
   UncertaintyOptions opt;
   Eigen::Matrix3d tcov = Eigen::Matrix3d::Identity() * 1e-4;  // 1 cm per axis
-  StateUncertainty u = sw::uncertaintyFrom(cov, R, Eigen::Vector3d(2.0, 0, 0), &tcov, opt);
+  StateUncertainty u = sw::uncertaintyFrom(cov, R, Eigen::Vector3d(2.0, 0, 0), &tcov, 0.0, opt);
   ASSERT_TRUE(u.valid);
   EXPECT_NEAR(u.covariance(4, 4), 0.04, 1e-12);  // world y
   EXPECT_NEAR(u.covariance(3, 3), 1e-6, 1e-12);
@@ -196,17 +196,23 @@ TEST(StateUncertainty, RotationIsReportedAboutWorldAxesAndTheFlagsFollowTheBound
   EXPECT_EQ(u.observability, Observability::kGood);
   // Yaw uncertain: about body z = world z.
   cov(5, 5) = 0.1;
-  u = sw::uncertaintyFrom(cov, R, Eigen::Vector3d(2.0, 0, 0), &tcov, opt);
+  u = sw::uncertaintyFrom(cov, R, Eigen::Vector3d(2.0, 0, 0), &tcov, 0.0, opt);
   EXPECT_EQ(u.observability, Observability::kWeakYaw);
   // Scale uncertain too: the scale wins.
   tcov *= 1e4;  // 1 m per axis on a 2 m translation
-  u = sw::uncertaintyFrom(cov, R, Eigen::Vector3d(2.0, 0, 0), &tcov, opt);
+  u = sw::uncertaintyFrom(cov, R, Eigen::Vector3d(2.0, 0, 0), &tcov, 0.0, opt);
   EXPECT_EQ(u.observability, Observability::kWeakScale);
   // A translation below the bound is not judged.
-  u = sw::uncertaintyFrom(cov, R, Eigen::Vector3d(0.5, 0, 0), &tcov, opt);
+  u = sw::uncertaintyFrom(cov, R, Eigen::Vector3d(0.5, 0, 0), &tcov, 0.0, opt);
   EXPECT_TRUE(std::isnan(u.scale_std));
   EXPECT_EQ(u.observability, Observability::kWeakYaw);
   EXPECT_STREQ(toString(Observability::kWeakScale), "weak_scale");
+  // The drift term: (drift_per_meter x path)^2 on each position variance.
+  opt.drift_per_meter = 0.002;
+  u = sw::uncertaintyFrom(cov, R, Eigen::Vector3d(2.0, 0, 0), &tcov, 50.0, opt);
+  EXPECT_NEAR(u.covariance(2, 2), 1e-6 + 0.01, 1e-12);
+  EXPECT_NEAR(u.covariance(0, 1), 0.0, 1e-12);
+  EXPECT_EQ(u.path_length_m, 50.0);
 }
 
 struct Consistency {
@@ -214,6 +220,7 @@ struct Consistency {
   double mean_nees = 0.0;       ///< position, dimension 3
   double mean_rot_nees = 0.0;   ///< rotation, dimension 3
   double first_std = 0.0, last_std = 0.0;
+  double last_path_m = 0.0;  ///< StateUncertainty::path_length_m at the end
   double max_uncertainty_ms = 0.0, mean_uncertainty_ms = 0.0;
 };
 
@@ -239,6 +246,7 @@ Consistency score(const estimation_test::Sequence& seq, const SlidingWindowEstim
     c.mean_rot_nees += er.dot(out.uncertainty.covariance.block<3, 3>(3, 3).ldlt().solve(er));
     if (c.valid == 1) c.first_std = out.uncertainty.position_std_m;
     c.last_std = out.uncertainty.position_std_m;
+    c.last_path_m = out.uncertainty.path_length_m;
     const double t = 1e3 * est.lastSolverReport().uncertainty_time_s;
     c.max_uncertainty_ms = std::max(c.max_uncertainty_ms, t);
     ms += t;
@@ -267,6 +275,7 @@ TEST(SlidingWindowEstimator, CovarianceGrowsWithTheDriveAndBoundsItsOwnErrors) {
     SlidingWindowEstimatorOptions opt;
     opt.estimate_anchor_bearing = true;
     opt.visual_sigma_px = 0.5;
+    opt.uncertainty.drift_per_meter = 0.0;  // the window's own covariance
     opt.solver.max_solver_time_s = 10.0;
     const Consistency c = score(seq, opt, estimation_test::noiseFor(seq, true));
     std::printf("seed %u: %d/%d frames with a covariance, position NEES %.2f, rotation NEES %.2f (dimension 3), "
@@ -275,6 +284,7 @@ TEST(SlidingWindowEstimator, CovarianceGrowsWithTheDriveAndBoundsItsOwnErrors) {
                 c.mean_uncertainty_ms, c.max_uncertainty_ms);
     EXPECT_EQ(c.valid, c.frames);
     EXPECT_GT(c.last_std, 3.0 * c.first_std);  // position drifts: its covariance grows
+    EXPECT_NEAR(c.last_path_m, seq.path_length_m, 0.02 * seq.path_length_m);
     nees.push_back(c.mean_nees);
     rot_nees.push_back(c.mean_rot_nees);
   }

@@ -304,6 +304,31 @@ TEST(AsyncPipeline, StopProcessesQueuedFramesThenRejectsInput) {
   EXPECT_EQ(q.stats().images_rejected, 1u);
 }
 
+TEST(AsyncPipeline, FeedingOrStoppingFromTheOutputCallbackIsAnErrorNotADeadlock) {
+  const cv::Mat bg = test::texturedImage({kW, kH}, 3);
+  AsyncPipelineOptions o;
+  o.queue_capacity = 2;
+  AsyncPipeline p(asyncTestConfig().camera, asyncTestConfig().pipeline, stagesWith(std::make_unique<SlidingDetector>()), o);
+  std::vector<Status> inner;  // written on the geometry worker, read after stop()
+  std::vector<std::uint64_t> seqs;
+  p.setOutputCallback([&](const PipelineOutput& out) {
+    seqs.push_back(out.seq);
+    inner.push_back(p.onImage(frameAt(static_cast<int>(out.seq) + 100, bg)));
+    inner.push_back(p.onImu(imuAt(5'000'000'000)));
+    p.flush();
+  });
+  feed(p, 4, bg);  // more frames than the queue holds: a deadlock would hang here
+  const Status finished = p.finish();
+  EXPECT_EQ(seqs, (std::vector<std::uint64_t>{0, 1, 2, 3}));
+  ASSERT_EQ(inner.size(), 8u);
+  for (const Status& s : inner) {
+    EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition);
+    EXPECT_NE(s.message().find("called from the output callback"), std::string::npos) << s.message();
+  }
+  EXPECT_EQ(finished.code(), StatusCode::kFailedPrecondition);  // the callback's flush
+  EXPECT_NE(finished.message().find("AsyncPipeline::flush"), std::string::npos) << finished.message();
+}
+
 TEST(AsyncPipeline, RealtimeSkipsTheDetectorThenDropsWhenTheDetectorFallsBehind) {
   const cv::Mat bg = test::texturedImage({kW, kH}, 5);
   std::promise<void> release;

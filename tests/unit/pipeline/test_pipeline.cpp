@@ -163,6 +163,30 @@ TEST_F(Fixture, ReportsMissingFramesAndKeepsGoing) {
   EXPECT_EQ(pipeline->stats().frames_missing, 3u);
 }
 
+TEST_F(Fixture, FeedingFromTheOutputCallbackIsAnErrorAndTheRunGoesOn) {
+  build();
+  const cv::Mat bg = test::texturedImage({kW, kH});
+  std::vector<Status> inner;
+  pipeline->setOutputCallback([&](const PipelineOutput& o) {
+    outputs.push_back(o);
+    inner.push_back(pipeline->onImage(frame(static_cast<int>(o.seq) + 10, bg)));
+    inner.push_back(pipeline->onImu(restingImu(imu_t + 1)));
+  });
+  feedImuUntil(1'000'000'000LL);
+  ASSERT_TRUE(pipeline->onImage(frame(0, bg)).ok());
+  ASSERT_EQ(inner.size(), 2u);
+  for (const Status& s : inner) {
+    EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition);
+    EXPECT_NE(s.message().find("another input call is under way"), std::string::npos) << s.message();
+  }
+  // Nothing of the refused calls was taken; the next outer calls are.
+  EXPECT_EQ(pipeline->stats().images_accepted, 1u);
+  feedImuUntil(1'000'000'000LL + kFrameNs);
+  EXPECT_TRUE(pipeline->onImage(frame(1, bg)).ok());
+  EXPECT_EQ(outputs.size(), 2u);
+  EXPECT_EQ(outputs.back().seq, 1u);
+}
+
 TEST_F(Fixture, AStageThatThrowsIsNamedAndDoesNotCrash) {
   build(std::make_unique<ThrowingDetector>());
   const Status s = pipeline->onImage(frame(0, test::texturedImage({kW, kH})));
