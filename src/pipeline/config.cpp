@@ -4,6 +4,7 @@
 #include "stagvio/pipeline/stage_registry.hpp"
 #include "pipeline/builtin_stages.hpp"
 
+#include <map>
 #include <cmath>
 #include <fstream>
 #include <iterator>
@@ -25,6 +26,42 @@ const std::pair<const char*, std::string Config::*> kStageTypes[] = {
     {"feature_tracker", &Config::feature_tracker_type}, {"redistributor", &Config::redistributor_type},
     {"estimator", &Config::estimator_type}};
 
+
+/// A field error of an options struct ("Owner.field: must be ...") as the
+/// field and the rest; false for another message.
+bool splitFieldError(const Status& st, const std::string& owner, std::string* field, std::string* what) {
+  const std::string& m = st.message();
+  const std::string prefix = owner + ".";
+  const auto colon = m.find(": ");
+  if (m.compare(0, prefix.size(), prefix) != 0 || colon == std::string::npos) return false;
+  *field = m.substr(prefix.size(), colon - prefix.size());
+  *what = m.substr(colon + 2);
+  return true;
+}
+
+/// An invalid camera is reported at the YAML key it came from
+/// (`projection_parameters.fx`, not CameraOptions.fx).
+void checkCamera(OptionsReader& r, const CameraOptions& cam) {
+  const Status st = cam.validate();
+  if (st.ok()) return;
+  std::string field, what;
+  if (!splitFieldError(st, "CameraOptions", &field, &what)) r.fail("model_type", st.message());
+  const bool kb = cam.model_type == "KANNALA_BRANDT";
+  static const std::map<std::string, std::pair<const char*, const char*>> kPinhole = {
+      {"fx", {"projection_parameters", "fx"}},    {"fy", {"projection_parameters", "fy"}},
+      {"cx", {"projection_parameters", "cx"}},    {"cy", {"projection_parameters", "cy"}},
+      {"distortion[0]", {"distortion_parameters", "k1"}}, {"distortion[1]", {"distortion_parameters", "k2"}},
+      {"distortion[2]", {"distortion_parameters", "p1"}}, {"distortion[3]", {"distortion_parameters", "p2"}}};
+  static const std::map<std::string, std::pair<const char*, const char*>> kKannalaBrandt = {
+      {"fx", {"projection_parameters", "mu"}},    {"fy", {"projection_parameters", "mv"}},
+      {"cx", {"projection_parameters", "u0"}},    {"cy", {"projection_parameters", "v0"}},
+      {"distortion[0]", {"projection_parameters", "k2"}}, {"distortion[1]", {"projection_parameters", "k3"}},
+      {"distortion[2]", {"projection_parameters", "k4"}}, {"distortion[3]", {"projection_parameters", "k5"}}};
+  const auto& keys = kb ? kKannalaBrandt : kPinhole;
+  const auto it = keys.find(field);
+  if (it == keys.end()) r.fail(field, what);  // model_type, image_width, image_height: top-level keys
+  r.child(it->second.first).fail(it->second.second, what);
+}
 
 void readCameraIntrinsics(OptionsReader& r, CameraOptions* cam) {
   // A camera is all or nothing: once any camera key is given, a missing image
@@ -72,6 +109,7 @@ void readCameraIntrinsics(OptionsReader& r, CameraOptions* cam) {
   } else {
     r.fail("model_type", "expected PINHOLE or KANNALA_BRANDT, got '" + cam->model_type + "'");
   }
+  checkCamera(r, *cam);
 }
 
 
@@ -184,6 +222,12 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
   top.readDouble("acc_w", &c.imu.acc_w);
   top.readDouble("gyr_w", &c.imu.gyr_w);
   top.readDouble("g_norm", &c.imu.g_norm);
+  if (const Status st = c.imu.validate(); !st.ok()) {
+    // The VINS keys are the fields' names.
+    std::string field, what;
+    if (splitFieldError(st, "ImuNoiseOptions", &field, &what)) top.fail(field, what);
+    top.fail("acc_n", st.message());
+  }
   c.strapdown_estimator.gravity = c.imu.g_norm;
   double td_s = 0.0;
   top.readDouble("td", &td_s);

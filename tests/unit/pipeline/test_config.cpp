@@ -124,7 +124,19 @@ TEST(Config, ErrorsNameTheFileAndTheKey) {
   std::string yaml = kVinsMono;
   yaml.replace(yaml.find("fx: 4.616e+02"), 13, "fx: -4.0");
   e = errorOf(yaml);
-  EXPECT_NE(e.find("CameraOptions.fx"), std::string::npos) << e;
+  // The YAML key, not the C++ field (CameraOptions.fx).
+  EXPECT_NE(e.find("key 'projection_parameters.fx': must be > 0 px (got -4)"), std::string::npos) << e;
+
+  yaml = kVinsMono;
+  yaml.replace(yaml.find("k1: -2.917e-01"), 14, "k1: .nan");
+  e = errorOf(yaml);
+  EXPECT_NE(e.find("key 'distortion_parameters.k1': must be finite"), std::string::npos) << e;
+
+  yaml = kVinsMono;
+  yaml.replace(yaml.find("acc_n: "), 7, "acc_n: -");
+  e = errorOf(yaml);
+  EXPECT_NE(e.find("key 'acc_n': must be > 0"), std::string::npos) << e;
+  EXPECT_EQ(e.find("ImuNoiseOptions"), std::string::npos) << e;
 
   yaml = kVinsMono;
   yaml.replace(yaml.find("data: [0.0148655429818"), 22, "data: [3.0148655429818");

@@ -125,7 +125,7 @@ TEST_F(StereoConfig, Cam1FileMustHoldAWholeValidCamera) {
   bad.replace(bad.find("fx: 320.5"), 9, "fx: -1.0");
   std::ofstream(dir_ / "cam1.yaml") << bad;
   e = errorOf(mainYaml(stereo));
-  EXPECT_NE(e.find("cam1 (cam1_calib): CameraOptions.fx"), std::string::npos) << e;
+  EXPECT_NE(e.find("cam1.yaml: key 'projection_parameters.fx': must be > 0 px"), std::string::npos) << e;
 }
 
 TEST(StereoConfigValidate, NamesCam1sFieldsAndTheStereoOptions) {
