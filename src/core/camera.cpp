@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 
 #include "internal/validation.hpp"
 
@@ -13,6 +14,65 @@ namespace {
 constexpr int kMaxUndistortIterations = 30;
 // Convergence on the normalized plane; at f = 500 px this is 5e-7 px.
 constexpr double kUndistortTolerance = 1e-9;
+}  // namespace
+
+namespace {
+
+/// The radial part of the distortion, distorted radius (or angle, for
+/// KANNALA_BRANDT) as a function of the undistorted one.
+double radialDistortion(const CameraOptions& o, double r) {
+  const auto& k = o.distortion;
+  if (o.model_type == "KANNALA_BRANDT") {  // theta_d = theta (1 + k1 theta^2 + ... + k4 theta^8)
+    const double t2 = r * r;
+    return r * (1.0 + t2 * (k[0] + t2 * (k[1] + t2 * (k[2] + t2 * k[3]))));
+  }
+  const double r2 = r * r;
+  return r * (1.0 + r2 * (k[0] + r2 * k[1]));
+}
+
+/// Each image corner's distorted radius must come from an undistorted one
+/// on a stretch where the distortion is still increasing (no fold), at most
+/// 5 x larger or smaller: a distortion that folds the image, or moves its
+/// corners by that much, is not a lens but a typo or a wrong unit.
+Status checkDistortionPlausible(const CameraOptions& o) {
+  const bool kb = o.model_type == "KANNALA_BRANDT";
+  double rd_max = 0.0;
+  for (const double u : {0.0, static_cast<double>(o.image_width)})
+    for (const double v : {0.0, static_cast<double>(o.image_height)}) {
+      const double x = (u - o.cx) / o.fx, y = (v - o.cy) / o.fy;
+      rd_max = std::max(rd_max, std::hypot(x, y));  // KANNALA_BRANDT: the distorted angle theta_d
+    }
+  if (rd_max <= 0.0) return Status::Ok();
+  const char* which = kb ? "k1..k4 (distortion)" : "k1, k2 (distortion_parameters)";
+  // Walk the undistorted radius up from 0 while the distortion increases.
+  const double r_top = kb ? 3.0 : 5.0 * rd_max;
+  constexpr int kSteps = 2000;
+  double prev = 0.0;
+  for (int i = 1; i <= kSteps; ++i) {
+    const double r = r_top * i / kSteps;
+    const double d = radialDistortion(o, r);
+    if (!(d > prev)) {
+      std::ostringstream os;
+      os << "CameraOptions.distortion[0]: must not fold the image: with " << which
+         << " the distortion stops increasing at an undistorted radius of " << r << ", before the image corner's "
+         << rd_max << " is reached (got k = " << o.distortion[0] << ", " << o.distortion[1] << ", " << o.distortion[2]
+         << ", " << o.distortion[3] << ")";
+      return Status::InvalidArgument(os.str());
+    }
+    if (d >= rd_max) {
+      const double ratio = rd_max / r;
+      if (ratio > 5.0 || ratio < 0.2) break;
+      return Status::Ok();
+    }
+    prev = d;
+  }
+  std::ostringstream os;
+  os << "CameraOptions.distortion[0]: must move the image corners by less than 5x: with " << which
+     << " the corner's distorted radius " << rd_max << " comes from no undistorted radius within 5x of it (got k = "
+     << o.distortion[0] << ", " << o.distortion[1] << ", " << o.distortion[2] << ", " << o.distortion[3] << ")";
+  return Status::InvalidArgument(os.str());
+}
+
 }  // namespace
 
 Status CameraOptions::validate() const {
@@ -33,7 +93,17 @@ Status CameraOptions::validate() const {
       return detail::invalidField(kOwner, field.c_str(), "finite", distortion[i]);
     }
   }
-  return Status::Ok();
+  // Plausibility: what no real camera has and what otherwise fails late
+  // (a principal point far outside the image broke the prompt tracker's
+  // homography 48 frames in) or silently (k1 = 1e6 gave a 1.8 m ATE).
+  STAGVIO_REQUIRE_FIELD(cx >= 0.0 && cx <= image_width, kOwner, "cx", "inside the image, [0, image_width] px", cx);
+  STAGVIO_REQUIRE_FIELD(cy >= 0.0 && cy <= image_height, kOwner, "cy", "inside the image, [0, image_height] px", cy);
+  // Between a 0.6 deg and a 178 deg field of view across the image.
+  STAGVIO_REQUIRE_FIELD(fx >= 0.01 * image_width && fx <= 100.0 * image_width, kOwner, "fx",
+                        "in [0.01, 100] x image_width px", fx);
+  STAGVIO_REQUIRE_FIELD(fy >= 0.01 * image_height && fy <= 100.0 * image_height, kOwner, "fy",
+                        "in [0.01, 100] x image_height px", fy);
+  return checkDistortionPlausible(*this);
 }
 
 CameraModel::~CameraModel() = default;

@@ -135,6 +135,17 @@ void readCameraFile(OptionsReader& top, const char* key, const std::string& base
   readCameraIntrinsics(cr, cam);
 }
 
+// A camera this far from the IMU is a unit or sign mistake, not a rig.
+constexpr double kMaxLeverArmM = 10.0;
+
+void checkLeverArm(OptionsReader& top, const char* key, const Eigen::Vector3d& t) {
+  if (t.allFinite() && t.norm() <= kMaxLeverArmM) return;
+  std::ostringstream os;
+  os << "a camera-IMU lever arm of " << t.norm() << " m (" << t.transpose() << ") is beyond " << kMaxLeverArmM
+     << " m: check the unit (metres) and the transform's direction (camera to body)";
+  top.fail(key, os.str());
+}
+
 // A 4x4 camera-to-body transform (`body_T_cam0`); false when absent.
 bool readBodyTransform(OptionsReader& top, const char* key, Pose3* out) {
   cv::Mat m;
@@ -147,6 +158,7 @@ bool readBodyTransform(OptionsReader& top, const char* key, Pose3* out) {
       std::abs(R.determinant() - 1.0) > 1e-3 || !(R.transpose() * R).isApprox(Eigen::Matrix3d::Identity(), 1e-3)) {
     top.fail(key, "is not a rigid transform (rotation block and bottom row 0 0 0 1)");
   }
+  checkLeverArm(top, key, T.topRightCorner<3, 1>());
   *out = Pose3::fromMatrix(T);
   return true;
 }
@@ -213,6 +225,7 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
         !(R.transpose() * R).isApprox(Eigen::Matrix3d::Identity(), 1e-3)) {
       top.fail("extrinsicRotation", "is not a rotation matrix");
     }
+    checkLeverArm(top, "extrinsicTranslation", t);
     c.T_body_cam = Pose3(R, t);
   }
   readSecondCamera(top, base_dir, &c);

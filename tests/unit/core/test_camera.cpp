@@ -39,6 +39,36 @@ TEST(CameraOptions, ValidationNamesTheField) {
   EXPECT_THROW(PinholeRadTanCamera{o}, InvalidArgumentError);
 }
 
+TEST(CameraOptions, ImplausibleCalibrationsAreRefusedRealOnesKept) {
+  auto message = [](const CameraOptions& o) { return o.validate().message(); };
+  EXPECT_TRUE(eurocCam0().validate().ok());
+  CameraOptions o = eurocCam0();
+  o.cx = 1e9;  // principal point far outside the image
+  EXPECT_NE(message(o).find("CameraOptions.cx: must be inside the image"), std::string::npos) << message(o);
+  o = eurocCam0();
+  o.fx = 1.0;  // a 179.6 deg field of view across 752 px
+  EXPECT_NE(message(o).find("CameraOptions.fx: must be in [0.01, 100] x image_width"), std::string::npos);
+  o = eurocCam0();
+  o.distortion[0] = 1e6;  // k1 typed a million times too large
+  EXPECT_NE(message(o).find("CameraOptions.distortion[0]: must move the image corners by less than 5x"),
+            std::string::npos)
+      << message(o);
+  o = eurocCam0();
+  o.distortion[0] = -2.0;  // barrel distortion folding back before the corners
+  o.distortion[1] = 0.0;
+  EXPECT_NE(message(o).find("must not fold the image"), std::string::npos) << message(o);
+  // Strong but real lenses stay valid: EuRoC's barrel at -0.5, a fisheye
+  // (TUM-VI-like equidistant) and one of 8 % pincushion.
+  o = eurocCam0();
+  o.distortion[0] = -0.5;
+  o.distortion[1] = 0.15;
+  EXPECT_TRUE(o.validate().ok()) << message(o);
+  EXPECT_TRUE(fisheyeCam().validate().ok()) << message(fisheyeCam());
+  o = eurocCam0();
+  o.distortion = {0.08, 0.0, 0.0, 0.0};
+  EXPECT_TRUE(o.validate().ok()) << message(o);
+}
+
 TEST(PinholeRadTanCamera, ProjectUnprojectRoundTripOverTheImage) {
   const PinholeRadTanCamera cam(eurocCam0());
   for (int v = 0; v < 480; v += 24) {

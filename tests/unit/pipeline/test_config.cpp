@@ -132,6 +132,19 @@ TEST(Config, ErrorsNameTheFileAndTheKey) {
   e = errorOf(yaml);
   EXPECT_NE(e.find("key 'distortion_parameters.k1': must be finite"), std::string::npos) << e;
 
+  // Implausible calibrations, at load and at their key: k1 a million times
+  // too large, a lever arm in millimetres.
+  yaml = kVinsMono;
+  yaml.replace(yaml.find("k1: -2.917e-01"), 14, "k1: 1.0e+06");
+  e = errorOf(yaml);
+  EXPECT_NE(e.find("key 'distortion_parameters.k1': must move the image corners by less than 5x"),
+            std::string::npos)
+      << e;
+  yaml = kVinsMono;
+  yaml.replace(yaml.find("[-0.0216401454975,"), 18, "[-21.6401454975,");
+  e = errorOf(yaml);
+  EXPECT_NE(e.find("key 'extrinsicTranslation': a camera-IMU lever arm of 21.64"), std::string::npos) << e;
+
   yaml = kVinsMono;
   yaml.replace(yaml.find("acc_n: "), 7, "acc_n: -");
   e = errorOf(yaml);
