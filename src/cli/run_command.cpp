@@ -14,6 +14,7 @@
 #include "stagvio/dataset/dataset.hpp"
 #include "stagvio/dataset/replay.hpp"
 #include "stagvio/dataset/rosbag_dataset.hpp"
+#include "stagvio/detection/replay_detector.hpp"
 #include "stagvio/eval/trajectory_io.hpp"
 #include "stagvio/pipeline/async_pipeline.hpp"
 #include "stagvio/pipeline/config.hpp"
@@ -96,6 +97,12 @@ Config loadRunConfig(const RunArgs& a, std::unique_ptr<dataset::IDataset>* ds) {
     if (config.cam1) *ds = dataset::openDatasetFor(a.dataset, config);
   }
   if (!a.detections.empty()) {
+    // Named as the option, not as the config key it fills.
+    if (!fs::is_regular_file(a.detections)) {
+      throw IoError("--detections " + a.detections +
+                    (fs::exists(a.detections) ? ": not a regular file; detections are read from a file"
+                                              : ": no such file"));
+    }
     config.detector_type = "replay";
     config.replay_detections_file = a.detections;
   } else if (config.detector_type == "replay" && !fs::exists(config.replay_detections_file) &&
@@ -219,6 +226,14 @@ int runDataset(const RunArgs& a) {
   facts.stats = pipeline->stats();
   facts.estimator = pipeline->estimator().report();
   if (const auto* ap = dynamic_cast<const AsyncPipeline*>(pipeline.get())) facts.async_stats = ap->asyncStats();
+  {
+    const auto* ap = dynamic_cast<const AsyncPipeline*>(pipeline.get());
+    const Pipeline* core = ap != nullptr ? &ap->pipeline() : dynamic_cast<const Pipeline*>(pipeline.get());
+    if (const auto* rd = core ? dynamic_cast<const detection::ReplayDetector*>(&core->detector()) : nullptr) {
+      facts.replay_detections = RunFacts::ReplayDetections{config.replay_detections_file, rd->detectionsInFile(),
+                                                           rd->framesInFile(), rd->framesAsked(), rd->framesMatched()};
+    }
+  }
   const RunSummary summary(facts, recorder, *ds);
 
   eval::TumWriteOptions tum;

@@ -374,6 +374,25 @@ RunSummary::RunSummary(const RunFacts& f, const RunRecorder& rec, dataset::IData
                                     {"estimator_busy_s", r4(as.estimator_busy_ms / 1000.0)},
                                     {"geometry_busy_s", r4(as.geometry_busy_ms / 1000.0)}};
   }
+  // What a replayed detection file gave: an empty file, or one whose
+  // stamps no frame has (another sequence's), runs without a word otherwise.
+  if (f.replay_detections) {
+    const RunFacts::ReplayDetections& rd = *f.replay_detections;
+    j["replay_detections"] = ordered_json{{"detections_in_file", rd.detections},
+                                          {"stamps_in_file", rd.stamps},
+                                          {"frames_asked", rd.frames_asked},
+                                          {"frames_matched", rd.frames_matched}};
+    lines_.push_back(cat("replayed detections: ", rd.detections, " in ", rd.file, " at ", rd.stamps, " stamps; ",
+                         rd.frames_matched, " of ", rd.frames_asked, " frames matched a stamp"));
+    if (rd.detections == 0) {
+      lines_.push_back("warning: " + rd.file + " holds no detection: every frame ran without one (the right file?)");
+    } else if (rd.frames_asked > 0 && rd.frames_matched == 0) {
+      lines_.push_back("warning: no frame's stamp is in " + rd.file +
+                       " (another sequence's detections, or another clock's?): every frame ran without one");
+    }
+  } else {
+    j["replay_detections"] = nullptr;
+  }
   j["frames_dropped"] = frames_dropped;
   j["detector_skipped"] = detector_skipped;
   if (f.async || f.realtime) {

@@ -28,6 +28,12 @@ struct RunFacts {
   PipelineStats stats;
   estimation::EstimatorReport estimator;
   std::optional<AsyncStats> async_stats;
+  /// A replay detector's file and what of it the frames used.
+  struct ReplayDetections {
+    std::string file;
+    std::size_t detections = 0, stamps = 0, frames_asked = 0, frames_matched = 0;
+  };
+  std::optional<ReplayDetections> replay_detections;
 };
 
 /// summary.json (keys in a fixed order) and the printed lines. Reads the

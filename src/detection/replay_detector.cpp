@@ -5,6 +5,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "internal/text_file.hpp"
 #include "stagvio/core/status.hpp"
 
 namespace stagvio::detection {
@@ -21,12 +22,17 @@ void writeReplayLines(std::ostream& os, Timestamp stamp, const Detections& detec
 }
 
 ReplayDetector::ReplayDetector(const std::string& path) {
+  detail::requireRegularFile(path, "detections are read from a file");
   std::ifstream f(path);
   if (!f) throw IoError("cannot read detections file " + path);
   std::string line;
   std::size_t n = 0;
+  constexpr std::size_t kMaxLine = 4096;  // a detection line is ~50 bytes
   while (std::getline(f, line)) {
     ++n;
+    if (line.size() > kMaxLine) {
+      throw IoError(path + ":" + std::to_string(n) + ": a line over 4 KiB; not a detection-replay file");
+    }
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty() || line[0] == '#') continue;
     const auto fail = [&](const std::string& what) {
@@ -68,8 +74,11 @@ ReplayDetector::ReplayDetector(const std::string& path) {
 }
 
 Detections ReplayDetector::detect(const ImageFrame& frame) {
+  ++asked_;
   const auto it = by_stamp_.find(frame.stamp);
-  return it == by_stamp_.end() ? Detections{} : it->second;
+  if (it == by_stamp_.end()) return {};
+  ++matched_;
+  return it->second;
 }
 
 }  // namespace stagvio::detection

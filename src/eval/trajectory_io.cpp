@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "internal/text_file.hpp"
 #include "internal/validation.hpp"
 
 namespace stagvio::eval {
@@ -28,11 +29,7 @@ struct Line {
 constexpr std::size_t kMaxLineBytes = 1 << 16;
 
 std::vector<Line> readLines(const std::string& path) {
-  std::error_code ec;
-  // A device or pipe (/dev/urandom) would be read until memory runs out.
-  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec)) {
-    throw IoError(path + ": not a regular file; a trajectory is read from a file");
-  }
+  detail::requireRegularFile(path, "a trajectory is read from a file");
   std::ifstream in(path);
   if (!in) throw IoError(path + ": cannot open trajectory file");
   std::vector<Line> lines;

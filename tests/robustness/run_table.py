@@ -216,6 +216,61 @@ def s_config_matrix_bad_rows(d):
     return run_cmd(seq, out, "--config", p), [seq, out]
 
 
+def _edited_config(d, prefix, replacement):
+    """BASE's config.yaml with the first line starting with `prefix` replaced."""
+    cfg = rows(os.path.join(BASE, "config.yaml"))
+    i = next(k for k, l in enumerate(cfg) if l.startswith(prefix))
+    cfg[i] = replacement
+    p = os.path.join(d, "cfg.yaml")
+    set_rows(p, cfg)
+    return p
+
+
+def s_config_absurd_k1(d):
+    seq, out = copy_base(d), sentinel_out(d)
+    return run_cmd(seq, out, "--config", _edited_config(d, "   k1:", "   k1: 1000000.0")), [seq, out]
+
+
+def s_config_principal_point_outside(d):
+    seq, out = copy_base(d), sentinel_out(d)
+    return run_cmd(seq, out, "--config", _edited_config(d, "   cx:", "   cx: 1e9")), [seq, out]
+
+
+def s_config_lever_arm_too_long(d):
+    seq, out = copy_base(d), sentinel_out(d)
+    cfg = rows(os.path.join(BASE, "config.yaml"))
+    i = cfg.index("extrinsicTranslation: !!opencv-matrix")
+    cfg[i + 4] = "   data: [1000000.0, 0.0, 0.0]"
+    p = os.path.join(d, "cfg.yaml")
+    set_rows(p, cfg)
+    return run_cmd(seq, out, "--config", p), [seq, out]
+
+
+def _detections(seq):
+    return os.path.join(seq, "mav0", "stagvio", "detections.csv")
+
+
+def s_detections_empty(d):
+    seq, out = copy_base(d), sentinel_out(d)
+    p = os.path.join(d, "empty.csv")
+    open(p, "w").write(rows(_detections(seq))[0] + "\n")  # the header only
+    return run_cmd(seq, out, "--detections", p), [seq, p]
+
+
+def s_detections_of_other_stamps(d):
+    seq, out = copy_base(d), sentinel_out(d)
+    lines = rows(_detections(seq))
+    shifted = [l if l.startswith("#") else ",".join([str(int(l.split(",")[0]) + 7)] + l.split(",")[1:]) for l in lines]
+    p = os.path.join(d, "other.csv")
+    set_rows(p, shifted)
+    return run_cmd(seq, out, "--detections", p), [seq, p]
+
+
+def s_detections_device(d):
+    seq, out = copy_base(d), sentinel_out(d)
+    return run_cmd(seq, out, "--detections", "/dev/zero"), [seq, out]
+
+
 def s_config_invalid_bytes(d):
     # fuzz_config's finding: these bytes made OpenCV's YAML parser throw
     # std::length_error ("unexpected error", exit 2).
@@ -495,6 +550,16 @@ CASES = [
     ("config_empty", s_config_empty, E, r"error: .*cfg.yaml"),
     ("config_matrix_bad_rows", s_config_matrix_bad_rows, E,
      r"error: .*cfg.yaml: key 'extrinsicRotation': expected a 3x3 !!opencv-matrix"),
+    ("config_absurd_k1", s_config_absurd_k1, E,
+     r"error: .*cfg.yaml: key 'distortion_parameters.k1': must move the image corners by less than 5x"),
+    ("config_principal_point_outside", s_config_principal_point_outside, E,
+     r"error: .*cfg.yaml: key 'projection_parameters.cx': must be inside the image"),
+    ("config_lever_arm_too_long", s_config_lever_arm_too_long, E,
+     r"error: .*cfg.yaml: key 'extrinsicTranslation': a camera-IMU lever arm of 1e\+06 m"),
+    ("detections_empty_file_warns", s_detections_empty, 0, r"warning: .*empty.csv holds no detection"),
+    ("detections_of_other_stamps_warn", s_detections_of_other_stamps, 0,
+     r"0 of \d+ frames matched a stamp(.|\n)*warning: no frame's stamp is in .*other.csv"),
+    ("detections_from_a_device", s_detections_device, E, r"error: --detections /dev/zero: not a regular file"),
     ("config_invalid_bytes", s_config_invalid_bytes, E, r"^stagvio: error: .*cfg.yaml: (cannot parse|invalid) YAML"),
     ("bag_huge_record_length", s_bag_huge_record_length, E, r"^stagvio: error: .*x.bag: cannot read as a ROS 1 bag"),
     ("bag_header_field_overflow", s_bag_header_field_overflow, E, r"^stagvio: error: .*x.bag: cannot read as a ROS 1 bag"),
