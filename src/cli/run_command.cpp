@@ -5,6 +5,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <sstream>
 #include <unistd.h>
 
 #include "cli_util.hpp"
@@ -189,7 +190,19 @@ int runDataset(const RunArgs& a) {
   cb.warning = [](const std::string& w) { std::cerr << "stagvio run: " << w << '\n'; };
   if (a.init_from_gt) {
     cb.before_first_frame = [&](const ImageFrame& frame) {
-      throwIfError(pipeline->estimator().setInitialState(ds->groundTruthStateAt(frame.stamp + config.td)));
+      const Timestamp t = frame.stamp + config.td;
+      const NavState s = ds->groundTruthStateAt(t);
+      // The first sample at or after t: far after it, the truth does not
+      // cover the images' start (and the estimator would wait for it forever).
+      constexpr double kMaxGapS = 0.05;
+      if (toSeconds(s.stamp - t) > kMaxGapS) {
+        std::ostringstream os;
+        os << "--init-from-gt: the ground truth has no sample within " << kMaxGapS << " s of the first frame (t = "
+           << t << " ns); its first one after it is " << toSeconds(s.stamp - t)
+           << " s later: the ground truth does not cover the images' start";
+        throw IoError(os.str());
+      }
+      throwIfError(pipeline->estimator().setInitialState(s));
     };
   }
   cb.before_frame = [&](std::size_t, std::size_t, const ImageFrame& frame) { recorder.keepImage(frame.seq, frame.image); };

@@ -266,6 +266,16 @@ def s_detections_of_other_stamps(d):
     return run_cmd(seq, out, "--detections", p), [seq, p]
 
 
+def s_init_from_gt_without_overlap(d):
+    # Ground truth that starts 1 h after the images.
+    seq, out = copy_base(d), sentinel_out(d)
+    gt = os.path.join(seq, "mav0", "state_groundtruth_estimate0", "data.csv")
+    lines = rows(gt)
+    set_rows(gt, [l if l.startswith("#") else ",".join([str(int(l.split(",")[0]) + 3600 * 10**9)] + l.split(",")[1:])
+                  for l in lines])
+    return run_cmd(seq, out, "--init-from-gt"), [seq, out]
+
+
 def s_detections_device(d):
     seq, out = copy_base(d), sentinel_out(d)
     return run_cmd(seq, out, "--detections", "/dev/zero"), [seq, out]
@@ -560,6 +570,8 @@ CASES = [
     ("detections_of_other_stamps_warn", s_detections_of_other_stamps, 0,
      r"0 of \d+ frames matched a stamp(.|\n)*warning: no frame's stamp is in .*other.csv"),
     ("detections_from_a_device", s_detections_device, E, r"error: --detections /dev/zero: not a regular file"),
+    ("init_from_gt_without_overlap", s_init_from_gt_without_overlap, E,
+     r"error: --init-from-gt: the ground truth has no sample within 0.05 s of the first frame"),
     ("config_invalid_bytes", s_config_invalid_bytes, E, r"^stagvio: error: .*cfg.yaml: (cannot parse|invalid) YAML"),
     ("bag_huge_record_length", s_bag_huge_record_length, E, r"^stagvio: error: .*x.bag: cannot read as a ROS 1 bag"),
     ("bag_header_field_overflow", s_bag_header_field_overflow, E, r"^stagvio: error: .*x.bag: cannot read as a ROS 1 bag"),
