@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
+#include "internal/text_file.hpp"
 #include "stagvio/eval/trajectory_io.hpp"
 #include "stagvio/segmentation/oracle_segmenter.hpp"
 #include "stagvio/core/status.hpp"
@@ -48,6 +49,7 @@ bool nextCsvRow(std::istream& in, const std::string& path, std::size_t* line_no,
   std::string line;
   while (std::getline(in, line)) {
     ++*line_no;
+    detail::stripUtf8Bom(*line_no, &line);
     if (skippable(line)) continue;
     *fields = splitCsv(line);
     if (at_least ? fields->size() < expected : fields->size() != expected) {

@@ -30,6 +30,7 @@ ReplayDetector::ReplayDetector(const std::string& path) {
   constexpr std::size_t kMaxLine = 4096;  // a detection line is ~50 bytes
   while (std::getline(f, line)) {
     ++n;
+    detail::stripUtf8Bom(n, &line);
     if (line.size() > kMaxLine) {
       throw IoError(path + ":" + std::to_string(n) + ": a line over 4 KiB; not a detection-replay file");
     }

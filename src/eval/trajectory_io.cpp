@@ -37,6 +37,7 @@ std::vector<Line> readLines(const std::string& path) {
   int n = 0;
   while (std::getline(in, s)) {
     ++n;
+    detail::stripUtf8Bom(static_cast<std::size_t>(n), &s);
     if (s.size() > kMaxLineBytes) {
       throw IoError(path + ":" + std::to_string(n) + ": a line of " + std::to_string(s.size()) +
                     " bytes; not a trajectory file");

@@ -18,4 +18,11 @@ inline void requireRegularFile(const std::string& path, const char* what) {
   }
 }
 
+/// Removes a UTF-8 byte-order mark from the start of a file's first line
+/// (spreadsheet tools write one; the header would otherwise not read as a
+/// '#' comment).
+inline void stripUtf8Bom(std::size_t line_no, std::string* line) {
+  if (line_no == 1 && line->compare(0, 3, "\xEF\xBB\xBF") == 0) line->erase(0, 3);
+}
+
 }  // namespace stagvio::detail

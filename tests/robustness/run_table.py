@@ -431,6 +431,15 @@ def s_imu_gap(d):
     return _imu_edit(d, f)
 
 
+def s_csv_with_utf8_bom(d):
+    # A spreadsheet's byte-order mark before the header of every CSV read.
+    seq = copy_base(d)
+    for p in (cam_csv(seq), imu_csv(seq), os.path.join(seq, "mav0", "state_groundtruth_estimate0", "data.csv")):
+        data = open(p, "rb").read()
+        open(p, "wb").write(b"\xef\xbb\xbf" + data)
+    return run_cmd(seq, os.path.join(d, "out"), "--init-from-gt"), [seq]
+
+
 def s_imu_corrupt_row(d):
     seq, out = copy_base(d), sentinel_out(d)
     lines = rows(imu_csv(seq))
@@ -590,6 +599,7 @@ CASES = [
     ("imu_duplicate_rejected", s_imu_duplicate, 0, r"IMU sample skipped: .*(.|\n)*1 rejected IMU samples"),
     ("imu_out_of_order_rejected", s_imu_out_of_order, 0, r"IMU sample skipped: .*(.|\n)*1 rejected IMU samples"),
     ("imu_gap_survives", s_imu_gap, 0, r"stagvio run: \d+ frames"),
+    ("csv_with_utf8_bom", s_csv_with_utf8_bom, 0, r"stagvio run: \d+ frames(.|\n)*ATE \(posyaw-aligned\)"),
     ("imu_corrupt_row", s_imu_corrupt_row, E, r"error: .*imu0/data.csv:\d+: expected 7 fields"),
     ("corrupt_bag", s_corrupt_bag, E, r"error: .*x\.bag"),
     ("missing_model", s_missing_model, E, r"error: .*no_such.onnx"),
