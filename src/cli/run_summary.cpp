@@ -56,6 +56,42 @@ std::string cat(const T&... parts) {
   return os.str();
 }
 
+/// summary.json "imu" and the printed words on the IMU's rate and its
+/// coverage of the images: without them a sparse or short IMU stream shows
+/// up as a vision problem ("IMU gap", "visual parallax", "0 s IMU-only").
+void imuCoverage(const RunFacts& f, ordered_json* j, std::vector<std::string>* lines) {
+  const dataset::ReplayResult& r = f.replay;
+  const Timestamp img0 = r.first_stamp + f.td, img1 = r.last_stamp + f.td;  // in the IMU clock
+  const double span_s = toSeconds(r.last_imu_stamp - r.first_imu_stamp);
+  const double rate_hz = r.imu_fed > 1 && span_s > 0.0 ? static_cast<double>(r.imu_fed - 1) / span_s : 0.0;
+  const double starts_after_s = toSeconds(r.first_imu_stamp - img0);  // > 0: images without IMU at the start
+  const double ends_before_s = toSeconds(img1 - r.last_imu_stamp);    // > 0: ... at the end
+  (*j)["imu"] = ordered_json{{"samples", r.imu_fed},
+                             {"rate_hz", r4(rate_hz)},
+                             {"starts_after_first_image_s", r4(starts_after_s)},
+                             {"ends_before_last_image_s", r4(ends_before_s)}};
+  constexpr double kMinRateHz = 50.0, kSlackS = 0.1;
+  const double images_s = toSeconds(img1 - img0);
+  lines->push_back(starts_after_s <= kSlackS && ends_before_s <= kSlackS
+                       ? cat("IMU: ", r.imu_fed, " samples at ", rate_hz, " Hz, covering every image")
+                       : cat("IMU: ", r.imu_fed, " samples at ", rate_hz, " Hz, covering the images from ",
+                             std::max(starts_after_s, 0.0), " s to ", images_s - std::max(ends_before_s, 0.0),
+                             " s of ", images_s, " s"));
+  if (r.imu_fed > 1 && rate_hz < kMinRateHz) {
+    lines->push_back(cat("warning: the IMU rate (", rate_hz, " Hz) is below ", kMinRateHz,
+                         " Hz: the pre-integration between frames is coarse and sample spacings above max_imu_gap_s "
+                         "read as IMU gaps"));
+  }
+  if (starts_after_s > kSlackS) {
+    lines->push_back(cat("warning: the IMU starts ", starts_after_s, " s after the first image: the frames before it "
+                         "have no inertial data (the initialization waits for it)"));
+  }
+  if (ends_before_s > kSlackS) {
+    lines->push_back(cat("warning: the IMU ends ", ends_before_s, " s before the last image: the frames after it "
+                         "have no inertial data and are not tracked"));
+  }
+}
+
 /// The ground truth's pose at `t`, interpolated (false outside it).
 bool poseAt(const eval::Trajectory& gt, Timestamp t, Pose3* T) {
   const auto it = std::lower_bound(gt.stamps.begin(), gt.stamps.end(), t);
@@ -197,6 +233,7 @@ RunSummary::RunSummary(const RunFacts& f, const RunRecorder& rec, dataset::IData
     j["stereo"] = nullptr;
   }
   j["imu_rejected"] = f.replay.imu_rejected;
+  imuCoverage(f, &j, &lines_);
   j["wall_s"] = r4(f.wall_s);
   j["fps"] = r4(tot.frames / f.wall_s);
   j["real_time_factor"] = r4(seq_s / f.wall_s);

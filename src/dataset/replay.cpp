@@ -38,6 +38,8 @@ ReplayResult replay(IDataset& ds, IPipeline& pipeline, const ReplayOptions& o, c
   bool has_wheel = o.wheel_speeds && ds.nextWheelSpeed(&wheel);
 
   auto feedImu = [&] {
+    if (r.imu_fed == 0) r.first_imu_stamp = imu.stamp;
+    r.last_imu_stamp = imu.stamp;
     ++r.imu_fed;
     if (Status s = pipeline.onImu(imu); !s.ok()) warn(cb, o, ++r.imu_rejected, "IMU sample skipped: " + s.message());
     has_imu = ds.nextImu(&imu);

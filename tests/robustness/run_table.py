@@ -440,6 +440,30 @@ def s_csv_with_utf8_bom(d):
     return run_cmd(seq, os.path.join(d, "out"), "--init-from-gt"), [seq]
 
 
+def s_imu_sparse(d):
+    # Every 20th sample of a 200 Hz stream: 10 Hz.
+    def f(L, idx):
+        for k, i in reversed(list(enumerate(idx))):
+            if k % 20:
+                del L[i]
+    return _imu_edit(d, f)
+
+
+def s_imu_starts_late(d):
+    # The IMU's first 0.5 s (of the 1 s sequence) removed.
+    def f(L, idx):
+        for i in reversed(idx[:100]):
+            del L[i]
+    return _imu_edit(d, f)
+
+
+def s_imu_ends_early(d):
+    def f(L, idx):
+        for i in reversed(idx[-100:]):
+            del L[i]
+    return _imu_edit(d, f)
+
+
 def s_imu_corrupt_row(d):
     seq, out = copy_base(d), sentinel_out(d)
     lines = rows(imu_csv(seq))
@@ -600,6 +624,9 @@ CASES = [
     ("imu_out_of_order_rejected", s_imu_out_of_order, 0, r"IMU sample skipped: .*(.|\n)*1 rejected IMU samples"),
     ("imu_gap_survives", s_imu_gap, 0, r"stagvio run: \d+ frames"),
     ("csv_with_utf8_bom", s_csv_with_utf8_bom, 0, r"stagvio run: \d+ frames(.|\n)*ATE \(posyaw-aligned\)"),
+    ("imu_sparse_rate_named", s_imu_sparse, 0, r"IMU: \d+ samples at 10.00 Hz(.|\n)*warning: the IMU rate \(10.00 Hz\)"),
+    ("imu_starting_late_named", s_imu_starts_late, 0, r"warning: the IMU starts 0.\d+ s after the first image"),
+    ("imu_ending_early_named", s_imu_ends_early, 0, r"warning: the IMU ends 0.\d+ s before the last image"),
     ("imu_corrupt_row", s_imu_corrupt_row, E, r"error: .*imu0/data.csv:\d+: expected 7 fields"),
     ("corrupt_bag", s_corrupt_bag, E, r"error: .*x\.bag"),
     ("missing_model", s_missing_model, E, r"error: .*no_such.onnx"),

@@ -67,6 +67,8 @@ struct ReplayResult {
   std::uint64_t frames_dropped = 0;   ///< drop_late_frames: frames that came while the pipeline was busy
   std::uint64_t imu_fed = 0;
   std::uint64_t imu_rejected = 0;     ///< samples the pipeline refused at the call
+  Timestamp first_imu_stamp = 0;      ///< of the samples fed (0 when none)
+  Timestamp last_imu_stamp = 0;
   std::uint64_t wheel_fed = 0;
   std::uint64_t wheel_rejected = 0;   ///< refused at the call (an AsyncPipeline's estimator counts later ones in stats())
   Timestamp first_stamp = 0;          ///< camera stamp of the first frame read
