@@ -134,6 +134,7 @@ int runDataset(const RunArgs& a) {
   checkOutputs(a);
   std::unique_ptr<dataset::IDataset> ds;
   const Config config = loadRunConfig(a, &ds);
+  for (const std::string& w : config.warnings) std::cerr << "stagvio run: warning: " << config.source_path << ": " << w << '\n';
   std::unique_ptr<IPipeline> pipeline = makePipeline(a, config, *ds);
   if (a.init_from_gt && !ds->hasGroundTruth()) {
     throw IoError(a.dataset + ": --init-from-gt but the dataset has no ground truth");
@@ -236,6 +237,7 @@ int runDataset(const RunArgs& a) {
   facts.no_wheel = a.no_wheel;
   facts.mono = a.mono;
   facts.td = config.td;
+  facts.config_warnings = config.warnings;
   facts.stats = pipeline->stats();
   facts.estimator = pipeline->estimator().report();
   if (const auto* ap = dynamic_cast<const AsyncPipeline*>(pipeline.get())) facts.async_stats = ap->asyncStats();

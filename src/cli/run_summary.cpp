@@ -211,6 +211,8 @@ RunSummary::RunSummary(const RunFacts& f, const RunRecorder& rec, dataset::IData
   const StageTimings& t = tot.sums.timings;
   ordered_json& j = json_;
   j["mode"] = f.mode;
+  j["config_warnings"] = f.config_warnings;
+  for (const std::string& w : f.config_warnings) lines_.push_back("warning: config: " + w);
   j["frames"] = tot.frames;
   j["frames_tracked"] = tot.tracked;
   j["frames_missing"] = f.replay.frames_missing;

@@ -34,6 +34,7 @@ struct RunFacts {
     std::size_t detections = 0, stamps = 0, frames_asked = 0, frames_matched = 0;
   };
   std::optional<ReplayDetections> replay_detections;
+  std::vector<std::string> config_warnings;  ///< Config::warnings
 };
 
 /// summary.json (keys in a fixed order) and the printed lines. Reads the

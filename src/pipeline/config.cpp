@@ -135,6 +135,24 @@ void readCameraFile(OptionsReader& top, const char* key, const std::string& base
   readCameraIntrinsics(cr, cam);
 }
 
+// VINS-Mono / VINS-Fusion keys stagvio does not read (a near miss of one of
+// these is not reported as a typo).
+const std::vector<std::string> kOtherVinsKeys = {
+    "camera_name", "imu_topic", "image_topic", "image0_topic", "image1_topic", "output_path", "freq", "show_track",
+    "fisheye", "fisheye_mask", "imu", "use_imu", "rolling_shutter", "rolling_shutter_tr", "max_solver_time",
+    "max_num_iterations", "keyframe_parallax", "save_image", "visualize_imu_forward", "visualize_camera_size",
+    "loop_closure", "load_previous_pose_graph", "fast_relocalization", "pose_graph_save_path",
+    "pose_graph_result_path", "skip_cnt", "skip_dis", "multiple_thread", "flow_back", "show_TMI",
+    "ex_calib_result_path", "model_type", "image_width", "image_height", "distortion_parameters",
+    "projection_parameters", "body_T_cam0", "body_T_cam1", "num_of_cam", "cam0_calib", "cam1_calib"};
+
+// Any camera key at the top level: a calibration file, not a stage-only one.
+bool cameraGiven(const OptionsReader& top) {
+  for (const char* k : {"model_type", "image_width", "image_height", "projection_parameters", "cam0_calib"})
+    if (top.has(k)) return true;
+  return false;
+}
+
 // A camera this far from the IMU is a unit or sign mistake, not a rig.
 constexpr double kMaxLeverArmM = 10.0;
 
@@ -212,6 +230,15 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
   // Extrinsics, camera-to-body.
   cv::Mat m;
   if (!readBodyTransform(top, "body_T_cam0", &c.T_body_cam)) {
+    const bool has_R = top.given("extrinsicRotation"), has_t = top.given("extrinsicTranslation");
+    if (has_R != has_t) {
+      top.fail(has_R ? "extrinsicTranslation" : "extrinsicRotation",
+               "missing: the extrinsic needs both extrinsicRotation and extrinsicTranslation (or body_T_cam0)");
+    }
+    if (!has_R && cameraGiven(top)) {
+      c.warnings.push_back("the camera-IMU extrinsic is not given (body_T_cam0, or extrinsicRotation and "
+                           "extrinsicTranslation): identity is used");
+    }
     Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
     Eigen::Vector3d t = Eigen::Vector3d::Zero();
     if (top.readMatrix("extrinsicRotation", 3, 3, &m)) {
@@ -230,6 +257,25 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
   }
   readSecondCamera(top, base_dir, &c);
 
+  {
+    // The IMU noise: all or nothing. Some of it missing is a mistake; none
+    // of it (a detection-only config) keeps the defaults, said aloud.
+    std::vector<std::string> missing;
+    for (const char* k : {"acc_n", "gyr_n", "acc_w", "gyr_w", "g_norm"})
+      if (!top.given(k)) missing.push_back(k);
+    if (!missing.empty() && missing.size() < 5) {
+      std::string list;
+      for (const std::string& k : missing) list += (list.empty() ? "" : ", ") + k;
+      top.fail(missing.front(), "missing: the IMU noise needs acc_n, gyr_n, acc_w, gyr_w and g_norm (missing: " +
+                                    list + ")");
+    }
+    if (missing.size() == 5 && cameraGiven(top)) {
+      std::ostringstream os;
+      os << "the IMU noise is not given (acc_n, gyr_n, acc_w, gyr_w, g_norm): the defaults " << c.imu.acc_n << ", "
+         << c.imu.gyr_n << ", " << c.imu.acc_w << ", " << c.imu.gyr_w << ", " << c.imu.g_norm << " are used";
+      c.warnings.push_back(os.str());
+    }
+  }
   top.readDouble("acc_n", &c.imu.acc_n);
   top.readDouble("gyr_n", &c.imu.gyr_n);
   top.readDouble("acc_w", &c.imu.acc_w);
@@ -287,6 +333,11 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
   }
   s.ignore("rosbag");  // owned by the ROS bag reader: stagvio::dataset::rosbagOptions
   s.finish();
+  // The VINS level is lenient (other VINS tools' keys pass), but a key that
+  // looks like a typo of a known one is said.
+  for (const auto& [key, known] : top.nearMisses(kOtherVinsKeys)) {
+    c.warnings.push_back("unknown key '" + key + "' ignored; did you mean '" + known + "'?");
+  }
 
   // Described options name their YAML key ("stagvio.<...>: must be ..."):
   // reported like the reader's errors.

@@ -206,23 +206,48 @@ std::size_t editDistance(const std::string& a, const std::string& b) {
 
 }  // namespace
 
+namespace {
+
+// The closest of `known` to `k` when it is a plausible typo of it, else "".
+template <typename Keys>
+std::string closestKey(const std::string& k, const Keys& known) {
+  std::string best;
+  std::size_t best_d = std::max<std::size_t>(2, k.size() / 4) + 1;
+  for (const std::string& key : known) {
+    const std::size_t d = editDistance(k, key);
+    if (d < best_d) {
+      best_d = d;
+      best = key;
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
 void OptionsReader::finish() const {
   if (node_.empty() || node_.isNone()) return;
   for (const cv::FileNode& n : node_) {
     const std::string k = n.name();
     if (used_.count(k)) continue;
-    // The closest known key of this map, when it is a plausible typo.
-    std::string best;
-    std::size_t best_d = std::max<std::size_t>(2, k.size() / 4) + 1;
-    for (const std::string& known : used_) {
-      const std::size_t d = editDistance(k, known);
-      if (d < best_d) {
-        best_d = d;
-        best = known;
-      }
-    }
+    const std::string best = closestKey(k, used_);
     fail(k, best.empty() ? "unknown key" : "unknown key (did you mean '" + best + "'?)");
   }
+}
+
+std::vector<std::pair<std::string, std::string>> OptionsReader::nearMisses(
+    const std::vector<std::string>& also_known) const {
+  std::vector<std::pair<std::string, std::string>> out;
+  if (node_.empty() || node_.isNone()) return out;
+  std::set<std::string> known(used_);
+  known.insert(also_known.begin(), also_known.end());
+  for (const cv::FileNode& n : node_) {
+    const std::string k = n.name();
+    if (known.count(k)) continue;
+    const std::string best = closestKey(k, known);
+    if (!best.empty()) out.emplace_back(k, best);
+  }
+  return out;
 }
 
 namespace {

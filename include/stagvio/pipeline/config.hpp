@@ -20,6 +20,7 @@
 #include <optional>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "stagvio/tracking/adaptive_kalman_prompt_tracker.hpp"
 #include "stagvio/frontend/anms_redistributor.hpp"
@@ -134,6 +135,13 @@ struct STAGVIO_EXPORT Config {
   std::string source_yaml;
 
   std::string source_path;  ///< file it was loaded from, for messages
+
+  /// What loading left at a default or ignored that a run should say: a
+  /// calibration item not given (the camera-IMU extrinsic, the IMU noise)
+  /// and VINS keys that look like a typo of a known one ("unknown key
+  /// 'acc_nn' ignored; did you mean 'acc_n'?"). `stagvio run` prints each
+  /// and lists them in summary.json (`config_warnings`).
+  std::vector<std::string> warnings;
 
   /// Validates every options struct (the registered types' too) and, for a
   /// stereo rig, cam1's camera, a finite T_body_cam1 and a baseline of at

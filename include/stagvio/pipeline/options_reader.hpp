@@ -19,6 +19,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "stagvio/core/status.hpp"
@@ -105,6 +106,9 @@ class STAGVIO_EXPORT OptionsReader {
   std::vector<std::string> keys() const;
   /// Throws on the first key that was never read or ignored.
   void finish() const;
+  /// For a lenient map (VINS keys): each key neither read, ignored nor in
+  /// `also_known` that is a plausible typo of one of them, with that key.
+  std::vector<std::pair<std::string, std::string>> nearMisses(const std::vector<std::string>& also_known) const;
 
   const std::string& path() const { return path_; }
   const std::string& source() const { return source_; }

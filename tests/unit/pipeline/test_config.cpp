@@ -76,6 +76,43 @@ TEST(Config, ReadsAVinsMonoConfigUnchanged) {
   EXPECT_EQ(c.detector_type, "none");  // defaults when there is no stagvio section
 }
 
+TEST(Config, CalibrationLeftOutIsSaidAndHalfOfItIsAnError) {
+  const Config full = parseConfig(kVinsMono, "test.yaml");
+  EXPECT_TRUE(full.warnings.empty()) << full.warnings.front();
+  // Every IMU noise key deleted: the defaults, said.
+  std::string yaml = kVinsMono;
+  for (const char* k : {"acc_n: 0.08\n", "gyr_n: 0.004\n", "acc_w: 0.00004\n", "gyr_w: 2.0e-6\n", "g_norm: 9.81007\n"}) {
+    yaml.erase(yaml.find(k), std::string(k).size());
+  }
+  Config c = parseConfig(yaml, "test.yaml");
+  ASSERT_EQ(c.warnings.size(), 1u);
+  EXPECT_NE(c.warnings[0].find("the IMU noise is not given"), std::string::npos) << c.warnings[0];
+  // Some of it deleted (or misspelt): an error naming what is missing.
+  yaml = kVinsMono;
+  yaml.replace(yaml.find("acc_n:"), 6, "acc_nn:");
+  std::string e = errorOf(yaml);
+  EXPECT_NE(e.find("key 'acc_n': missing: the IMU noise needs acc_n, gyr_n, acc_w, gyr_w and g_norm (missing: acc_n)"),
+            std::string::npos)
+      << e;
+  // A misspelt optional VINS key: a "did you mean" warning.
+  c = parseConfig(std::string(kVinsMono) + "F_treshold: 2.0\n", "test.yaml");
+  ASSERT_EQ(c.warnings.size(), 1u);
+  EXPECT_EQ(c.warnings[0], "unknown key 'F_treshold' ignored; did you mean 'F_threshold'?");
+  // Other VINS tools' keys pass without a word.
+  EXPECT_TRUE(parseConfig(std::string(kVinsMono) + "pose_graph_save_path: /tmp/pg\n", "test.yaml").warnings.empty());
+  // The extrinsic: one half is an error, none a warning.
+  yaml = kVinsMono;
+  const auto t0 = yaml.find("extrinsicTranslation:");
+  yaml.erase(t0, yaml.find("max_cnt:") - t0);
+  e = errorOf(yaml);
+  EXPECT_NE(e.find("key 'extrinsicTranslation': missing: the extrinsic needs both"), std::string::npos) << e;
+  const auto r0 = yaml.find("extrinsicRotation:");
+  yaml.erase(r0, yaml.find("max_cnt:") - r0);
+  c = parseConfig(yaml, "test.yaml");
+  ASSERT_EQ(c.warnings.size(), 1u);
+  EXPECT_NE(c.warnings[0].find("the camera-IMU extrinsic is not given"), std::string::npos) << c.warnings[0];
+}
+
 TEST(Config, ReadsTheStagvioSection) {
   const Config c = parseConfig(withStagvio(R"(
 stagvio:
