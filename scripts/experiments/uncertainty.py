@@ -2,7 +2,7 @@
 """Is the estimator's covariance honest? Position NEES and window-scale checks.
 
   uncertainty.py BIN WORK [--profiles flight,wheels,drive] [--envs day,night,parking]
-                 [--levels none,high] [--seeds 1,2,3] [--duration 40] [--mode stag]
+                 [--levels none,high] [--seeds 1,2,3] [--duration 40] [--mode stag] [--drift K]
 
 For every profile x env x level x seed: simulates the sequence (`stagvio sim`;
 flight: `--motion flight`; wheels: a drive from rest with wheel speeds,
@@ -14,8 +14,9 @@ with means over envs and seeds: position NEES (3 when consistent; each
 segment aligned to the truth at its first frame by position and yaw), the
 share of frames whose window scale error lies within 3 scale_std, the share
 of frames flagged good / weak_scale / weak_yaw, the mean and end position std,
-and the posyaw ATE; then one row per run. Runs are cached in WORK. Standard
-library only.
+and the posyaw ATE; then one row per run. --drift K sets
+`uncertainty.drift_per_meter` (default: the library's; 0: the window's own
+covariance). Runs are cached in WORK. Standard library only.
 """
 
 import argparse
@@ -54,7 +55,14 @@ def run_one(a, profile, env, level, seed):
     if not os.path.exists(cfg):
         subprocess.run(["/usr/bin/python3", BENCH, "config", "--seq", seq, "--out", cfg, "--segmenter", "box"],
                        check=True)
-    out = os.path.join(a.work, "runs", name + "-" + a.mode)
+    if a.drift is not None:
+        lines = open(cfg).read().split("\n")
+        i = next(k for k, l in enumerate(lines) if l.strip().startswith("sliding_window: {"))
+        lines[i] = lines[i].rstrip().rstrip("}") + ", uncertainty: { drift_per_meter: %g } }" % a.drift
+        cfg = os.path.join(seq, "bench-box-drift%g.yaml" % a.drift)
+        open(cfg, "w").write("\n".join(lines))
+    tag = "" if a.drift is None else "-drift%g" % a.drift
+    out = os.path.join(a.work, "runs", name + "-" + a.mode + tag)
     summary = os.path.join(out, "summary.json")
     if not os.path.exists(summary):
         os.makedirs(out, exist_ok=True)
@@ -104,6 +112,7 @@ def main():
     p.add_argument("--seeds", default="1,2,3")
     p.add_argument("--duration", type=float, default=40.0)
     p.add_argument("--mode", default="stag")
+    p.add_argument("--drift", type=float, default=None)
     a = p.parse_args()
     a.bin = os.path.abspath(a.bin)
     a.work = os.path.abspath(a.work)

@@ -47,13 +47,12 @@ void MarginalCovariance::setConstant(const double* data) {
 }
 
 void MarginalCovariance::addTerm(const Factor* factor, std::vector<double*> blocks, RobustLoss loss) {
-  std::vector<int> ids;
-  ids.reserve(blocks.size());
+  const std::size_t begin = term_ids_.size();
   for (double* p : blocks) {
     auto it = index_.find(p);
-    ids.push_back(it == index_.end() ? -1 : it->second);
+    term_ids_.push_back(it == index_.end() ? -1 : it->second);
   }
-  terms_.push_back({factor, std::move(blocks), std::move(ids), loss});
+  terms_.push_back({factor, std::move(blocks), begin, loss});
 }
 
 Status MarginalCovariance::compute(const std::vector<const double*>& of, Eigen::MatrixXd* covariance) const {
@@ -105,7 +104,9 @@ Status MarginalCovariance::compute(const std::vector<const double*>& of, Eigen::
       return Status::FailedPrecondition("MarginalCovariance: a term's block count");
     }
     int local_id = -1;
-    for (int id : term.ids) {
+    const int* term_ids = term_ids_.data() + term.ids_begin;
+    for (std::size_t k = 0; k < term.blocks.size(); ++k) {
+      const int id = term_ids[k];
       if (id < 0) return Status::FailedPrecondition("MarginalCovariance: a term uses an undeclared block");
       const Block& b = blocks_[static_cast<std::size_t>(id)];
       if (!b.local || b.constant) continue;
@@ -122,7 +123,8 @@ Status MarginalCovariance::compute(const std::vector<const double*>& of, Eigen::
     const int li = local_of[static_cast<std::size_t>(local_id)];
     term_local[t] = li;
     LocalInfo& L = locals[static_cast<std::size_t>(li)];
-    for (int id : term.ids) {
+    for (std::size_t k = 0; k < term.blocks.size(); ++k) {
+      const int id = term_ids[k];
       if (col[static_cast<std::size_t>(id)] < 0) continue;
       bool known = false;
       for (const auto& d : L.dense) known = known || d.first == id;
@@ -151,7 +153,7 @@ Status MarginalCovariance::compute(const std::vector<const double*>& of, Eigen::
     const int m = term.factor->residualSize();
     const std::vector<int>& sizes = term.factor->parameterSizes();
     const std::size_t k_blocks = sizes.size();
-    const std::vector<int>& ids = term.ids;
+    const int* ids = term_ids_.data() + term.ids_begin;
     if (J.size() < k_blocks) J.resize(k_blocks);
     jac_ptrs.resize(k_blocks);
     r.resize(m);
@@ -178,58 +180,77 @@ Status MarginalCovariance::compute(const std::vector<const double*>& of, Eigen::
         for (const auto& d : L->dense)
           if (d.first == ids[k]) dcol[k] = d.second;
     }
-    // The term's Hessian, block by block, summed into S, H_ll or C. Small
-    // terms (the reprojections: 2 rows, blocks of at most 6 columns) in
-    // fixed-size arithmetic, the common case by far; others through the
-    // product G of their weighted Jacobian over the free blocks.
+    // The term's Hessian, block by block, summed into S (its block lower
+    // triangle; mirrored below), H_ll or C. Small terms (the reprojections:
+    // 2 rows, blocks of at most 6 columns) in fixed-size arithmetic, the
+    // common case by far; others through the product G of their weighted
+    // Jacobian over the free blocks.
     bool small = m <= 2 && k_blocks <= kMaxSmallBlocks;
     for (std::size_t k = 0; k < k_blocks && small; ++k)
       small = blocks_[static_cast<std::size_t>(ids[k])].info.tangentSize() <= 6;
-    std::array<Eigen::Matrix<double, 2, 6>, kMaxSmallBlocks> Js;
+    if (small) {
+      std::array<Eigen::Matrix<double, 2, 6>, kMaxSmallBlocks> Js;
+      for (std::size_t k = 0; k < k_blocks; ++k) {
+        if (jac_ptrs[k] == nullptr) continue;
+        const int tk = blocks_[static_cast<std::size_t>(ids[k])].info.tangentSize();
+        Js[k].setZero();
+        Js[k].topLeftCorner(m, tk) = w * J[k].leftCols(tk);
+      }
+      for (std::size_t a = 0; a < k_blocks; ++a) {
+        if (jac_ptrs[a] == nullptr) continue;
+        const Block& ba = blocks_[static_cast<std::size_t>(ids[a])];
+        const int ta = ba.info.tangentSize();
+        for (std::size_t c = 0; c < k_blocks; ++c) {
+          if (jac_ptrs[c] == nullptr) continue;
+          const Block& bc = blocks_[static_cast<std::size_t>(ids[c])];
+          const int tc = bc.info.tangentSize();
+          if (!ba.local && !bc.local) {
+            const int ra = col[static_cast<std::size_t>(ids[a])], rc = col[static_cast<std::size_t>(ids[c])];
+            if (rc > ra) continue;
+            const Eigen::Matrix<double, 6, 6> P = Js[a].transpose() * Js[c];
+            if (ta == 6 && tc == 6) {
+              S.block<6, 6>(ra, rc) += P;
+            } else {
+              S.block(ra, rc, ta, tc) += P.topLeftCorner(ta, tc);
+            }
+          } else if (ba.local && bc.local) {
+            L->H_ll += (Js[a].transpose() * Js[c]).topLeftCorner(ta, tc);
+          } else if (ba.local) {
+            L->C.middleCols(dcol[c], tc) += (Js[a].transpose() * Js[c]).topLeftCorner(ta, tc);
+          }
+        }
+      }
+      continue;
+    }
     toff.assign(k_blocks, -1);
     int tw = 0;
     for (std::size_t k = 0; k < k_blocks; ++k) {
       if (jac_ptrs[k] == nullptr) continue;
-      const int tk = blocks_[static_cast<std::size_t>(ids[k])].info.tangentSize();
       toff[k] = tw;
-      tw += tk;
-      if (small) {
-        Js[k].setZero();
-        Js[k].topLeftCorner(m, tk) = w * J[k].leftCols(tk);
-      }
+      tw += blocks_[static_cast<std::size_t>(ids[k])].info.tangentSize();
     }
-    if (!small) {
-      Jt.resize(m, tw);
-      for (std::size_t k = 0; k < k_blocks; ++k) {
-        if (toff[k] < 0) continue;
-        const int tk = blocks_[static_cast<std::size_t>(ids[k])].info.tangentSize();
-        Jt.middleCols(toff[k], tk) = w * J[k].leftCols(tk);
-      }
-      G.noalias() = Jt.transpose() * Jt;
+    Jt.resize(m, tw);
+    for (std::size_t k = 0; k < k_blocks; ++k) {
+      if (toff[k] < 0) continue;
+      const int tk = blocks_[static_cast<std::size_t>(ids[k])].info.tangentSize();
+      Jt.middleCols(toff[k], tk) = w * J[k].leftCols(tk);
     }
+    G.noalias() = Jt.transpose() * Jt;
     for (std::size_t a = 0; a < k_blocks; ++a) {
       if (toff[a] < 0) continue;
       const Block& ba = blocks_[static_cast<std::size_t>(ids[a])];
       const int ta = ba.info.tangentSize();
-      const int ra = col[static_cast<std::size_t>(ids[a])];
       for (std::size_t c = 0; c < k_blocks; ++c) {
         if (toff[c] < 0) continue;
         const Block& bc = blocks_[static_cast<std::size_t>(ids[c])];
         const int tc = bc.info.tangentSize();
-        const int rc = col[static_cast<std::size_t>(ids[c])];
-        const bool dense = !ba.local && !bc.local;
-        if ((dense && rc > ra) || (!dense && !ba.local)) continue;  // S: block lower triangle (mirrored below)
-        Eigen::Matrix<double, 6, 6> P;
-        if (small) P.noalias() = Js[a].transpose() * Js[c];
-        using BlockRef = Eigen::Ref<const Eigen::MatrixXd, 0, Eigen::OuterStride<>>;
-        const BlockRef g = small ? BlockRef(P.topLeftCorner(ta, tc)) : BlockRef(G.block(toff[a], toff[c], ta, tc));
-        if (dense && small && ta == 6 && tc == 6) {
-          S.block<6, 6>(ra, rc) += P;
-        } else if (dense) {
-          S.block(ra, rc, ta, tc) += g;
-        } else if (bc.local) {
+        const auto g = G.block(toff[a], toff[c], ta, tc);
+        if (!ba.local && !bc.local) {
+          const int ra = col[static_cast<std::size_t>(ids[a])], rc = col[static_cast<std::size_t>(ids[c])];
+          if (rc <= ra) S.block(ra, rc, ta, tc) += g;
+        } else if (ba.local && bc.local) {
           L->H_ll += g;
-        } else {
+        } else if (ba.local) {
           L->C.middleCols(dcol[c], tc) += g;
         }
       }

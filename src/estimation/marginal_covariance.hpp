@@ -48,10 +48,11 @@ class MarginalCovariance {
   struct Term {
     const Factor* factor;
     std::vector<double*> blocks;
-    std::vector<int> ids;  ///< into blocks_, -1 for an undeclared block
+    std::size_t ids_begin;  ///< its blocks' indices in term_ids_
     RobustLoss loss;
   };
   std::vector<Block> blocks_;
+  std::vector<int> term_ids_;  ///< into blocks_, -1 for an undeclared block
   std::unordered_map<const double*, int> index_;
   std::vector<Term> terms_;
 };
