@@ -96,7 +96,24 @@ int runEval(const EvalArgs& args) {
     opt.T_gtbody_estbody = Pose3(Eigen::Quaterniond(v[6], v[3], v[4], v[5]), Eigen::Vector3d(v[0], v[1], v[2]));
   }
   throwIfError(opt.validate());
-  // Every output path is checked before any work (docs/failure_behaviour.md).
+  // Every output path is checked before any work (docs/failure_behaviour.md):
+  // none may be an input (--json g.csv with --gt g.csv replaced the truth).
+  {
+    std::vector<std::pair<std::string, std::string>> inputs = {{"--gt", args.gt_path}, {"--gt-times", args.gt_times}};
+    for (const std::string& e : args.est_paths) inputs.emplace_back("--est", e);
+    for (const std::string& e : args.est_times) inputs.emplace_back("--est-times", e);
+    for (const auto& [opt_name, out] : {std::pair<const char*, const std::string&>{"--json", args.json_path},
+                                        std::pair<const char*, const std::string&>{"--markdown", args.markdown_path}}) {
+      if (out.empty()) continue;
+      for (const auto& [in_name, in] : inputs) {
+        std::error_code ec;
+        if (!in.empty() && std::filesystem::equivalent(out, in, ec)) {
+          throw InvalidArgumentError(std::string(opt_name) + " " + out + " is the " + in_name +
+                                     " input: it would be replaced; write the results elsewhere");
+        }
+      }
+    }
+  }
   if (!args.json_path.empty()) checkOutputFile("--json", args.json_path);
   if (!args.markdown_path.empty()) checkOutputFile("--markdown", args.markdown_path);
   if (!args.plot_dir.empty()) checkOutputDir("--plot", args.plot_dir);

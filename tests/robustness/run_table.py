@@ -557,6 +557,11 @@ def s_eval_json_under_file(d):
     return [ARGS.stagvio, "eval", "--gt", gt, "--est", gt, "--json", os.path.join(f, "r.json")], [gt, f]
 
 
+def s_eval_json_is_the_gt(d):
+    gt, est = _traj_files(d)
+    return [ARGS.stagvio, "eval", "--gt", gt, "--est", est, "--json", gt], [gt, est]
+
+
 def s_eval_malformed(d):
     gt, _ = _traj_files(d)
     bad = os.path.join(d, "bad.tum")
@@ -637,6 +642,7 @@ CASES = [
     ("eval_zero_quaternion", s_eval_zero_quaternion, E, r"error: --gt-to-est: the quaternion .* must be unit"),
     ("eval_nan_max_diff", s_eval_nan_max_diff, CLI_PARSE_ERROR, r"--max-diff.*finite"),
     ("eval_json_under_a_file", s_eval_json_under_file, E, r"error: --json: cannot write .* is a file"),
+    ("eval_json_is_the_gt", s_eval_json_is_the_gt, E, r"error: --json .* is the --gt input: it would be replaced"),
     ("eval_malformed_file", s_eval_malformed, E, r"error: .*bad.tum:1: cannot detect the trajectory format"),
     ("demo_nan_jitter", s_demo_nan_jitter, CLI_PARSE_ERROR, r"--jitter.*finite"),
     ("sim_nan_duration", s_sim_nan_duration, CLI_PARSE_ERROR, r"--duration.*finite"),
