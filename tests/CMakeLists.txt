@@ -132,6 +132,9 @@ if(STAGVIO_BUILD_CLI)
   add_test(NAME cli.config_check_bad_value_message COMMAND stagvio_cli config --check ${CONFIG_DATA}/bad_value.yaml)
   set_tests_properties(cli.config_check_bad_value_message PROPERTIES PASS_REGULAR_EXPRESSION
     "bad_value.yaml: key 'stagvio.feature_tracker.klt.max_pyramid_level': must be in \\[0, 8\\], got -1")
+  add_test(NAME cli.config_check_warns_of_a_vins_typo COMMAND stagvio_cli config --check ${CONFIG_DATA}/vins_typo.yaml)
+  set_tests_properties(cli.config_check_warns_of_a_vins_typo PROPERTIES PASS_REGULAR_EXPRESSION
+    "warning: unknown key 'F_treshold' ignored; did you mean 'F_threshold'[?](.|\n)*ok \\(with the warnings above\\)")
   add_test(NAME cli.config_check_suggests_the_known_key COMMAND stagvio_cli config --check ${CONFIG_DATA}/typo.yaml)
   set_tests_properties(cli.config_check_suggests_the_known_key PROPERTIES PASS_REGULAR_EXPRESSION
     "key 'stagvio.feature_tracker.klt.window_sise': unknown key \\(did you mean 'window_size'\\?\\)")

@@ -71,13 +71,15 @@ void updateDoc(const std::string& path) {
 
 int runConfig(const ConfigArgs& a) {
   if (!a.check.empty()) {
+    Config c;
     try {
-      (void)loadConfig(a.check);
+      c = loadConfig(a.check);
     } catch (const ConfigError& e) {
       std::cerr << "stagvio config: " << e.what() << '\n';
       return 1;
     }
-    std::cout << a.check << ": ok\n";
+    for (const std::string& w : c.warnings) std::cout << a.check << ": warning: " << w << '\n';
+    std::cout << a.check << ": ok" << (c.warnings.empty() ? "" : " (with the warnings above)") << '\n';
     return 0;
   }
   if (!a.update_doc.empty()) {
