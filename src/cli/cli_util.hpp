@@ -62,6 +62,12 @@ inline fs::path firstExistingAncestor(const fs::path& p) {
 inline void checkOutputDir(const std::string& option, const std::string& dir) {
   if (dir.empty()) throw IoError(option + ": empty path");
   std::error_code ec;
+  // fs::exists follows the link: a dangling one reads as absent, then
+  // creating the folder fails with "File exists".
+  if (fs::is_symlink(dir, ec) && !fs::exists(dir, ec)) {
+    throw IoError(option + ": " + dir + " is a symbolic link to " + fs::read_symlink(dir, ec).string() +
+                  ", which does not exist: create its target or remove the link");
+  }
   if (fs::exists(dir, ec) && !fs::is_directory(dir, ec)) {
     throw IoError(option + ": " + dir + " exists and is not a folder");
   }

@@ -143,6 +143,13 @@ def s_out_is_a_file(d):
     return run_cmd(seq, f), [seq, f]
 
 
+def s_out_dangling_symlink(d):
+    seq = copy_base(d)
+    link = os.path.join(d, "out")
+    os.symlink(os.path.join(d, "missing-target"), link)
+    return run_cmd(seq, link), [seq]
+
+
 def s_rerun_into_out(d):
     seq, out = copy_base(d), sentinel_out(d)
     return run_cmd(seq, out), [seq]
@@ -587,6 +594,8 @@ CASES = [
     ("visualize_into_the_dataset", s_visualize_into_dataset, E, r"error: --visualize: .* is inside the input"),
     ("out_into_the_dataset", s_out_into_dataset, E, r"error: --out: .* is inside the input"),
     ("out_is_a_file", s_out_is_a_file, E, r"error: --out: .* exists and is not a folder"),
+    ("out_is_a_dangling_symlink", s_out_dangling_symlink, E,
+     r"error: --out: .*out is a symbolic link to .*missing-target, which does not exist"),
     ("rerun_into_out_says_so", s_rerun_into_out, 0,
      r"already holds results .*replaced if this run succeeds(.|\n)*replacing the earlier results"),
     ("failing_rerun_keeps_earlier_results", s_failing_rerun_keeps_results, E, r"error: .*imu0/data.csv:\d+:"),
