@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 #include <fstream>
+#include <iterator>
+#include <regex>
 #include <sstream>
 
 namespace stagvio {
@@ -21,11 +23,26 @@ void OptionsReader::fail(const std::string& key, const std::string& what) const 
   throw ConfigError(source_ + ": key '" + full + "': " + what);
 }
 
+namespace {
+
+// What a value that is not of the expected type holds, for the message; an
+// anchor or alias (OpenCV reads "&a 0.08" as a string) is named as such.
+std::string gotValue(const cv::FileNode& n) {
+  if (!n.isString()) return "";
+  const std::string v = static_cast<std::string>(n);
+  if (!v.empty() && (v[0] == '&' || v[0] == '*')) {
+    return " (got '" + v + "': YAML anchors and aliases are not supported by the config reader; write the value out)";
+  }
+  return " (got '" + v + "')";
+}
+
+}  // namespace
+
 void OptionsReader::readDouble(const char* key, double* out) {
   used_.insert(key);
   if (!has(key)) return;
   const cv::FileNode n = node_[key];
-  if (!n.isReal() && !n.isInt()) fail(key, "expected a number");
+  if (!n.isReal() && !n.isInt()) fail(key, "expected a number" + gotValue(n));
   *out = static_cast<double>(n);
 }
 
@@ -52,7 +69,7 @@ void OptionsReader::readInt(const char* key, int* out) {
       return;
     }
   }
-  fail(key, "expected an integer");
+  fail(key, "expected an integer" + gotValue(n));
 }
 
 void OptionsReader::readBool(const char* key, bool* out) {
@@ -280,6 +297,31 @@ std::string lineOf(const std::string& text) {
 
 }  // namespace
 
+namespace {
+
+// OpenCV's YAML reader has no anchors or aliases; it fails on them with an
+// indentation or syntax message that does not say so.
+std::string anchorHint(const std::string& text, bool from_memory) {
+  std::string content = text;
+  if (!from_memory) {
+    std::ifstream in(text);
+    content.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  static const std::regex kAnchor(R"((^|[:\-\[,{]\s*)[&*][A-Za-z_][A-Za-z0-9_-]*|<<\s*:)");
+  std::istringstream lines(content);
+  std::string line;
+  while (std::getline(lines, line)) {
+    const std::string code = line.substr(0, line.find('#'));
+    if (std::regex_search(code, kAnchor)) {
+      return "; YAML anchors and aliases (&name, *name, <<:) are not supported by the config reader (OpenCV's "
+             "YAML): write the values out";
+    }
+  }
+  return "";
+}
+
+}  // namespace
+
 cv::FileStorage openConfigYaml(const std::string& text, bool from_memory, const std::string& source) {
   const char* empty_hint = ": the config is empty (expected a YAML map such as the files in config/; see docs/configuration.md)";
   if (from_memory) {
@@ -298,7 +340,7 @@ cv::FileStorage openConfigYaml(const std::string& text, bool from_memory, const 
   } catch (const cv::Exception& e) {
     std::string where = lineOf(e.func);
     if (where.empty()) where = lineOf(e.err);
-    throw ConfigError(source + ": invalid YAML: " + (where.empty() ? e.err : where));
+    throw ConfigError(source + ": invalid YAML: " + (where.empty() ? e.err : where) + anchorHint(text, from_memory));
   } catch (const std::exception& e) {
     // OpenCV's YAML parser throws std::length_error on some invalid bytes
     // ("unexpected error", exit 2; found by fuzz_config).

@@ -113,6 +113,19 @@ TEST(Config, CalibrationLeftOutIsSaidAndHalfOfItIsAnError) {
   EXPECT_NE(c.warnings[0].find("the camera-IMU extrinsic is not given"), std::string::npos) << c.warnings[0];
 }
 
+TEST(Config, YamlAnchorsAreNamedAsUnsupported) {
+  // A merge key in a map: OpenCV's parser fails on it (an indentation error).
+  std::string e = errorOf("%YAML:1.0\nbase: &b\n   fx: 1.0\nprojection_parameters:\n   <<: *b\n   cx: 3.0\n");
+  EXPECT_NE(e.find("YAML anchors and aliases (&name, *name, <<:) are not supported"), std::string::npos) << e;
+  // An anchored scalar: OpenCV reads it as a string.
+  std::string yaml = kVinsMono;
+  yaml.replace(yaml.find("acc_n: 0.08"), 11, "acc_n: &a 0.08");
+  e = errorOf(yaml);
+  EXPECT_NE(e.find("key 'acc_n': expected a number (got '&a 0.08': YAML anchors and aliases are not supported"),
+            std::string::npos)
+      << e;
+}
+
 TEST(Config, ReadsTheStagvioSection) {
   const Config c = parseConfig(withStagvio(R"(
 stagvio:
