@@ -321,14 +321,25 @@ RunSummary::RunSummary(const RunFacts& f, const RunRecorder& rec, dataset::IData
     lines_.push_back("wheel speeds of the dataset ignored (--no-wheel)");
   }
 
-  // Accuracy against the dataset's ground truth, when it has one.
+  // Accuracy against the dataset's ground truth, when it has one (read
+  // once: the ATE and the uncertainty's consistency both use it).
   std::string ate_line;
   const eval::Trajectory& estimate = rec.trajectory();
+  std::optional<eval::Trajectory> gt_trajectory;
+  std::string gt_error;
+  if (ds.hasGroundTruth() && (estimate.stamps.size() >= 3 || !rec.uncertainty().empty())) {
+    try {
+      gt_trajectory = ds.groundTruth();
+    } catch (const Error& e) {
+      gt_error = e.what();
+    }
+  }
   if (ds.hasGroundTruth() && estimate.stamps.size() >= 3) {
     eval::EvalOptions eo;
     eo.alignment.method = eval::AlignmentMethod::kPosYaw;  // 4-DoF: what VIO can observe
     try {
-      const eval::EvalResult e = eval::evaluate(ds.groundTruth(), estimate, eo, f.mode);
+      if (!gt_trajectory) throw IoError(gt_error);
+      const eval::EvalResult e = eval::evaluate(*gt_trajectory, estimate, eo, f.mode);
       j["ate_rmse_m"] = r4(e.ate.rmse);
       j["ate_max_m"] = r4(e.ate.max);
       j["ate_poses"] = e.ate.n;
@@ -341,19 +352,11 @@ RunSummary::RunSummary(const RunFacts& f, const RunRecorder& rec, dataset::IData
     }
   }
 
-  // How sure the estimator said it was, and whether it was right.
+  // How sure the estimator said it was, and whether it was right (without
+  // usable ground truth the consistency figures are left out; the ATE line
+  // says why).
   std::vector<std::string> u_lines;
-  {
-    std::optional<eval::Trajectory> gt;
-    if (ds.hasGroundTruth() && !rec.uncertainty().empty()) {
-      try {
-        gt = ds.groundTruth();
-      } catch (const Error&) {
-        // No usable ground truth: the consistency figures are left out (the ATE line says why).
-      }
-    }
-    j["uncertainty"] = uncertaintyJson(rec.uncertainty(), gt ? &*gt : nullptr, &u_lines);
-  }
+  j["uncertainty"] = uncertaintyJson(rec.uncertainty(), gt_trajectory ? &*gt_trajectory : nullptr, &u_lines);
 
   // How the estimator initialized (docs/initialization.md).
   std::string init_line;
