@@ -1,11 +1,12 @@
 #include "stagvio/pipeline/options_reader.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <fstream>
 #include <iterator>
-#include <regex>
 #include <sstream>
 
 namespace stagvio {
@@ -299,6 +300,26 @@ std::string lineOf(const std::string& text) {
 
 namespace {
 
+// True when a line holds an anchor (&name) or alias (*name) where a YAML node
+// starts (line start or after one of ":-[,{" and blanks), or a merge key "<<:".
+bool hasAnchorOrAlias(const std::string& code) {
+  bool node_start = true;
+  for (std::size_t i = 0; i < code.size(); ++i) {
+    const char c = code[i];
+    if (c == ' ' || c == '\t') continue;
+    if (node_start && (c == '&' || c == '*') && i + 1 < code.size() &&
+        (std::isalpha(static_cast<unsigned char>(code[i + 1])) || code[i + 1] == '_')) {
+      return true;
+    }
+    if (c == '<' && code.compare(i, 2, "<<") == 0) {
+      const auto next = code.find_first_not_of(" \t", i + 2);
+      if (next != std::string::npos && code[next] == ':') return true;
+    }
+    node_start = std::strchr(":-[,{", c) != nullptr;
+  }
+  return false;
+}
+
 // OpenCV's YAML reader has no anchors or aliases; it fails on them with an
 // indentation or syntax message that does not say so.
 std::string anchorHint(const std::string& text, bool from_memory) {
@@ -307,12 +328,10 @@ std::string anchorHint(const std::string& text, bool from_memory) {
     std::ifstream in(text);
     content.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   }
-  static const std::regex kAnchor(R"((^|[:\-\[,{]\s*)[&*][A-Za-z_][A-Za-z0-9_-]*|<<\s*:)");
   std::istringstream lines(content);
   std::string line;
   while (std::getline(lines, line)) {
-    const std::string code = line.substr(0, line.find('#'));
-    if (std::regex_search(code, kAnchor)) {
+    if (hasAnchorOrAlias(line.substr(0, line.find('#')))) {
       return "; YAML anchors and aliases (&name, *name, <<:) are not supported by the config reader (OpenCV's "
              "YAML): write the values out";
     }
