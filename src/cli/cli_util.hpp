@@ -5,10 +5,17 @@
 // on success, and nothing is written inside the dataset being read.
 
 #include <CLI/CLI.hpp>
+#include <atomic>
+#include <cerrno>
+#include <csignal>
 #include <cmath>
+#include <cstring>
+#include <fcntl.h>
 #include <filesystem>
 #include <string>
+#include <sys/file.h>
 #include <system_error>
+#include <unistd.h>
 #include <vector>
 
 #include "stagvio/core/status.hpp"
@@ -113,6 +120,156 @@ inline void refuseInsideInput(const std::string& option, const std::string& out,
   }
 }
 
+/// ".partial-<pid>": temporary names of two processes never meet.
+inline std::string partialSuffix() { return ".partial-" + std::to_string(::getpid()); }
+
+/// The dataset folder (one holding mav0/) that `p` is or lies in, or empty.
+/// A path through a folder named mav0 lies in that folder's parent.
+inline fs::path datasetContaining(const fs::path& p) {
+  std::error_code ec;
+  fs::path a = fs::weakly_canonical(fs::absolute(p), ec);
+  if (ec) return fs::path();
+  for (; !a.empty(); a = a.parent_path()) {
+    if (a.filename() == "mav0") return a.parent_path();
+    if (fs::is_directory(a / "mav0", ec)) return a;
+    if (a == a.parent_path()) break;
+  }
+  return fs::path();
+}
+
+/// Refuses an output path inside any dataset folder (not only the one being
+/// read: `--visualize other/mav0/cam0/data` replaced its images).
+inline void refuseInsideDataset(const std::string& option, const std::string& out) {
+  const fs::path d = datasetContaining(out);
+  if (!d.empty()) {
+    throw IoError(option + ": " + out + " is inside the dataset " + d.string() +
+                  " (it holds mav0/); write the outputs elsewhere");
+  }
+}
+
+/// An exclusive, advisory lock on an output folder for as long as the object
+/// lives (flock on the folder itself: nothing is left behind). A second
+/// stagvio process writing the same folder fails at once, naming it.
+class FolderLock {
+ public:
+  FolderLock(const std::string& option, const std::string& dir) {
+    fd_ = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (fd_ < 0) throw IoError(option + ": cannot open " + dir + ": " + std::strerror(errno));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      const int err = errno;
+      ::close(fd_);
+      fd_ = -1;
+      if (err == EWOULDBLOCK) {
+        throw IoError(option + ": " + dir +
+                      " is being written by another stagvio process; wait for it to finish or choose another folder");
+      }
+      throw IoError(option + ": cannot lock " + dir + ": " + std::strerror(err));
+    }
+  }
+  FolderLock(const FolderLock&) = delete;
+  FolderLock& operator=(const FolderLock&) = delete;
+  ~FolderLock() {
+    if (fd_ >= 0) ::close(fd_);  // closing releases the lock
+  }
+
+ private:
+  int fd_ = -1;
+};
+
+/// A folder written as a whole: its content goes to a hidden sibling
+/// (".NAME.partial-<pid>") and commit() swaps it in for `final_dir`, so a
+/// failing or interrupted command leaves the earlier folder as it was and
+/// never mixes old files with new ones. The destructor removes an
+/// uncommitted sibling.
+class StagedFolder {
+ public:
+  explicit StagedFolder(const fs::path& final_dir) : final_(fs::absolute(final_dir).lexically_normal()) {
+    if (final_.filename().empty()) final_ = final_.parent_path();  // trailing separator
+    staging_ = final_.parent_path() / ("." + final_.filename().string() + partialSuffix());
+    std::error_code ec;
+    fs::remove_all(staging_, ec);
+    fs::create_directories(staging_, ec);
+    if (ec) throw IoError("cannot create " + staging_.string() + ": " + ec.message());
+  }
+  StagedFolder(const StagedFolder&) = delete;
+  StagedFolder& operator=(const StagedFolder&) = delete;
+  ~StagedFolder() {
+    std::error_code ec;
+    if (!staging_.empty()) fs::remove_all(staging_, ec);
+  }
+  const fs::path& path() const { return staging_; }
+  /// Replaces `final_dir` (if any) by the staged folder.
+  void commit() {
+    std::error_code ec;
+    fs::path old;
+    if (fs::exists(final_, ec)) {
+      old = final_.parent_path() / ("." + final_.filename().string() + ".old-" + std::to_string(::getpid()));
+      fs::remove_all(old, ec);
+      fs::rename(final_, old, ec);
+      if (ec) throw IoError("cannot replace " + final_.string() + ": " + ec.message());
+    }
+    fs::rename(staging_, final_, ec);
+    if (ec) {
+      std::error_code ec2;
+      if (!old.empty()) fs::rename(old, final_, ec2);  // put the earlier folder back
+      throw IoError("cannot write " + final_.string() + ": " + ec.message() +
+                    (ec == std::errc::directory_not_empty ? " (another process wrote it meanwhile)" : ""));
+    }
+    staging_.clear();
+    if (!old.empty()) fs::remove_all(old, ec);
+  }
+
+ private:
+  fs::path final_, staging_;
+};
+
+/// Thrown between frames once SIGINT or SIGTERM arrived (see InterruptGuard).
+class Interrupted : public Error {
+ public:
+  explicit Interrupted(int signal)
+      : Error(std::string("interrupted by ") + (signal == SIGTERM ? "SIGTERM" : "SIGINT")), signal_(signal) {}
+  int signal() const { return signal_; }
+
+ private:
+  int signal_;
+};
+
+inline std::atomic<int>& interruptSignal() {
+  static std::atomic<int> s{0};
+  return s;
+}
+
+/// While alive, SIGINT and SIGTERM only set a flag that throwIfInterrupted()
+/// turns into an Interrupted exception at the next frame, so staged outputs
+/// are removed on the way out; a second signal ends the process at once.
+class InterruptGuard {
+ public:
+  InterruptGuard() {
+    interruptSignal() = 0;
+    struct sigaction sa {};
+    sa.sa_handler = &InterruptGuard::onSignal;
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = SA_RESETHAND;  // the second one takes the default action
+    sigaction(SIGINT, &sa, &old_int_);
+    sigaction(SIGTERM, &sa, &old_term_);
+  }
+  InterruptGuard(const InterruptGuard&) = delete;
+  InterruptGuard& operator=(const InterruptGuard&) = delete;
+  ~InterruptGuard() {
+    sigaction(SIGINT, &old_int_, nullptr);
+    sigaction(SIGTERM, &old_term_, nullptr);
+  }
+
+ private:
+  static void onSignal(int sig) { interruptSignal() = sig; }
+  struct sigaction old_int_ {};
+  struct sigaction old_term_ {};
+};
+
+inline void throwIfInterrupted() {
+  if (const int sig = interruptSignal().load()) throw Interrupted(sig);
+}
+
 /// Files written under temporary names and renamed into place by commit();
 /// the destructor removes whatever was not committed, so a failing run leaves
 /// the previous outputs untouched.
@@ -128,7 +285,7 @@ class StagedFiles {
   /// The temporary path to write `final_path`'s content to.
   std::string add(const fs::path& final_path) {
     fs::path tmp = final_path;
-    tmp += ".partial";
+    tmp += partialSuffix();
     files_.push_back({final_path, tmp});
     return tmp.string();
   }

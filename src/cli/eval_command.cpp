@@ -142,6 +142,7 @@ int runEval(const EvalArgs& args) {
       if (r.name == name) name += "#" + std::to_string(i + 1);
     }
     results.push_back(eval::evaluate(gt, est, opt, name));
+    for (const std::string& w : results.back().warnings) std::cerr << "stagvio eval: warning: " << name << ": " << w << '\n';
   }
 
   if (!args.quiet) std::cout << eval::formatTable(results, opt);

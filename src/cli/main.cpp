@@ -3,6 +3,7 @@
 #include <exception>
 #include <iostream>
 
+#include "cli_util.hpp"
 #include "commands.hpp"
 #include "stagvio/core/status.hpp"
 #include "stagvio/version.hpp"
@@ -23,6 +24,9 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
+  } catch (const stagvio::cli::Interrupted& e) {
+    std::cerr << "stagvio: " << e.what() << ": stopped; its partial outputs were removed, earlier results are kept\n";
+    return 128 + e.signal();  // the shell's convention for a signal
   } catch (const stagvio::Error& e) {
     std::cerr << "stagvio: error: " << e.what() << '\n';
     return 1;

@@ -57,20 +57,41 @@ void applyMode(const std::string& mode, Config* c) {
   }
 }
 
+// An overlay folder is replaced as a whole, so it must be new, empty or an
+// earlier run's overlays (only <stamp>.png files): anything else would be lost.
+void checkOverlayFolder(const std::string& dir) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return;
+  static const auto isOverlay = [](const fs::directory_entry& e) {
+    const std::string n = e.path().filename().string();
+    return e.is_regular_file() && n.size() > 4 && n.compare(n.size() - 4, 4, ".png") == 0 &&
+           n.find_first_not_of("0123456789") == n.size() - 4;
+  };
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    if (!isOverlay(e)) {
+      throw IoError("--visualize: " + dir + " holds " + e.path().filename().string() +
+                    ", which is not an overlay; the folder is replaced as a whole, so choose a new or empty one");
+    }
+  }
+}
+
 // Every output path is checked before anything is read or written
 // (docs/failure_behaviour.md): a bad --visualize must not cost the results
 // already in --out.
 void checkOutputs(const RunArgs& a) {
   checkOutputDir("--out", a.out);
   refuseInsideInput("--out", a.out, a.dataset);
+  refuseInsideDataset("--out", a.out);
   if (!a.visualize.empty()) {
     const std::string ext = fs::path(a.visualize).extension().string();
     if (ext == ".avi" || ext == ".mp4") {
       checkOutputFile("--visualize", a.visualize);
     } else {
       checkOutputDir("--visualize", a.visualize);
+      checkOverlayFolder(a.visualize);
     }
     refuseInsideInput("--visualize", a.visualize, a.dataset);
+    refuseInsideDataset("--visualize", a.visualize);
     bool collides = isInside(a.out, a.visualize);
     for (const char* f : kRunOutputs) collides = collides || isInside(a.visualize, fs::path(a.out) / f);
     if (collides) throw IoError("--visualize: " + a.visualize + " collides with the --out files");
@@ -148,6 +169,8 @@ int runDataset(const RunArgs& a) {
   std::error_code ec;
   fs::create_directories(a.out, ec);
   if (ec) throw IoError("cannot create output folder " + a.out + ": " + ec.message());
+  // Two runs into one folder would rename each other's files.
+  const FolderLock out_lock("--out", a.out);
   const fs::path out(a.out);
   // A re-run into the same folder replaces the earlier results, but only
   // once this run has succeeded (staged files); say so.
@@ -207,10 +230,13 @@ int runDataset(const RunArgs& a) {
     };
   }
   cb.before_frame = [&](std::size_t, std::size_t, const ImageFrame& frame) { recorder.keepImage(frame.seq, frame.image); };
+  // Ctrl-C stops between frames and unwinds: staged files are removed, earlier results kept.
+  const InterruptGuard interrupt_guard;
   const bool tty = !a.quiet && isatty(STDERR_FILENO);
   const auto start = std::chrono::steady_clock::now();
   Timestamp first_stamp = -1;
   cb.after_frame = [&](std::size_t i, std::size_t n, const ImageFrame& frame) {
+    throwIfInterrupted();
     // Memory at 10 % / 50 % of the frames: the readers stream, so it must stay flat.
     if (facts.rss_p10 < 0 && (i + 1) * 10 >= n) facts.rss_p10 = rssMiB();
     if (facts.rss_p50 < 0 && (i + 1) * 2 >= n) facts.rss_p50 = rssMiB();
@@ -283,8 +309,8 @@ void registerRunCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--config", a->config, "Config file (default: DATASET/config.yaml; required for a bag)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--out", a->out, "Output folder: trajectory.tum, states.csv, diagnostics.csv, summary.json. Results already in it are replaced, "
-                  "but only when the run succeeds (a failing run leaves them untouched); must not be inside the "
-                  "dataset")
+                  "but only when the run succeeds (a failing or interrupted run leaves them untouched); other files in it "
+                  "are left alone; must not be inside a dataset; one run at a time (the folder is locked)")
       ->required();
   cmd->add_option("--mode", a->mode,
                   "stag: the configured chain; no-stabilization: raw detections as prompts (the paper's ablation); "
@@ -293,7 +319,8 @@ void registerRunCommand(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   cmd->add_option("--detections", a->detections, "Replay detections from this file (the detection-replay format)")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--visualize", a->visualize, "Write overlays: a folder of PNGs, or FILE.avi / FILE.mp4 (not inside the dataset)");
+  cmd->add_option("--visualize", a->visualize, "Write overlays: a folder of PNGs (new, empty or an earlier run's overlays: it is replaced as a whole), "
+                  "or FILE.avi / FILE.mp4; never inside a dataset");
   cmd->add_option("--max-frames", a->max_frames, "Process at most this many frames")->check(CLI::NonNegativeNumber);
   cmd->add_flag("--init-from-gt", a->init_from_gt,
                 "Start the sliding-window estimator from the dataset's ground-truth state at the first frame "

@@ -4,6 +4,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <ostream>
 
+#include "cli_util.hpp"
 #include "stagvio/core/status.hpp"
 #include "stagvio/pipeline/visualization.hpp"
 
@@ -14,20 +15,22 @@ namespace fs = std::filesystem;
 Visualizer::Visualizer(const std::string& target) : target_(target) {
   const std::string ext = fs::path(target).extension().string();
   video_ = ext == ".avi" || ext == ".mp4";
+  if (!video_) {
+    folder_ = std::make_unique<StagedFolder>(target);
+    return;
+  }
   std::error_code ec;
-  fs::create_directories(video_ ? fs::absolute(target).parent_path() : fs::path(target), ec);
+  fs::create_directories(fs::absolute(target).parent_path(), ec);
   if (ec) throw IoError("--visualize: cannot create " + target + ": " + ec.message());
-  if (video_) video_tmp_ = target + ".partial" + ext;  // OpenCV picks the container by extension
+  video_tmp_ = target + partialSuffix() + ext;  // OpenCV picks the container by extension
 }
 
 void Visualizer::write(const cv::Mat& bgr, Timestamp stamp) {
   if (!video_) {
-    const fs::path p = fs::path(target_) / (std::to_string(stamp) + ".png");
-    const std::string tmp = p.string() + ".partial.png";
-    if (!cv::imwrite(tmp, bgr)) throw IoError("--visualize: cannot write " + p.string());
-    std::error_code ec;
-    fs::rename(tmp, p, ec);
-    if (ec) throw IoError("--visualize: cannot write " + p.string() + ": " + ec.message());
+    const fs::path p = folder_->path() / (std::to_string(stamp) + ".png");
+    if (!cv::imwrite(p.string(), bgr)) {
+      throw IoError("--visualize: cannot write " + (fs::path(target_) / p.filename()).string() + " (disk full?)");
+    }
     return;
   }
   if (!writer_.isOpened()) {
@@ -38,11 +41,29 @@ void Visualizer::write(const cv::Mat& bgr, Timestamp stamp) {
     }
   }
   writer_ << bgr;
+  ++video_frames_;
 }
 
 void Visualizer::commit() {
-  if (!video_) return;
+  if (!video_) {
+    folder_->commit();
+    return;
+  }
   writer_.release();
+  // OpenCV's writers report no write error: a full disk left a truncated
+  // file and exit 0. Read the last frame back (the header's frame count is
+  // patched in even when the frames were not written).
+  if (video_frames_ > 0) {
+    cv::VideoCapture check(video_tmp_);
+    cv::Mat last;
+    const bool ok = check.isOpened() && check.get(cv::CAP_PROP_FRAME_COUNT) >= static_cast<double>(video_frames_) &&
+                    check.set(cv::CAP_PROP_POS_FRAMES, static_cast<double>(video_frames_ - 1)) && check.read(last) &&
+                    !last.empty();
+    if (!ok) {
+      throw IoError("--visualize: " + target_ + ": the video's last frame cannot be read back (disk full?); the " +
+                    std::to_string(video_frames_) + " frames were not kept");
+    }
+  }
   std::error_code ec;
   fs::rename(video_tmp_, target_, ec);
   if (ec) throw IoError("--visualize: cannot write " + target_ + ": " + ec.message());

@@ -20,21 +20,27 @@
 
 namespace stagvio::cli {
 
-/// Overlays as a folder of PNGs or one video (FILE.avi / FILE.mp4). Every
-/// file is written under a temporary name and renamed, so a failing run
-/// leaves no truncated file.
+class StagedFolder;
+
+/// Overlays as a folder of PNGs or one video (FILE.avi / FILE.mp4), written
+/// under a temporary name (a hidden sibling folder, FILE.partial-<pid>.avi)
+/// and swapped in by commit(): a failing or interrupted run leaves earlier
+/// overlays as they were, and old overlays are never mixed with new ones.
 class Visualizer {
  public:
   explicit Visualizer(const std::string& target);
   ~Visualizer();
   void write(const cv::Mat& bgr, Timestamp stamp);
-  /// Renames the video into place (PNGs are renamed as they are written).
+  /// Swaps the overlays into place; a video is first read back and its
+  /// frames counted (OpenCV's writers do not report a full disk).
   void commit();
 
  private:
   std::string target_;
   bool video_ = false;
+  std::unique_ptr<StagedFolder> folder_;
   std::string video_tmp_;
+  long video_frames_ = 0;
   cv::VideoWriter writer_;
 };
 

@@ -1,7 +1,9 @@
 // `stagvio sim`: writes a simulated dynamic-scene sequence (EuRoC layout).
 
+#include <filesystem>
 #include <iomanip>
 #include <iostream>
+#include <sstream>
 
 #include "cli_util.hpp"
 #include "commands.hpp"
@@ -10,6 +12,8 @@
 namespace stagvio::cli {
 
 namespace {
+
+namespace fs = std::filesystem;
 
 struct SimArgs {
   std::string env = "day";
@@ -23,6 +27,45 @@ struct SimArgs {
   int width = 752, height = 480;
   bool quiet = false;
 };
+
+std::uintmax_t folderBytes(const fs::path& dir) {
+  std::uintmax_t n = 0;
+  std::error_code ec;
+  for (auto it = fs::recursive_directory_iterator(dir, ec); !ec && it != fs::recursive_directory_iterator();
+       it.increment(ec)) {
+    if (it->is_regular_file(ec)) n += it->file_size(ec);
+  }
+  return n;
+}
+
+// --out is replaced as a whole, so it must be new, empty or an earlier
+// `stagvio sim` sequence (config.yaml and mav0/ with mav0/stagvio/frames.csv);
+// a recorded dataset or any other folder is refused, never overwritten.
+void checkSimOut(const std::string& out) {
+  checkOutputDir("--out", out);
+  const fs::path d = datasetContaining(out);
+  std::error_code ec;
+  const fs::path self = fs::weakly_canonical(fs::absolute(out), ec);
+  if (!d.empty() && d != self) {
+    throw IoError("--out: " + out + " is inside the dataset " + d.string() + "; write the sequence elsewhere");
+  }
+  if (!fs::is_directory(out, ec) || fs::is_empty(out, ec)) return;
+  bool earlier_sim = fs::is_regular_file(fs::path(out) / "mav0" / "stagvio" / "frames.csv", ec);
+  std::string other;
+  for (const auto& e : fs::directory_iterator(out, ec)) {
+    const std::string n = e.path().filename().string();
+    if (n != "config.yaml" && n != "mav0" && n != "cam1_pinhole.yaml") {
+      earlier_sim = false;
+      other = n;
+      break;
+    }
+  }
+  if (!earlier_sim) {
+    throw IoError("--out: " + out + " is not empty and is not an earlier `stagvio sim` sequence" +
+                  (other.empty() ? std::string(" (a dataset not written by it)") : " (it holds " + other + ")") +
+                  "; it would be replaced as a whole: choose a new or empty folder");
+  }
+}
 
 int runSim(SimArgs& a) {
   sim::SimulationOptions& o = a.options;
@@ -63,10 +106,46 @@ int runSim(SimArgs& a) {
   o.camera.cy *= sy;
   throwIfError(o.validate());
 
+  checkSimOut(a.out);
+  // Written beside --out and swapped in whole: a failed or interrupted run
+  // keeps the earlier sequence, and old images never mix with new ones.
+  StagedFolder staged(a.out);
+  const InterruptGuard interrupt_guard;
+  std::uintmax_t bytes_at_first = 0;
   const auto progress = [&](int i, int n) {
+    throwIfInterrupted();
+    // The disk check, from what the first frames took (the IMU files are written before them).
+    constexpr int kProbe = 4;
+    if (i == 0) bytes_at_first = folderBytes(staged.path());
+    if (i == kProbe && n > kProbe + 1) {
+      const std::uintmax_t now = folderBytes(staged.path());
+      const double need = static_cast<double>(now - bytes_at_first) / kProbe * (n - kProbe - 1);
+      std::error_code ec;
+      const fs::space_info sp = fs::space(staged.path(), ec);
+      if (!ec && need > static_cast<double>(sp.available)) {
+        std::ostringstream os;
+        os << std::setprecision(3) << "--out: the sequence needs about " << (now + need) / (1 << 30)
+           << " GiB (measured on its first frames) and " << static_cast<double>(sp.available + now) / (1 << 30)
+           << " GiB are free there; shorten --duration, lower --rate or the resolution, or pass --no-images";
+        throw IoError(os.str());
+      }
+    }
     if (!a.quiet && (i % 50 == 0 || i + 1 == n)) std::cerr << "\rstagvio sim: frame " << i + 1 << '/' << n << std::flush;
   };
-  const sim::SimulationSummary s = sim::writeSimulation(o, a.out, progress);
+  sim::SimulationSummary s;
+  try {
+    s = sim::writeSimulation(o, staged.path().string(), progress);
+  } catch (const IoError& e) {
+    // Name --out, not the hidden folder it is staged in, and say why when it is a full disk.
+    std::string what = e.what();
+    const std::string tmp = staged.path().string();
+    for (auto at = what.find(tmp); at != std::string::npos; at = what.find(tmp, at)) what.replace(at, tmp.size(), a.out);
+    std::error_code ec;
+    const fs::space_info sp = fs::space(staged.path(), ec);
+    if (!ec && sp.available < (1u << 20)) what += " (the disk is full)";
+    throw IoError(what);
+  }
+  staged.commit();
   if (!a.quiet) std::cerr << '\n';
   std::cout << std::fixed << std::setprecision(3) << "stagvio sim: wrote " << a.out << ": env=" << a.env
             << " level=" << a.level;
@@ -98,7 +177,8 @@ void registerSimCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--duration", o.scene.duration_s, "Duration, s")->check(finiteRange(0.05, 3600.0))->capture_default_str();
   cmd->add_option("--seed", a->seed, "Seed: the output is a pure function of the options and the seed")
       ->capture_default_str();
-  cmd->add_option("--out", a->out, "Output directory (created; files in it are overwritten)")->required();
+  cmd->add_option("--out", a->out, "Output folder: new, empty or an earlier stagvio sim sequence, which is replaced as a whole "
+                  "once the new one is complete (a failed or interrupted run keeps it)")->required();
   cmd->add_option("--motion", a->motion,
                   "drive: a car around the block; flight: a VIODE-like multirotor flight over the same road and "
                   "traffic (altitude 2-10 m, yaw turns, 1-5 m/s, +-2 m/s^2; takes off from rest: --still 1 "

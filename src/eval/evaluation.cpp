@@ -1,7 +1,10 @@
 // evaluate(): association, alignment and every metric for one estimate.
 #include "stagvio/eval/evaluation.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
+#include <iomanip>
+#include <sstream>
 
 #include "internal/validation.hpp"
 
@@ -20,6 +23,45 @@ Status EvalOptions::validate() const {
                         share_threshold_m);
   return Status::Ok();
 }
+
+namespace {
+
+// Root-mean-square distance from the centroid, and the principal spreads.
+Eigen::Vector3d principalSpreads(const Eigen::Matrix3Xd& p) {
+  const Eigen::Matrix3Xd c = p.colwise() - p.rowwise().mean();
+  const Eigen::Matrix3d cov = c * c.transpose() / static_cast<double>(p.cols());
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+  return es.eigenvalues().reverse().cwiseMax(0.0).cwiseSqrt();  // largest first
+}
+
+std::vector<std::string> alignmentWarnings(const Eigen::Matrix3Xd& est, const Eigen::Matrix3Xd& gt,
+                                           AlignmentMethod method, const Similarity3& S) {
+  std::vector<std::string> w;
+  if (method == AlignmentMethod::kNone) return w;
+  const Eigen::Vector3d se = principalSpreads(est), sg = principalSpreads(gt);
+  const auto fmt = [](double v) {
+    std::ostringstream os;
+    os << std::setprecision(3) << v;
+    return os.str();
+  };
+  constexpr double kDegenerate = 1e-3;
+  if (se.norm() < kDegenerate * sg.norm() || se.norm() < 1e-9) {
+    w.push_back("the estimate barely moves (spread " + fmt(se.norm()) + " m against the ground truth's " +
+                fmt(sg.norm()) + " m): the alignment is degenerate and the ATE says little");
+    return w;
+  }
+  if (method != AlignmentMethod::kPosYaw && se(1) < kDegenerate * se(0)) {
+    w.push_back("the estimate moves along a line (spreads " + fmt(se(0)) + ", " + fmt(se(1)) +
+                " m): the rotation about it is not determined, so the aligned orientation errors are arbitrary");
+  }
+  if (method == AlignmentMethod::kSim3 && (S.scale < 0.5 || S.scale > 2.0)) {
+    w.push_back("the Sim3 scale is " + fmt(S.scale) + ": the estimate's scale is off by that factor, which this "
+                "alignment hides (compare --align se3)");
+  }
+  return w;
+}
+
+}  // namespace
 
 EvalResult evaluate(const Trajectory& gt, const Trajectory& est, const EvalOptions& options, const std::string& name) {
   throwIfError(options.validate());
@@ -47,6 +89,7 @@ EvalResult evaluate(const Trajectory& gt, const Trajectory& est, const EvalOptio
     pg.col(static_cast<Eigen::Index>(k)) = r.gt.back().translation();
   }
   r.alignment = computeAlignment(pe, pg, options.alignment);
+  r.warnings = alignmentWarnings(pe, pg, options.alignment.method, r.alignment);
   for (const Pose3& p : est_paired) r.est_aligned.push_back(r.alignment.apply(p));
   r.est_full_aligned.has_stamps = est.has_stamps;
   for (std::size_t i = 0; i < est.size(); ++i) r.est_full_aligned.add(est.stamps[i] + offset, r.alignment.apply(est.T_world_body[i]));

@@ -144,6 +144,7 @@ std::string toJson(const std::vector<EvalResult>& results, const EvalOptions& op
          {"gt_poses", e.gt_poses},
          {"matched", e.ate.n},
          {"matched_by_index", e.matched_by_index},
+         {"warnings", e.warnings},
          {"alignment",
           {{"scale", jsonNumber(e.alignment.scale)},
            {"t", {jsonNumber(e.alignment.t.x()), jsonNumber(e.alignment.t.y()), jsonNumber(e.alignment.t.z())}},

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <map>
 #include <fstream>
 #include <iterator>
 #include <sstream>
@@ -320,6 +321,74 @@ bool hasAnchorOrAlias(const std::string& code) {
   return false;
 }
 
+// OpenCV's YAML reader keeps the first of two equal keys and never looks at
+// the second (`g_norm` given twice: the second silently ignored). A line
+// scan of block mappings finds them; flow maps ({a: 1}) are not scanned.
+void refuseDuplicateKeys(const std::string& content, const std::string& source) {
+  struct Level {
+    std::size_t indent;
+    std::string path;  // "parent.child." prefix of its keys
+    std::map<std::string, int> lines;
+    std::string last_key;
+  };
+  std::vector<Level> stack;
+  std::istringstream in(content);
+  std::string line;
+  int no = 0;
+  std::size_t block_indent = std::string::npos;  // inside a block scalar (| or >) of a key at this indent
+  while (std::getline(in, line)) {
+    ++no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    std::size_t indent = line.find_first_not_of(' ');
+    if (indent == std::string::npos) continue;
+    if (block_indent != std::string::npos) {
+      if (indent > block_indent) continue;
+      block_indent = std::string::npos;
+    }
+    std::string rest = line.substr(indent);
+    if (rest[0] == '#' || rest[0] == '%' || rest.compare(0, 3, "---") == 0) continue;
+    bool item = false;
+    while (rest.size() >= 2 && rest[0] == '-' && rest[1] == ' ') {
+      const std::size_t skip = rest.find_first_not_of(' ', 1);
+      if (skip == std::string::npos) break;
+      indent += skip;
+      rest = rest.substr(skip);
+      item = true;
+    }
+    // A plain or quoted key followed by ':' and a blank or the line's end.
+    std::size_t end = 0;
+    if (rest[0] == '"' || rest[0] == '\'') {
+      end = rest.find(rest[0], 1);
+      if (end == std::string::npos) continue;
+      ++end;
+    } else {
+      end = rest.find(':');
+      if (end == std::string::npos || end == 0) continue;
+      if (rest.find_first_of(" \t[]{},#", 0) < end) continue;
+    }
+    if (end >= rest.size() || rest[end] != ':' || (end + 1 < rest.size() && rest[end + 1] != ' ')) continue;
+    std::string key = rest.substr(0, end);
+    if (key[0] == '"' || key[0] == '\'') key = key.substr(1, key.size() - 2);
+    while (!stack.empty() && stack.back().indent > indent) stack.pop_back();
+    if (stack.empty() || stack.back().indent < indent) {
+      const std::string parent = stack.empty() ? std::string() : stack.back().path + stack.back().last_key + ".";
+      stack.push_back({indent, parent, {}, {}});
+    } else if (item) {
+      stack.back().lines.clear();  // a new list item is a new map
+    }
+    Level& level = stack.back();
+    const auto [it, inserted] = level.lines.emplace(key, no);
+    if (!inserted) {
+      throw ConfigError(source + ": key '" + level.path + key + "' is given twice (lines " +
+                        std::to_string(it->second) + " and " + std::to_string(no) +
+                        "); the YAML reader would use the first and ignore the second: keep one");
+    }
+    level.last_key = key;
+    const std::size_t value = rest.find_first_not_of(' ', end + 1);
+    if (value != std::string::npos && (rest[value] == '|' || rest[value] == '>')) block_indent = indent;
+  }
+}
+
 // OpenCV's YAML reader has no anchors or aliases; it fails on them with an
 // indentation or syntax message that does not say so.
 std::string anchorHint(const std::string& text, bool from_memory) {
@@ -366,6 +435,12 @@ cv::FileStorage openConfigYaml(const std::string& text, bool from_memory, const 
     throw ConfigError(source + ": invalid YAML (invalid bytes?): " + e.what());
   }
   if (!fs.isOpened()) throw ConfigError(source + ": cannot open or parse the file");
+  if (from_memory) {
+    refuseDuplicateKeys(text, source);
+  } else {
+    std::ifstream in(text);
+    refuseDuplicateKeys(std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()), source);
+  }
   return fs;
 }
 

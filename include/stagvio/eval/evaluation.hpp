@@ -55,6 +55,10 @@ struct EvalResult {
   CorrectRate correct_rate;
   double gt_path_length_m = 0.0;       ///< along the paired ground truth
   Trajectory est_full_aligned;         ///< every estimated pose, aligned (for plots)
+  /// Why the figures may mislead: an alignment that is degenerate (the
+  /// estimate barely moves, or moves along a line: the rotation about it is
+  /// free) or a Sim3 scale outside [0.5, 2] that the alignment hides.
+  std::vector<std::string> warnings;
 };
 
 /// Evaluates `est` against `gt`. Throws InvalidArgumentError on invalid
