@@ -19,10 +19,16 @@ import shutil
 import struct
 import subprocess
 import sys
+import time
 import zlib
 
 ARGS = None
 BASE = None  # the fixture sequence
+CLEANUP = []  # run after each case (background processes, mounts)
+
+
+class Skip(Exception):
+    """A row that cannot run on this machine (said, not counted as passed)."""
 
 
 def sh(cmd, timeout=300):
@@ -584,6 +590,150 @@ def s_sim_nan_duration(d):
     return [ARGS.stagvio, "sim", "--duration", "nan", "--out", os.path.join(d, "s")], []
 
 
+# --- outputs that would collide with other data ------------------------------------
+
+def _real_dataset(d, name="other"):
+    """A copy of the fixture without mav0/stagvio: a dataset stagvio sim did not write."""
+    dst = os.path.join(d, name)
+    shutil.copytree(BASE, dst)
+    shutil.rmtree(os.path.join(dst, "mav0", "stagvio"))
+    return dst
+
+
+def sentinel_overlays(d):
+    """A --visualize folder holding an earlier run's overlays (to be kept on failure)."""
+    v = os.path.join(d, "vis")
+    os.makedirs(v)
+    for stamp in ("1600000000000000000", "1600000000050000000"):
+        with open(os.path.join(v, stamp + ".png"), "wb") as f:
+            f.write(b"earlier overlay " + stamp.encode())
+    return v
+
+
+def s_config_duplicate_key(d):
+    cfg = os.path.join(d, "cfg.yaml")
+    text = open(os.path.join(BASE, "config.yaml")).read() + "g_norm: 9.7\n"
+    open(cfg, "w").write(text)
+    seq, out = copy_base(d), sentinel_out(d)
+    return run_cmd(seq, out, "--config", cfg), [seq, out, cfg]
+
+
+def s_sim_over_a_dataset(d):
+    other = _real_dataset(d)
+    return [ARGS.stagvio, "sim", "--duration", "0.5", "--width", "188", "--height", "120", "--quiet", "--out",
+            other], [other]
+
+
+def s_sim_into_a_folder_with_files(d):
+    f = os.path.join(d, "notes")
+    os.makedirs(f)
+    open(os.path.join(f, "todo.txt"), "w").write("mine\n")
+    return [ARGS.stagvio, "sim", "--duration", "0.5", "--width", "188", "--height", "120", "--quiet", "--out",
+            f], [f]
+
+
+def s_sim_rerun_replaces_whole(d):
+    seq = copy_base(d)
+    open(os.path.join(seq, "mav0", "cam0", "data", "1.png"), "wb").write(b"a stale image")
+    return [ARGS.stagvio, "sim", "--duration", "0.5", "--width", "188", "--height", "120", "--quiet", "--out",
+            seq], []
+
+
+def no_stale_image(d):
+    p = os.path.join(d, "seq", "mav0", "cam0", "data", "1.png")
+    return "the earlier sequence's stale image is still there" if os.path.exists(p) else None
+
+
+def s_visualize_into_another_dataset(d):
+    seq, out, other = copy_base(d), sentinel_out(d), _real_dataset(d)
+    return run_cmd(seq, out, "--visualize", os.path.join(other, "mav0", "cam0", "data")), [seq, out, other]
+
+
+def s_out_into_another_dataset(d):
+    seq, other = copy_base(d), _real_dataset(d)
+    return run_cmd(seq, os.path.join(other, "results")), [seq, other]
+
+
+def s_visualize_folder_with_other_files(d):
+    seq, out = copy_base(d), sentinel_out(d)
+    v = os.path.join(d, "photos")
+    os.makedirs(v)
+    open(os.path.join(v, "holiday.jpg"), "wb").write(b"mine")
+    return run_cmd(seq, out, "--visualize", v), [seq, out, v]
+
+
+def s_failing_rerun_keeps_overlays(d):
+    seq, out = copy_base(d), sentinel_out(d)
+    vis = sentinel_overlays(d)
+    lines = rows(imu_csv(seq))
+    idx = data_rows(lines)
+    lines[idx[-3]] = "not,a,valid,imu,row"
+    set_rows(imu_csv(seq), lines)
+    return run_cmd(seq, out, "--visualize", vis), [seq, out, vis]
+
+
+def s_out_locked_by_another_run(d):
+    seq, out = copy_base(d), sentinel_out(d)
+    # util-linux flock(1) takes the same flock(2) lock a running `stagvio run` holds.
+    holder = subprocess.Popen(["flock", "--exclusive", out, "sleep", "60"])
+    CLEANUP.append(holder.kill)
+    deadline = time.time() + 10
+    while time.time() < deadline and subprocess.run(["flock", "--nonblock", out, "true"]).returncode == 0:
+        time.sleep(0.05)
+    return run_cmd(seq, out), [seq, out]
+
+
+def s_interrupted_run(d):
+    # A longer sequence, interrupted once a few overlays are staged.
+    seq = os.path.join(d, "long")
+    rc, o = sh([ARGS.stagvio, "sim", "--duration", "20", "--width", "188", "--height", "120", "--quiet", "--out", seq])
+    if rc != 0:
+        raise RuntimeError("fixture sim failed: " + o)
+    out, vis = sentinel_out(d), sentinel_overlays(d)
+    script = ('"$@" & p=$!; for i in $(seq 400); do n=$(ls "%s"/.vis.partial-$p 2>/dev/null | wc -l); '
+              '[ "$n" -ge 3 ] && break; sleep 0.02; done; kill -INT $p; wait $p' % d)
+    return ["bash", "-c", script, "run"] + run_cmd(seq, out, "--visualize", vis), [seq, out, vis]
+
+
+def _tiny_disk(d, size="96k"):
+    """A small tmpfs under d, or None where mounting is not permitted."""
+    m = os.path.join(d, "disk")
+    os.makedirs(m)
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=" + size, "tmpfs", m], stdout=subprocess.DEVNULL,
+                      stderr=subprocess.DEVNULL).returncode != 0:
+        return None
+    CLEANUP.append(lambda: subprocess.run(["umount", m]))
+    return m
+
+
+def s_visualize_video_on_a_full_disk(d):
+    disk = _tiny_disk(d)
+    if disk is None:
+        raise Skip("cannot mount a small tmpfs here (needs root)")
+    seq, out = copy_base(d), sentinel_out(d)
+    return run_cmd(seq, out, "--visualize", os.path.join(disk, "v.avi")), [seq, out]
+
+
+def s_sim_larger_than_the_disk(d):
+    disk = _tiny_disk(d, "1m")  # room for the IMU files and the first frames
+    if disk is None:
+        raise Skip("cannot mount a small tmpfs here (needs root)")
+    return [ARGS.stagvio, "sim", "--duration", "10", "--width", "188", "--height", "120", "--quiet", "--out",
+            os.path.join(disk, "seq")], []
+
+
+def s_eval_sim3_hidden_scale(d):
+    gt, _ = _traj_files(d)
+    est = os.path.join(d, "half.tum")
+    with open(est, "w") as f:
+        for line in rows(gt):
+            v = line.split()
+            if len(v) == 8 and not line.startswith("#"):
+                f.write("%s %.9f %.9f %.9f %s\n" % (v[0], float(v[1]) / 3, float(v[2]) / 3, float(v[3]) / 3,
+                                                    " ".join(v[4:])))
+    return [ARGS.stagvio, "eval", "--gt", gt, "--est", est, "--align", "sim3"], [gt, est]
+
+
 CLI_PARSE_ERROR = 105  # CLI11's exit code for a rejected option value
 E = 1  # a stagvio::Error
 
@@ -655,6 +805,26 @@ CASES = [
     ("eval_malformed_file", s_eval_malformed, E, r"error: .*bad.tum:1: cannot detect the trajectory format"),
     ("demo_nan_jitter", s_demo_nan_jitter, CLI_PARSE_ERROR, r"--jitter.*finite"),
     ("sim_nan_duration", s_sim_nan_duration, CLI_PARSE_ERROR, r"--duration.*finite"),
+    ("config_duplicate_key", s_config_duplicate_key, E,
+     r"error: .*cfg.yaml: key 'g_norm' is given twice \(lines \d+ and \d+\)"),
+    ("sim_over_a_dataset", s_sim_over_a_dataset, E,
+     r"error: --out: .*other is not empty and is not an earlier `stagvio sim` sequence"),
+    ("sim_into_a_folder_with_files", s_sim_into_a_folder_with_files, E, r"error: --out: .*notes .*it holds todo.txt"),
+    ("sim_rerun_replaces_the_whole_sequence", s_sim_rerun_replaces_whole, 0, r"stagvio sim: wrote", no_stale_image),
+    ("visualize_into_another_dataset", s_visualize_into_another_dataset, E,
+     r"error: --visualize: .*other/mav0/cam0/data is inside the dataset .*other"),
+    ("out_into_another_dataset", s_out_into_another_dataset, E, r"error: --out: .*results is inside the dataset"),
+    ("visualize_folder_with_other_files", s_visualize_folder_with_other_files, E,
+     r"error: --visualize: .*photos holds holiday.jpg, which is not an overlay"),
+    ("failing_rerun_keeps_earlier_overlays", s_failing_rerun_keeps_overlays, E, r"error: .*imu0/data.csv:\d+:"),
+    ("out_locked_by_another_run", s_out_locked_by_another_run, E,
+     r"error: --out: .*out is being written by another stagvio process"),
+    ("interrupted_run_removes_partial_outputs", s_interrupted_run, 130,
+     r"interrupted by SIGINT: stopped; its partial outputs were removed, earlier results are kept"),
+    ("visualize_video_on_a_full_disk", s_visualize_video_on_a_full_disk, E,
+     r"error: --visualize: .*v.avi: the video's last frame cannot be read back \(disk full\?\)"),
+    ("sim_larger_than_the_disk", s_sim_larger_than_the_disk, E, r"error: --out: the sequence needs about .* GiB"),
+    ("eval_sim3_hidden_scale_warned", s_eval_sim3_hidden_scale, 0, r"warning: half: the Sim3 scale is 3"),
 ]
 
 
@@ -676,31 +846,52 @@ def main():
         return 1
     failures = 0
     ran = 0
-    for name, setup, want_rc, regex in CASES:
+    skipped = 0
+    for name, setup, want_rc, regex, *post in CASES:
         if ARGS.only and not re.search(ARGS.only, name):
             continue
-        ran += 1
         d = os.path.join(ARGS.work, name)
         os.makedirs(d)
-        cmd, keep = setup(d)
-        before = {p: tree_digest(p) for p in keep}
-        rc, out = sh(cmd)
-        problems = []
-        if rc != want_rc:
-            problems.append("exit code %d, expected %d" % (rc, want_rc))
-        if not re.search(regex, out, re.MULTILINE):
-            problems.append("output does not match /%s/" % regex)
-        for p in keep:
-            after = tree_digest(p)
-            if after != before[p]:
-                changed = sorted(set(after.items()) ^ set(before[p].items()))
-                problems.append("%s was touched: %s" % (p, ", ".join(sorted({k for k, _ in changed}))[:300]))
+        try:
+            try:
+                cmd, keep = setup(d)
+            except Skip as e:
+                skipped += 1
+                print("skip %-40s %s" % (name, e))
+                continue
+            ran += 1
+            before = {p: tree_digest(p) for p in keep}
+            rc, out = sh(cmd)
+            problems = []
+            if rc != want_rc:
+                problems.append("exit code %d, expected %d" % (rc, want_rc))
+            if not re.search(regex, out, re.MULTILINE):
+                problems.append("output does not match /%s/" % regex)
+            for p in keep:
+                after = tree_digest(p)
+                if after != before[p]:
+                    changed = sorted(set(after.items()) ^ set(before[p].items()))
+                    problems.append("%s was touched: %s" % (p, ", ".join(sorted({k for k, _ in changed}))[:300]))
+            # Whatever happened, nothing half-written stays behind.
+            for root, dirs, files in os.walk(d):
+                for n in dirs + files:
+                    if ".partial" in n:
+                        problems.append("left behind: " + os.path.relpath(os.path.join(root, n), d))
+            for check in post:
+                problem = check(d)
+                if problem:
+                    problems.append(problem)
+        finally:
+            while CLEANUP:
+                CLEANUP.pop()()
         if problems:
             failures += 1
             print("FAIL %-40s %s\n  $ %s\n%s" % (name, "; ".join(problems), " ".join(cmd),
                                                  "\n".join("  | " + l for l in out.splitlines()[-15:])))
         else:
             print("ok   %-40s rc=%d" % (name, rc))
+    if skipped:
+        print("%d rows skipped (see above)" % skipped)
     print("%d of %d rows passed" % (ran - failures, ran))
     return 1 if failures or ran == 0 else 0
 

@@ -67,6 +67,34 @@ TEST(EvalAlignment, Se3RecoversARigidMotionExactly) {
   EXPECT_LT(r.aoe.max, 1e-6);
 }
 
+TEST(EvalAlignment, DegenerateEstimatesAndHiddenScalesAreWarnedOf) {
+  const Trajectory gt = helix();
+  EvalOptions o;
+  o.alignment.method = AlignmentMethod::kSim3;
+  const auto warnings = [&](const Trajectory& est) {
+    std::string all;
+    for (const std::string& w : evaluate(gt, est, o).warnings) all += w + "\n";
+    return all;
+  };
+  // Within [0.5, 2] and well spread: nothing to say.
+  EXPECT_EQ(warnings(transformed(gt, 1.5, kR, kT)), "");
+  // A scale the Sim3 alignment hides.
+  EXPECT_NE(warnings(transformed(gt, 2.5, kR, kT)).find("the Sim3 scale is 2.5"), std::string::npos);
+  // An estimate standing still: Sim3 shrinks the ground truth onto it.
+  Trajectory still = gt;
+  for (Pose3& p : still.T_world_body) p = Pose3(p.rotation(), Eigen::Vector3d(1, 2, 3));
+  EXPECT_NE(warnings(still).find("the estimate barely moves"), std::string::npos);
+  // Along a line: the rotation about it is free.
+  Trajectory line = gt;
+  for (std::size_t i = 0; i < line.size(); ++i) line.T_world_body[i] = Pose3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.01 * i, 0, 0));
+  EXPECT_NE(warnings(line).find("moves along a line"), std::string::npos);
+  // posyaw fixes roll and pitch: a line is no warning there; se3 has no scale to hide.
+  o.alignment.method = AlignmentMethod::kPosYaw;
+  EXPECT_EQ(warnings(line), "");
+  o.alignment.method = AlignmentMethod::kSE3;
+  EXPECT_EQ(warnings(transformed(gt, 2.5, kR, kT)), "");
+}
+
 TEST(EvalAlignment, PosYawRecoversYawAndTranslationButNotRoll) {
   const Trajectory gt = helix();
   const Eigen::Matrix3d yaw = Eigen::AngleAxisd(-2.1, Eigen::Vector3d::UnitZ()).toRotationMatrix();

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -124,6 +126,24 @@ TEST(Config, YamlAnchorsAreNamedAsUnsupported) {
   EXPECT_NE(e.find("key 'acc_n': expected a number (got '&a 0.08': YAML anchors and aliases are not supported"),
             std::string::npos)
       << e;
+}
+
+TEST(Config, DuplicateKeysAreErrorsNamingBothLines) {
+  std::string yaml = kVinsMono;
+  yaml += "g_norm: 9.7\n";
+  const std::size_t first = std::count(yaml.begin(), yaml.begin() + yaml.find("g_norm:"), '\n') + 1;
+  const std::size_t second = std::count(yaml.begin(), yaml.end(), '\n');
+  std::string e = errorOf(yaml);
+  EXPECT_NE(e.find("key 'g_norm' is given twice (lines " + std::to_string(first) + " and " + std::to_string(second) +
+                   ")"),
+            std::string::npos)
+      << e;
+  // Nested: named by its path. Equal keys in sibling maps are not duplicates.
+  e = errorOf(withStagvio("stagvio:\n  segmenter:\n    type: box\n  detector:\n    type: none\n    type: replay\n"));
+  EXPECT_NE(e.find("key 'stagvio.detector.type' is given twice"), std::string::npos) << e;
+  EXPECT_NO_THROW(parseConfig(withStagvio("stagvio:\n  prompt_tracker:\n    passthrough:\n      min_score: 0.2\n"
+                                          "    adaptive_kalman:\n      min_score: 0.2\n"),
+                              "test.yaml"));
 }
 
 TEST(Config, ReadsTheStagvioSection) {
