@@ -125,13 +125,29 @@ void RunRecorder::onOutput(const PipelineOutput& o) {
     if (ids.empty() || ids.type() != CV_16UC1) {
       throw IoError("cannot read instance image " + path + " (a 16-bit single-channel PNG)");
     }
-    int on = 0;
-    for (const Feature& f : o.features) {
+    // -1 outside the image, else the instance id (0 = static).
+    const auto idAt = [&](const Feature& f) -> int {
       const int x = static_cast<int>(std::lround(f.pixel.x())), y = static_cast<int>(std::lround(f.pixel.y()));
-      if (x >= 0 && y >= 0 && x < ids.cols && y < ids.rows && ids.at<std::uint16_t>(y, x) != 0) ++on;
+      return x >= 0 && y >= 0 && x < ids.cols && y < ids.rows ? ids.at<std::uint16_t>(y, x) : -1;
+    };
+    GateSample g;
+    g.stamp = o.stamp;
+    g.passed = static_cast<int>(o.features.size());
+    g.dropped = static_cast<int>(o.dropped_features.size());
+    for (const Feature& f : o.features) {
+      if (idAt(f) > 0) {
+        ++g.on_dynamic;
+        leaked_tracks_.insert(f.id);
+      }
     }
+    for (const Feature& f : o.features) g.dynamic_landmarks += leaked_tracks_.count(f.id) > 0;
+    for (const Feature& f : o.dropped_features) g.dropped_on_static += idAt(f) == 0;
+    gate_.push_back(g);
+    const int on = g.on_dynamic;
     row.has_dynamic_truth = true;
     row.features_on_dynamic = on;
+    row.dropped_on_static = g.dropped_on_static;
+    row.dynamic_landmarks = g.dynamic_landmarks;
     totals_.features_with_truth += static_cast<long>(o.features.size());
     totals_.features_on_dynamic += on;
   }

@@ -10,6 +10,7 @@
 #include <optional>
 #include <opencv2/videoio.hpp>
 #include <string>
+#include <unordered_set>
 #include <vector>
 
 #include "stagvio/core/nav_state.hpp"
@@ -58,6 +59,12 @@ struct UncertaintySample {
   estimation::Observability observability = estimation::Observability::kUnknown;
 };
 
+/// One frame's gate against the instance images (summary.json "gate_quality").
+struct GateSample {
+  Timestamp stamp = 0;
+  int passed = 0, on_dynamic = 0, dropped = 0, dropped_on_static = 0, dynamic_landmarks = 0;
+};
+
 /// Sums over the processed frames, for summary.json.
 struct RunTotals {
   long frames = 0, tracked = 0;
@@ -89,6 +96,7 @@ class RunRecorder {
   const RunTotals& totals() const { return totals_; }
   const eval::Trajectory& trajectory() const { return trajectory_; }
   const std::vector<UncertaintySample>& uncertainty() const { return uncertainty_; }
+  const std::vector<GateSample>& gate() const { return gate_; }
   bool hasPromptQuality() const { return has_gt_boxes_; }
   bool hasDynamicTruth() const { return !instances_dir_.empty(); }
   tracking::PromptQualityComparisonResult promptQuality() const { return prompt_quality_.result(); }
@@ -99,6 +107,8 @@ class RunRecorder {
   RunTotals totals_;
   eval::Trajectory trajectory_;
   std::vector<UncertaintySample> uncertainty_;
+  std::vector<GateSample> gate_;
+  std::unordered_set<FeatureId> leaked_tracks_;  ///< ids ever passed on a moving object's pixel
   std::vector<Eigen::Vector3d> positions_;
   bool has_gt_boxes_ = false;
   GroundTruthBoxes gt_boxes_;

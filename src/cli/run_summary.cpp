@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <fstream>
 #include <iomanip>
 #include <optional>
@@ -54,6 +55,47 @@ std::string cat(const T&... parts) {
   os << std::fixed << std::setprecision(2);
   (os << ... << parts);
   return os.str();
+}
+
+/// summary.json "gate_quality" (docs/frontend.md, "Gate quality"): the
+/// dynamic leak and the dynamic landmarks over the run and in its worst
+/// second, and the static loss.
+void gateQuality(const std::vector<GateSample>& gate, ordered_json* j, std::vector<std::string>* lines) {
+  struct Bin {
+    long passed = 0, on_dynamic = 0, frames = 0, dynamic_landmarks = 0;
+  };
+  Bin all;
+  long dropped = 0, dropped_on_static = 0;
+  std::map<std::int64_t, Bin> seconds;
+  for (const GateSample& g : gate) {
+    for (Bin* b : {&all, &seconds[(g.stamp - gate.front().stamp) / kNanosPerSecond]}) {
+      b->passed += g.passed;
+      b->on_dynamic += g.on_dynamic;
+      b->dynamic_landmarks += g.dynamic_landmarks;
+      ++b->frames;
+    }
+    dropped += g.dropped;
+    dropped_on_static += g.dropped_on_static;
+  }
+  const auto leak = [](const Bin& b) { return b.passed > 0 ? static_cast<double>(b.on_dynamic) / b.passed : 0.0; };
+  const auto landmarks = [](const Bin& b) { return b.frames > 0 ? static_cast<double>(b.dynamic_landmarks) / b.frames : 0.0; };
+  double worst_leak = 0.0, worst_landmarks = 0.0;
+  for (const auto& [s, b] : seconds) {
+    worst_leak = std::max(worst_leak, leak(b));
+    worst_landmarks = std::max(worst_landmarks, landmarks(b));
+  }
+  const double static_loss = dropped > 0 ? static_cast<double>(dropped_on_static) / dropped : 0.0;
+  (*j)["gate_quality"] = ordered_json{
+      {"frames", all.frames},
+      {"dynamic_leak", {{"mean", r4(leak(all))}, {"worst_second", r4(worst_leak)}}},
+      {"static_loss", dropped > 0 ? ordered_json(r4(static_loss)) : ordered_json(nullptr)},
+      {"dropped_per_frame", r4(all.frames > 0 ? static_cast<double>(dropped) / all.frames : 0.0)},
+      {"dynamic_landmarks", {{"mean", r4(landmarks(all))}, {"worst_second", r4(worst_landmarks)}}}};
+  lines->push_back(cat("gate (instance images): dynamic leak ", 100.0 * leak(all), "% (worst second ", 100.0 * worst_leak,
+                       "%), static loss ", 100.0 * static_loss, "% of ",
+                       all.frames > 0 ? static_cast<double>(dropped) / all.frames : 0.0,
+                       " dropped features a frame, dynamic landmarks ", landmarks(all), " a frame (worst second ",
+                       worst_landmarks, ")"));
 }
 
 /// summary.json "imu" and the printed words on the IMU's rate and its
@@ -257,8 +299,10 @@ RunSummary::RunSummary(const RunFacts& f, const RunRecorder& rec, dataset::IData
         static_cast<double>(tot.features_on_dynamic) / static_cast<double>(tot.features_with_truth);
     j["dynamic_feature_share"] = r4(share);
     lines_.push_back(cat("features on moving objects (instance images): ", 100.0 * share, "% of those estimated with"));
+    gateQuality(rec.gate(), &j, &lines_);
   } else {
     j["dynamic_feature_share"] = nullptr;
+    j["gate_quality"] = nullptr;
   }
 
   // Health: time initializing / tracking / lost (OpenLORIS's convention) and restarts.

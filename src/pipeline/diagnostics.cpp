@@ -54,7 +54,7 @@ std::string diagnosticsCsvHeader() {
          "features_dropped_by_mask,features_added,features_total,estimator_status,estimator_segment,estimator_reason,detect_ms,prompt_ms,"
          "encode_ms,decode_ms,refine_ms,track_features_ms,redistribute_ms,estimate_ms,total_ms,"
          "camera_motion,camera_rotation_deg,gt_visible,raw_matched,raw_iou,raw_false,prompt_matched,prompt_iou,"
-         "prompt_false,detector_missed,bridged,features_on_dynamic,features_stereo,stereo_ms,position_std_m,yaw_std_deg,"
+         "prompt_false,detector_missed,bridged,features_on_dynamic,dropped_on_static,dynamic_landmarks,features_stereo,stereo_ms,position_std_m,yaw_std_deg,"
          "scale_std,observability,estimator_message";
 }
 
@@ -78,7 +78,11 @@ std::string toCsvRow(const FrameDiagnostics& d) {
     os << ",,,,,,,,,";
   }
   os << ',';
-  if (d.has_dynamic_truth) os << d.features_on_dynamic;
+  if (d.has_dynamic_truth) {
+    os << d.features_on_dynamic << ',' << d.dropped_on_static << ',' << d.dynamic_landmarks;
+  } else {
+    os << ",,";
+  }
   os << ',';
   if (d.stereo_matched) os << d.features_stereo << ',' << d.timings.stereo_ms;
   else os << ',';

@@ -97,10 +97,15 @@ struct FrameDiagnostics {
   int detector_missed = 0;     ///< visible objects no detection matched
   int bridged = 0;             ///< of them, matched by a prompt
 
-  /// Features on moving objects against ground-truth instance images, filled
-  /// by hosts that have them; the CSV cell is empty when false.
+  /// The gate against ground-truth instance images (docs/frontend.md, "Gate
+  /// quality"), filled by hosts that have them; the CSV cells are empty when false.
   bool has_dynamic_truth = false;
-  int features_on_dynamic = 0;  ///< of features_total, on a moving object's pixel
+  int features_on_dynamic = 0;  ///< of features_total, on a moving object's pixel (the dynamic leak)
+  int dropped_on_static = 0;    ///< of features_dropped_by_mask, on a static pixel (the static loss)
+  /// Of features_total, those whose track had an observation on a moving
+  /// object's pixel at this or an earlier frame: landmarks in the window
+  /// that carry a dynamic observation.
+  int dynamic_landmarks = 0;
 };
 
 /// One line, key=value pairs, for logs.
