@@ -120,8 +120,35 @@ inline void refuseInsideInput(const std::string& option, const std::string& out,
   }
 }
 
+/// True for a --visualize target that is a video file (.avi / .mp4, any case).
+inline bool isVideoPath(const std::string& path) {
+  std::string ext = fs::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".avi" || ext == ".mp4";
+}
+
 /// ".partial-<pid>": temporary names of two processes never meet.
 inline std::string partialSuffix() { return ".partial-" + std::to_string(::getpid()); }
+
+/// Removes what a killed stagvio process left in `dir` (SIGKILL, power
+/// loss): entries named "*.partial-<pid>*" whose process no longer exists.
+/// Returns how many were removed.
+inline int sweepStalePartials(const fs::path& dir) {
+  int removed = 0;
+  std::error_code ec;
+  std::vector<fs::path> stale;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string n = e.path().filename().string();
+    const auto at = n.find(".partial-");
+    if (at == std::string::npos) continue;
+    const std::string digits = n.substr(at + 9, n.find_first_not_of("0123456789", at + 9) - (at + 9));
+    if (digits.empty() || digits.size() > 9) continue;
+    const pid_t pid = static_cast<pid_t>(std::stol(digits));
+    if (pid != ::getpid() && ::kill(pid, 0) != 0 && errno == ESRCH) stale.push_back(e.path());
+  }
+  for (const fs::path& p : stale) removed += fs::remove_all(p, ec) > 0;
+  return removed;
+}
 
 /// The dataset folder (one holding mav0/) that `p` is or lies in, or empty.
 /// A path through a folder named mav0 lies in that folder's parent.
@@ -144,6 +171,44 @@ inline void refuseInsideDataset(const std::string& option, const std::string& ou
   if (!d.empty()) {
     throw IoError(option + ": " + out + " is inside the dataset " + d.string() +
                   " (it holds mav0/); write the outputs elsewhere");
+  }
+}
+
+/// True when `a` and `b` name one file (hard links and symlinks included),
+/// or, where one does not exist yet, the same resolved path.
+inline bool samePath(const fs::path& a, const fs::path& b) {
+  std::error_code ec;
+  if (fs::exists(a, ec) && fs::exists(b, ec)) return fs::equivalent(a, b, ec);
+  const fs::path ca = fs::weakly_canonical(fs::absolute(a), ec);
+  const fs::path cb = fs::weakly_canonical(fs::absolute(b), ec);
+  return !ca.empty() && ca == cb;
+}
+
+/// An option and the path it names.
+struct NamedPath {
+  std::string option, path;
+};
+
+/// The rules every command's outputs follow (docs/failure_behaviour.md,
+/// "Outputs"): none lies inside a dataset, none is one of the command's
+/// inputs, and no two name the same file. Throws IoError naming both options.
+inline void refuseOutputCollisions(const std::vector<NamedPath>& outputs, const std::vector<NamedPath>& inputs) {
+  for (std::size_t k = 0; k < outputs.size(); ++k) {
+    const NamedPath& o = outputs[k];
+    if (o.path.empty()) continue;
+    refuseInsideDataset(o.option, o.path);
+    for (const NamedPath& i : inputs) {
+      if (!i.path.empty() && samePath(o.path, i.path)) {
+        throw IoError(o.option + " " + o.path + " is the " + i.option + " input: it would be replaced; write the " +
+                      "results elsewhere");
+      }
+    }
+    for (std::size_t m = k + 1; m < outputs.size(); ++m) {
+      if (!outputs[m].path.empty() && samePath(o.path, outputs[m].path)) {
+        throw IoError(o.option + " and " + outputs[m].option + " both name " + o.path +
+                      ": one would replace the other; give each its own file");
+      }
+    }
   }
 }
 
@@ -183,10 +248,13 @@ class FolderLock {
 /// uncommitted sibling.
 class StagedFolder {
  public:
-  explicit StagedFolder(const fs::path& final_dir) : final_(fs::absolute(final_dir).lexically_normal()) {
+  explicit StagedFolder(const fs::path& final_dir) {
+    std::error_code ec;
+    // A symbolic link is followed: its target is what gets replaced.
+    final_ = fs::weakly_canonical(fs::absolute(final_dir), ec);
+    if (ec) final_ = fs::absolute(final_dir).lexically_normal();
     if (final_.filename().empty()) final_ = final_.parent_path();  // trailing separator
     staging_ = final_.parent_path() / ("." + final_.filename().string() + partialSuffix());
-    std::error_code ec;
     fs::remove_all(staging_, ec);
     fs::create_directories(staging_, ec);
     if (ec) throw IoError("cannot create " + staging_.string() + ": " + ec.message());

@@ -68,6 +68,8 @@ int runDemo(const DemoArgs& args) {
 
   std::ofstream csv;
   if (!args.csv_path.empty()) {
+    checkOutputFile("--csv", args.csv_path);
+    refuseOutputCollisions({{"--csv", args.csv_path}}, {{"--config", args.config_path}});
     csv.open(args.csv_path);
     if (!csv) throw IoError("cannot write " + args.csv_path);
     csv << diagnosticsCsvHeader() << '\n';

@@ -58,6 +58,7 @@ int runDetect(const DetectArgs& a) {
     if (!in->empty()) refuseInsideInput("--out", a.out, *in);
   }
   const Config config = loadConfig(a.config);
+  refuseOutputCollisions({{"--out", a.out}}, {{"--config", a.config}, {"--video", a.input.video}});
   if (config.detector_type == "none") {
     throw ConfigError(a.config + ": key 'stagvio.detector.type': is 'none'; configure a detector to run");
   }

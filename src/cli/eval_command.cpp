@@ -114,6 +114,7 @@ int runEval(const EvalArgs& args) {
       }
     }
   }
+  refuseOutputCollisions({{"--json", args.json_path}, {"--markdown", args.markdown_path}, {"--plot", args.plot_dir}}, {});
   if (!args.json_path.empty()) checkOutputFile("--json", args.json_path);
   if (!args.markdown_path.empty()) checkOutputFile("--markdown", args.markdown_path);
   if (!args.plot_dir.empty()) checkOutputDir("--plot", args.plot_dir);

@@ -64,7 +64,16 @@ int runPrompts(const PromptsArgs& a) {
   throwIfError(a.link.validate());
   throwIfError(a.stability.validate());
   if (!a.json.empty()) checkOutputFile("--json", a.json);
+  if (!a.prompts_csv.empty()) checkOutputFile("--prompts-csv", a.prompts_csv);
   const Config config = loadConfig(a.config);
+  refuseOutputCollisions({{"--json", a.json}, {"--prompts-csv", a.prompts_csv}},
+                         {{"--config", a.config}, {"--detections", a.detections},
+                          {"the config's replay file", config.replay_detections_file}, {"--video", a.input.video}});
+  for (const std::string* in : {&a.input.images, &a.input.dataset}) {
+    for (const std::string* out : {&a.json, &a.prompts_csv}) {
+      if (!in->empty() && !out->empty()) refuseInsideInput(out == &a.json ? "--json" : "--prompts-csv", *out, *in);
+    }
+  }
   std::unique_ptr<detection::IDetector> detector;
   if (!a.detections.empty()) {
     detector = std::make_unique<detection::ReplayDetector>(a.detections);

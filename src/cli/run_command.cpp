@@ -83,8 +83,7 @@ void checkOutputs(const RunArgs& a) {
   refuseInsideInput("--out", a.out, a.dataset);
   refuseInsideDataset("--out", a.out);
   if (!a.visualize.empty()) {
-    const std::string ext = fs::path(a.visualize).extension().string();
-    if (ext == ".avi" || ext == ".mp4") {
+    if (isVideoPath(a.visualize)) {
       checkOutputFile("--visualize", a.visualize);
     } else {
       checkOutputDir("--visualize", a.visualize);
@@ -96,6 +95,9 @@ void checkOutputs(const RunArgs& a) {
     for (const char* f : kRunOutputs) collides = collides || isInside(a.visualize, fs::path(a.out) / f);
     if (collides) throw IoError("--visualize: " + a.visualize + " collides with the --out files");
   }
+  std::vector<NamedPath> outputs;
+  for (const char* f : kRunOutputs) outputs.push_back({"--out", (fs::path(a.out) / f).string()});
+  refuseOutputCollisions(outputs, {{"--config", a.config}, {"--detections", a.detections}});
 }
 
 // The config: --config, or the dataset's own (a simulated folder ships one).
@@ -171,6 +173,14 @@ int runDataset(const RunArgs& a) {
   if (ec) throw IoError("cannot create output folder " + a.out + ": " + ec.message());
   // Two runs into one folder would rename each other's files.
   const FolderLock out_lock("--out", a.out);
+  // What a killed earlier run left: its staged files here, its staged overlays beside --visualize.
+  int swept = sweepStalePartials(a.out);
+  if (!a.visualize.empty()) {
+    fs::path v = fs::absolute(a.visualize).lexically_normal();
+    if (v.filename().empty()) v = v.parent_path();  // trailing separator
+    swept += sweepStalePartials(v.parent_path());
+  }
+  if (swept > 0) std::cerr << "stagvio run: removed " << swept << " partial outputs of an earlier run that was killed\n";
   const fs::path out(a.out);
   // A re-run into the same folder replaces the earlier results, but only
   // once this run has succeeded (staged files); say so.

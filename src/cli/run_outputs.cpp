@@ -14,7 +14,7 @@ namespace fs = std::filesystem;
 
 Visualizer::Visualizer(const std::string& target) : target_(target) {
   const std::string ext = fs::path(target).extension().string();
-  video_ = ext == ".avi" || ext == ".mp4";
+  video_ = isVideoPath(target);
   if (!video_) {
     folder_ = std::make_unique<StagedFolder>(target);
     return;
@@ -22,7 +22,9 @@ Visualizer::Visualizer(const std::string& target) : target_(target) {
   std::error_code ec;
   fs::create_directories(fs::absolute(target).parent_path(), ec);
   if (ec) throw IoError("--visualize: cannot create " + target + ": " + ec.message());
-  video_tmp_ = target + partialSuffix() + ext;  // OpenCV picks the container by extension
+  std::string lower = ext;
+  for (char& c : lower) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  video_tmp_ = target + partialSuffix() + lower;  // OpenCV picks the container by extension
 }
 
 void Visualizer::write(const cv::Mat& bgr, Timestamp stamp) {
@@ -34,7 +36,7 @@ void Visualizer::write(const cv::Mat& bgr, Timestamp stamp) {
     return;
   }
   if (!writer_.isOpened()) {
-    const int fourcc = fs::path(target_).extension() == ".avi" ? cv::VideoWriter::fourcc('M', 'J', 'P', 'G')
+    const int fourcc = fs::path(target_).extension() != ".mp4" && fs::path(target_).extension() != ".MP4" ? cv::VideoWriter::fourcc('M', 'J', 'P', 'G')
                                                                 : cv::VideoWriter::fourcc('m', 'p', '4', 'v');
     if (!writer_.open(video_tmp_, fourcc, 20.0, bgr.size())) {
       throw IoError("--visualize: OpenCV cannot open a video writer for " + target_ + " (try a folder instead)");

@@ -1,5 +1,6 @@
 // `stagvio sim`: writes a simulated dynamic-scene sequence (EuRoC layout).
 
+#include <cstring>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -38,6 +39,30 @@ std::uintmax_t folderBytes(const fs::path& dir) {
   return n;
 }
 
+// A file `stagvio sim` writes, relative to its output folder.
+bool isSimFile(const fs::path& rel) {
+  const std::string r = rel.generic_string();
+  static const char* const kFiles[] = {"config.yaml", "cam1_pinhole.yaml", "mav0/imu0/data.csv", "mav0/imu0/sensor.yaml",
+                                       "mav0/state_groundtruth_estimate0/data.csv", "mav0/wheel0/data.csv",
+                                       "mav0/stagvio/detections.csv", "mav0/stagvio/frames.csv",
+                                       "mav0/stagvio/groundtruth_cam.csv", "mav0/stagvio/gt_boxes.csv"};
+  for (const char* f : kFiles) {
+    if (r == f) return true;
+  }
+  for (const char* cam : {"mav0/cam0/", "mav0/cam1/"}) {
+    if (r.rfind(cam, 0) != 0) continue;
+    const std::string tail = r.substr(std::strlen(cam));
+    if (tail == "data.csv" || tail == "sensor.yaml") return true;
+    for (const char* dir : {"data/", "instances/"}) {
+      if (tail.rfind(dir, 0) != 0) continue;
+      const std::string name = tail.substr(std::strlen(dir));
+      return name.size() > 4 && name.compare(name.size() - 4, 4, ".png") == 0 &&
+             name.find_first_not_of("0123456789") == name.size() - 4;
+    }
+  }
+  return false;
+}
+
 // --out is replaced as a whole, so it must be new, empty or an earlier
 // `stagvio sim` sequence (config.yaml and mav0/ with mav0/stagvio/frames.csv);
 // a recorded dataset or any other folder is refused, never overwritten.
@@ -50,17 +75,20 @@ void checkSimOut(const std::string& out) {
     throw IoError("--out: " + out + " is inside the dataset " + d.string() + "; write the sequence elsewhere");
   }
   if (!fs::is_directory(out, ec) || fs::is_empty(out, ec)) return;
-  bool earlier_sim = fs::is_regular_file(fs::path(out) / "mav0" / "stagvio" / "frames.csv", ec);
+  // Every file must be one `stagvio sim` writes: a user's note anywhere in
+  // the tree would go with the folder.
+  const bool earlier_sim = fs::is_regular_file(fs::path(out) / "mav0" / "stagvio" / "frames.csv", ec);
   std::string other;
-  for (const auto& e : fs::directory_iterator(out, ec)) {
-    const std::string n = e.path().filename().string();
-    if (n != "config.yaml" && n != "mav0" && n != "cam1_pinhole.yaml") {
-      earlier_sim = false;
-      other = n;
+  for (auto it = fs::recursive_directory_iterator(out, ec); !ec && it != fs::recursive_directory_iterator();
+       it.increment(ec)) {
+    const fs::path rel = it->path().lexically_relative(out);
+    if (it->is_directory(ec) && !it->is_symlink(ec)) continue;
+    if (!it->is_regular_file(ec) || it->is_symlink(ec) || !isSimFile(rel)) {
+      other = rel.string();
       break;
     }
   }
-  if (!earlier_sim) {
+  if (!earlier_sim || !other.empty()) {
     throw IoError("--out: " + out + " is not empty and is not an earlier `stagvio sim` sequence" +
                   (other.empty() ? std::string(" (a dataset not written by it)") : " (it holds " + other + ")") +
                   "; it would be replaced as a whole: choose a new or empty folder");
@@ -107,6 +135,11 @@ int runSim(SimArgs& a) {
   throwIfError(o.validate());
 
   checkSimOut(a.out);
+  {
+    std::error_code ec;
+    const fs::path parent = fs::weakly_canonical(fs::absolute(a.out), ec).parent_path();
+    if (!ec && fs::is_directory(parent, ec)) sweepStalePartials(parent);
+  }
   // Written beside --out and swapped in whole: a failed or interrupted run
   // keeps the earlier sequence, and old images never mix with new ones.
   StagedFolder staged(a.out);

@@ -734,6 +734,49 @@ def s_eval_sim3_hidden_scale(d):
     return [ARGS.stagvio, "eval", "--gt", gt, "--est", est, "--align", "sim3"], [gt, est]
 
 
+
+def s_eval_json_into_a_dataset(d):
+    gt, _ = _traj_files(d)
+    other = _real_dataset(d)
+    return [ARGS.stagvio, "eval", "--gt", gt, "--est", gt, "--json",
+            os.path.join(other, "mav0", "state_groundtruth_estimate0", "data.csv")], [gt, other]
+
+
+def s_eval_json_and_markdown_one_file(d):
+    gt, _ = _traj_files(d)
+    return [ARGS.stagvio, "eval", "--gt", gt, "--est", gt, "--json", os.path.join(d, "r.out"), "--markdown",
+            os.path.join(d, "r.out")], [gt]
+
+
+def s_run_out_file_is_the_detections(d):
+    seq = copy_base(d)
+    o = os.path.join(d, "o")
+    os.makedirs(o)
+    det = os.path.join(o, "diagnostics.csv")
+    shutil.copy(os.path.join(seq, "mav0", "stagvio", "detections.csv"), det)
+    return run_cmd(seq, o, "--detections", det), [seq, o]
+
+
+def s_detect_out_is_the_config(d):
+    cfg = os.path.join(d, "detect.yaml")
+    shutil.copy(os.path.join(BASE, "config.yaml"), cfg)
+    return [ARGS.stagvio, "detect", "--config", cfg, "--dataset", copy_base(d), "--out", cfg, "--quiet"], [cfg]
+
+
+def s_sim_over_a_sequence_with_a_note(d):
+    seq = copy_base(d)
+    open(os.path.join(seq, "mav0", "cam0", "notes.txt"), "w").write("mine\n")
+    return [ARGS.stagvio, "sim", "--duration", "0.5", "--width", "188", "--height", "120", "--quiet", "--out",
+            seq], [seq]
+
+
+def s_rerun_after_a_killed_run(d):
+    seq, out = copy_base(d), sentinel_out(d)
+    for n in ("trajectory.tum.partial-999999999", "states.csv.partial-999999999"):
+        open(os.path.join(out, n), "w").write("left by a killed run\n")
+    os.makedirs(os.path.join(d, ".vis.partial-999999999"))
+    return run_cmd(seq, out, "--visualize", os.path.join(d, "vis")), [seq]
+
 CLI_PARSE_ERROR = 105  # CLI11's exit code for a rejected option value
 E = 1  # a stagvio::Error
 
@@ -825,6 +868,15 @@ CASES = [
      r"error: --visualize: .*v.avi: the video's last frame cannot be read back \(disk full\?\)"),
     ("sim_larger_than_the_disk", s_sim_larger_than_the_disk, E, r"error: --out: the sequence needs about .* GiB"),
     ("eval_sim3_hidden_scale_warned", s_eval_sim3_hidden_scale, 0, r"warning: half: the Sim3 scale is 3"),
+    ("eval_json_into_a_dataset", s_eval_json_into_a_dataset, E, r"error: --json: .*data.csv is inside the dataset"),
+    ("eval_json_and_markdown_one_file", s_eval_json_and_markdown_one_file, E,
+     r"error: --json and --markdown both name .*r.out"),
+    ("run_out_file_is_the_detections", s_run_out_file_is_the_detections, E,
+     r"error: --out .*o/diagnostics.csv is the --detections input"),
+    ("detect_out_is_the_config", s_detect_out_is_the_config, E, r"error: --out .*detect.yaml is the --config input"),
+    ("sim_over_a_sequence_with_a_note", s_sim_over_a_sequence_with_a_note, E, r"it holds mav0/cam0/notes.txt"),
+    ("rerun_after_a_killed_run_sweeps_its_partials", s_rerun_after_a_killed_run, 0,
+     r"removed 3 partial outputs of an earlier run that was killed"),
 ]
 
 
