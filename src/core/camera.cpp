@@ -103,6 +103,14 @@ Status CameraOptions::validate() const {
                         "in [0.01, 100] x image_width px", fx);
   STAGVIO_REQUIRE_FIELD(fy >= 0.01 * image_height && fy <= 100.0 * image_height, kOwner, "fy",
                         "in [0.01, 100] x image_height px", fy);
+  STAGVIO_REQUIRE_FIELD(fy >= 0.2 * fx && fy <= 5.0 * fx, kOwner, "fy", "within [0.2, 5] x fx (pixel aspect ratio)", fy);
+  if (model_type == "PINHOLE") {
+    // Tangential terms of real lenses stay below ~0.01.
+    STAGVIO_REQUIRE_FIELD(std::abs(distortion[2]) <= 0.1, kOwner, "distortion[2]", "in [-0.1, 0.1] (tangential p1)",
+                          distortion[2]);
+    STAGVIO_REQUIRE_FIELD(std::abs(distortion[3]) <= 0.1, kOwner, "distortion[3]", "in [-0.1, 0.1] (tangential p2)",
+                          distortion[3]);
+  }
   return checkDistortionPlausible(*this);
 }
 

@@ -80,10 +80,17 @@ void readCameraIntrinsics(OptionsReader& r, CameraOptions* cam) {
   r.readInt("image_height", &cam->image_height);
   if (cam->model_type == "PINHOLE") {
     OptionsReader d = r.child("distortion_parameters");
+    // All or nothing too: a missing k1 read as 0 without a word.
+    if (r.has("distortion_parameters")) {
+      for (const char* k : {"k1", "k2", "p1", "p2"}) {
+        if (!d.has(k)) d.fail(k, "missing: distortion_parameters needs k1, k2, p1 and p2 (0 where the lens has none)");
+      }
+    }
     d.readDouble("k1", &cam->distortion[0]);
     d.readDouble("k2", &cam->distortion[1]);
     d.readDouble("p1", &cam->distortion[2]);
     d.readDouble("p2", &cam->distortion[3]);
+    d.finish();  // k3 (OpenCV's radtan) or a typo would be dropped
     OptionsReader p = r.child("projection_parameters");
     for (const char* k : {"fx", "fy", "cx", "cy"}) {
       if (camera_given && !p.has(k)) p.fail(k, "missing: projection_parameters needs fx, fy, cx and cy");
@@ -92,6 +99,7 @@ void readCameraIntrinsics(OptionsReader& r, CameraOptions* cam) {
     p.readDouble("fy", &cam->fy);
     p.readDouble("cx", &cam->cx);
     p.readDouble("cy", &cam->cy);
+    p.finish();
   } else if (cam->model_type == "KANNALA_BRANDT") {
     // VINS (camodocs) names: theta_d = theta + k2 theta^3 + k3 theta^5 + ...
     OptionsReader p = r.child("projection_parameters");
@@ -229,7 +237,24 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
 
   // Extrinsics, camera-to-body.
   cv::Mat m;
-  if (!readBodyTransform(top, "body_T_cam0", &c.T_body_cam)) {
+  if (readBodyTransform(top, "body_T_cam0", &c.T_body_cam)) {
+    // Both forms may be given (stagvio sim writes both), but they must agree.
+    Eigen::Matrix3d R = c.T_body_cam.rotationMatrix();
+    Eigen::Vector3d t = c.T_body_cam.translation();
+    if (top.readMatrix("extrinsicRotation", 3, 3, &m)) {
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) R(i, j) = m.at<double>(i, j);
+    }
+    if (top.readMatrix("extrinsicTranslation", 3, 1, &m)) {
+      for (int i = 0; i < 3; ++i) t(i) = m.at<double>(i, 0);
+    }
+    if (!R.isApprox(c.T_body_cam.rotationMatrix(), 1e-6)) {
+      top.fail("extrinsicRotation", "differs from body_T_cam0's rotation: two extrinsics of one camera; keep one");
+    }
+    if ((t - c.T_body_cam.translation()).norm() > 1e-6) {
+      top.fail("extrinsicTranslation", "differs from body_T_cam0's translation: two extrinsics of one camera; keep one");
+    }
+  } else {
     const bool has_R = top.given("extrinsicRotation"), has_t = top.given("extrinsicTranslation");
     if (has_R != has_t) {
       top.fail(has_R ? "extrinsicTranslation" : "extrinsicRotation",

@@ -321,6 +321,49 @@ bool hasAnchorOrAlias(const std::string& code) {
   return false;
 }
 
+// The keys of a one-line flow map ("{ a: 1, b: { c: 2 } }", from its '{'):
+// two equal keys at one depth are an error.
+void refuseDuplicateFlowKeys(const std::string& text, const std::string& path, int line, const std::string& source) {
+  std::vector<std::map<std::string, int>> seen;
+  std::vector<std::string> prefix;
+  std::string token;
+  bool in_seq = false;
+  int seq_depth = 0;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '#' && (i == 0 || text[i - 1] == ' ')) break;
+    if (c == '[') ++seq_depth, in_seq = true;
+    if (c == ']' && seq_depth > 0) in_seq = --seq_depth > 0;
+    if (in_seq) continue;
+    if (c == '{') {
+      seen.emplace_back();
+      token.clear();
+    } else if (c == '}' || c == ',') {
+      if (c == '}' && !seen.empty()) {
+        seen.pop_back();
+        if (!prefix.empty() && prefix.size() > seen.size()) prefix.pop_back();
+      }
+      token.clear();
+    } else if (c == ':' && !seen.empty() && (i + 1 == text.size() || text[i + 1] == ' ')) {
+      std::string key = token;
+      key.erase(0, key.find_first_not_of(" \t"));
+      key.erase(key.find_last_not_of(" \t") + 1);
+      if (key.size() >= 2 && (key[0] == '"' || key[0] == '\'')) key = key.substr(1, key.size() - 2);
+      while (prefix.size() >= seen.size()) prefix.pop_back();  // a sibling's name, not a parent's
+      std::string full = path;
+      for (const std::string& p : prefix) full += p + ".";
+      if (!seen.back().emplace(key, line).second) {
+        throw ConfigError(source + ": key '" + full + key + "' is given twice (line " + std::to_string(line) +
+                          "); the YAML reader would use the first and ignore the second: keep one");
+      }
+      prefix.push_back(key);  // the parent of a nested map that may follow
+      token.clear();
+    } else {
+      token += c;
+    }
+  }
+}
+
 // OpenCV's YAML reader keeps the first of two equal keys and never looks at
 // the second (`g_norm` given twice: the second silently ignored). A line
 // scan of block mappings finds them; flow maps ({a: 1}) are not scanned.
@@ -362,13 +405,19 @@ void refuseDuplicateKeys(const std::string& content, const std::string& source) 
       if (end == std::string::npos) continue;
       ++end;
     } else {
-      end = rest.find(':');
+      // "key:" or "key :" followed by a blank or the line's end.
+      end = 0;
+      while ((end = rest.find(':', end)) != std::string::npos && end + 1 < rest.size() && rest[end + 1] != ' ') ++end;
       if (end == std::string::npos || end == 0) continue;
-      if (rest.find_first_of(" \t[]{},#", 0) < end) continue;
     }
     if (end >= rest.size() || rest[end] != ':' || (end + 1 < rest.size() && rest[end + 1] != ' ')) continue;
     std::string key = rest.substr(0, end);
-    if (key[0] == '"' || key[0] == '\'') key = key.substr(1, key.size() - 2);
+    if (key[0] == '"' || key[0] == '\'') {
+      key = key.substr(1, key.size() - 2);
+    } else {
+      key.erase(key.find_last_not_of(" \t") + 1);
+      if (key.empty() || key.find_first_of(" \t[]{},#") != std::string::npos) continue;
+    }
     while (!stack.empty() && stack.back().indent > indent) stack.pop_back();
     if (stack.empty() || stack.back().indent < indent) {
       const std::string parent = stack.empty() ? std::string() : stack.back().path + stack.back().last_key + ".";
@@ -386,6 +435,9 @@ void refuseDuplicateKeys(const std::string& content, const std::string& source) 
     level.last_key = key;
     const std::size_t value = rest.find_first_not_of(' ', end + 1);
     if (value != std::string::npos && (rest[value] == '|' || rest[value] == '>')) block_indent = indent;
+    if (value != std::string::npos && rest[value] == '{') {
+      refuseDuplicateFlowKeys(rest.substr(value), level.path + key + ".", no, source);
+    }
   }
 }
 

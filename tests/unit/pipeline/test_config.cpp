@@ -146,6 +146,30 @@ TEST(Config, DuplicateKeysAreErrorsNamingBothLines) {
                               "test.yaml"));
 }
 
+TEST(Config, ImplausibleImuNoiseDistortionGapsAndConflictingExtrinsicsAreErrors) {
+  const auto edited = [](const std::string& from, const std::string& to) {
+    std::string yaml = kVinsMono;
+    const auto at = yaml.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    return yaml.replace(at, from.size(), to);
+  };
+  std::string e = errorOf(edited("acc_n: 0.08", "acc_n: 1.0e6"));
+  EXPECT_NE(e.find("key 'acc_n': must be in [1e-6, 10]"), std::string::npos) << e;
+  e = errorOf(edited("gyr_w: 2.0e-6", "gyr_w: 1.0e-30"));
+  EXPECT_NE(e.find("key 'gyr_w': must be in [1e-10, 1]"), std::string::npos) << e;
+  e = errorOf(edited("   p2: -1.578e-04\n", ""));
+  EXPECT_NE(e.find("key 'distortion_parameters.p2': missing"), std::string::npos) << e;
+  e = errorOf(edited("   p2: -1.578e-04\n", "   p2: -1.578e-04\n   k3: 0.5\n"));
+  EXPECT_NE(e.find("distortion_parameters.k3"), std::string::npos) << e;
+  e = errorOf(edited("   p2: -1.578e-04", "   p2: 50.0"));
+  EXPECT_NE(e.find("key 'distortion_parameters.p2': must be in [-0.1, 0.1]"), std::string::npos) << e;
+  // body_T_cam0 beside the VINS pair: they must agree.
+  const std::string body = "body_T_cam0: !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n"
+                           "   data: [1, 0, 0, 0.5, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]\n";
+  e = errorOf(std::string(kVinsMono) + body);
+  EXPECT_NE(e.find("differs from body_T_cam0's"), std::string::npos) << e;
+}
+
 TEST(Config, ReadsTheStagvioSection) {
   const Config c = parseConfig(withStagvio(R"(
 stagvio:
