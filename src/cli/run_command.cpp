@@ -273,6 +273,7 @@ int runDataset(const RunArgs& a) {
   facts.no_wheel = a.no_wheel;
   facts.mono = a.mono;
   facts.td = config.td;
+  facts.g_norm = config.imu.g_norm;
   facts.config_warnings = config.warnings;
   facts.stats = pipeline->stats();
   facts.estimator = pipeline->estimator().report();

@@ -110,6 +110,7 @@ void imuCoverage(const RunFacts& f, ordered_json* j, std::vector<std::string>* l
   const double ends_before_s = toSeconds(img1 - r.last_imu_stamp);    // > 0: ... at the end
   (*j)["imu"] = ordered_json{{"samples", r.imu_fed},
                              {"rate_hz", r4(rate_hz)},
+                             {"accel_norm_mean", r4(r.accel_norm_mean)},
                              {"starts_after_first_image_s", r4(starts_after_s)},
                              {"ends_before_last_image_s", r4(ends_before_s)}};
   constexpr double kMinRateHz = 50.0, kSlackS = 0.1;
@@ -123,6 +124,13 @@ void imuCoverage(const RunFacts& f, ordered_json* j, std::vector<std::string>* l
     lines->push_back(cat("warning: the IMU rate (", rate_hz, " Hz) is below ", kMinRateHz,
                          " Hz: the pre-integration between frames is coarse and sample spacings above max_imu_gap_s "
                          "read as IMU gaps"));
+  }
+  // Over a run the specific force averages to about g; far from it is not motion.
+  constexpr double kMaxAccelNormErr = 2.0;
+  if (r.imu_fed > 0 && std::abs(r.accel_norm_mean - f.g_norm) > kMaxAccelNormErr) {
+    lines->push_back(cat("warning: the accelerometer's mean norm is ", r.accel_norm_mean, " m/s^2 against g_norm ",
+                         f.g_norm, ": check its unit (g instead of m/s^2?), its axes (accel and gyro swapped?) or "
+                         "the sensor"));
   }
   if (starts_after_s > kSlackS) {
     lines->push_back(cat("warning: the IMU starts ", starts_after_s, " s after the first image: the frames before it "

@@ -22,6 +22,7 @@ struct RunFacts {
   std::string mode;
   bool async = false, realtime = false, no_wheel = false, mono = false;
   Duration td = 0;
+  double g_norm = 9.81;  ///< the config's, m/s^2
   double wall_s = 0.0;
   double rss_start = -1, rss_p10 = -1, rss_p50 = -1, rss_end = -1, rss_peak = -1;
   dataset::ReplayResult replay;

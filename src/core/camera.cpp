@@ -43,6 +43,15 @@ Status checkDistortionPlausible(const CameraOptions& o) {
       rd_max = std::max(rd_max, std::hypot(x, y));  // KANNALA_BRANDT: the distorted angle theta_d
     }
   if (rd_max <= 0.0) return Status::Ok();
+  // A pinhole's corner at a normalized radius above 10 sees 84 deg off axis:
+  // the focal length, not the distortion, is wrong.
+  if (!kb && rd_max > 10.0) {
+    std::ostringstream os;
+    os << "CameraOptions.fx: too short for a pinhole: the image corners lie at a normalized radius of " << rd_max
+       << " (over 84 deg off the axis; got fx " << o.fx << ", fy " << o.fy << " for a " << o.image_width << "x"
+       << o.image_height << " image)";
+    return Status::InvalidArgument(os.str());
+  }
   const char* which = kb ? "k1..k4 (distortion)" : "k1, k2 (distortion_parameters)";
   // Walk the undistorted radius up from 0 while the distortion increases.
   const double r_top = kb ? 3.0 : 5.0 * rd_max;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <sstream>
 #include <thread>
 
 namespace stagvio::dataset {
@@ -40,6 +41,7 @@ ReplayResult replay(IDataset& ds, IPipeline& pipeline, const ReplayOptions& o, c
   auto feedImu = [&] {
     if (r.imu_fed == 0) r.first_imu_stamp = imu.stamp;
     r.last_imu_stamp = imu.stamp;
+    if (imu.allFinite()) r.accel_norm_mean += (imu.accel.norm() - r.accel_norm_mean) / static_cast<double>(r.imu_fed + 1);
     ++r.imu_fed;
     if (Status s = pipeline.onImu(imu); !s.ok()) warn(cb, o, ++r.imu_rejected, "IMU sample skipped: " + s.message());
     has_imu = ds.nextImu(&imu);
@@ -91,6 +93,24 @@ ReplayResult replay(IDataset& ds, IPipeline& pipeline, const ReplayOptions& o, c
     }
     ++r.frames_fed;
     if (cb.after_frame) cb.after_frame(i, n, frame);
+  }
+  // No inertial data during the images (another recording's IMU, a clock
+  // offset): frames were tracked on nothing, and the coverage figures made
+  // no sense. Said, not returned.
+  if (r.frames_fed > 0) {
+    const Timestamp img0 = r.first_stamp + o.td, img1 = r.last_stamp + o.td;
+    const bool none_fed = r.imu_fed == 0;
+    if (none_fed || r.last_imu_stamp < img0) {
+      std::ostringstream os;
+      os << ds.source() << ": the IMU stream does not overlap the images (IMU clock, td included): ";
+      if (none_fed) {
+        os << "its first sample is " << toSeconds(imu.stamp - img1) << " s after the last image";
+      } else {
+        os << "its last sample is " << toSeconds(img0 - r.last_imu_stamp) << " s before the first image";
+      }
+      os << " (another recording's IMU, or a clock offset between the streams?)";
+      throw IoError(os.str());
+    }
   }
   return r;
 }

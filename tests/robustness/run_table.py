@@ -777,6 +777,49 @@ def s_rerun_after_a_killed_run(d):
     os.makedirs(os.path.join(d, ".vis.partial-999999999"))
     return run_cmd(seq, out, "--visualize", os.path.join(d, "vis")), [seq]
 
+
+def s_imu_shifted_past_the_images(d):
+    def f(L, idx):
+        for i in idx:
+            v = L[i].split(",")
+            v[0] = str(int(v[0]) + 100 * 10**9)
+            L[i] = ",".join(v)
+    return _imu_edit(d, f)
+
+
+def s_imu_in_g(d):
+    def f(L, idx):
+        for i in idx:
+            v = L[i].split(",")
+            for k in (4, 5, 6):
+                v[k] = "%.9f" % (float(v[k]) / 9.81)
+            L[i] = ",".join(v)
+    return _imu_edit(d, f)
+
+
+def s_config_absurd_imu_noise(d):
+    seq, out = copy_base(d), sentinel_out(d)
+    return run_cmd(seq, out, "--config", _edited_config(d, "acc_n:", "acc_n: 1.0e6")), [seq, out]
+
+
+def s_config_duplicate_in_flow_map(d):
+    cfg = os.path.join(d, "cfg.yaml")
+    text = open(os.path.join(BASE, "config.yaml")).read()
+    text = text.replace("  estimator: { type: sliding_window }", "  estimator: { type: sliding_window, type: none }")
+    open(cfg, "w").write(text)
+    seq, out = copy_base(d), sentinel_out(d)
+    return run_cmd(seq, out, "--config", cfg), [seq, out, cfg]
+
+
+def s_config_conflicting_extrinsics(d):
+    cfg = os.path.join(d, "cfg.yaml")
+    text = open(os.path.join(BASE, "config.yaml")).read()
+    text += ("body_T_cam0: !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n"
+             "   data: [1, 0, 0, 0.5, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]\n")
+    open(cfg, "w").write(text)
+    seq, out = copy_base(d), sentinel_out(d)
+    return run_cmd(seq, out, "--config", cfg), [seq, out, cfg]
+
 CLI_PARSE_ERROR = 105  # CLI11's exit code for a rejected option value
 E = 1  # a stagvio::Error
 
@@ -877,6 +920,14 @@ CASES = [
     ("sim_over_a_sequence_with_a_note", s_sim_over_a_sequence_with_a_note, E, r"it holds mav0/cam0/notes.txt"),
     ("rerun_after_a_killed_run_sweeps_its_partials", s_rerun_after_a_killed_run, 0,
      r"removed 3 partial outputs of an earlier run that was killed"),
+    ("imu_shifted_past_the_images", s_imu_shifted_past_the_images, E,
+     r"error: .*the IMU stream does not overlap the images .*its first sample is 9\d(\.\d+)? s after the last image"),
+    ("imu_in_g_named", s_imu_in_g, 0, r"warning: the accelerometer's mean norm is 1.\d+ m/s\^2 against g_norm"),
+    ("config_absurd_imu_noise", s_config_absurd_imu_noise, E, r"error: .*cfg.yaml: key 'acc_n': must be in \[1e-6, 10\]"),
+    ("config_duplicate_in_a_flow_map", s_config_duplicate_in_flow_map, E,
+     r"error: .*cfg.yaml: key 'stagvio.estimator.type' is given twice"),
+    ("config_conflicting_extrinsics", s_config_conflicting_extrinsics, E,
+     r"error: .*cfg.yaml: key 'extrinsic(Rotation|Translation)': differs from body_T_cam0's"),
 ]
 
 

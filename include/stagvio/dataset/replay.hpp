@@ -68,6 +68,10 @@ struct ReplayResult {
   std::uint64_t imu_fed = 0;
   std::uint64_t imu_rejected = 0;     ///< samples the pipeline refused at the call
   Timestamp first_imu_stamp = 0;      ///< of the samples fed (0 when none)
+  /// Mean norm of the fed samples' specific force, m/s^2: g_norm on average
+  /// for any motion that starts and ends at rest or cruises; far from it
+  /// means a unit (g), an axis or a dead sensor.
+  double accel_norm_mean = 0.0;
   Timestamp last_imu_stamp = 0;
   std::uint64_t wheel_fed = 0;
   std::uint64_t wheel_rejected = 0;   ///< refused at the call (an AsyncPipeline's estimator counts later ones in stats())
