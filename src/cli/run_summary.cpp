@@ -501,13 +501,19 @@ RunSummary::RunSummary(const RunFacts& f, const RunRecorder& rec, dataset::IData
                                        {"prompts", promptQualityJson(q.prompts)},
                                        {"detector_missed", q.detector_missed},
                                        {"bridged", q.bridged},
-                                       {"bridging_rate", r4(q.bridging_rate)}};
+                                       {"bridging_rate", r4(q.bridging_rate)},
+                                       {"paired_object_frames", q.paired_object_frames},
+                                       {"paired_iou_raw", r4(q.paired_iou_raw)},
+                                       {"paired_iou_prompts", r4(q.paired_iou_prompts)},
+                                       {"bridged_amodal_iou", r4(q.bridged_iou)},
+                                       {"false_prompt_rate", r4(q.prompts.false_prompt_rate)}};
     std::ostringstream os;
     os << std::fixed << std::setprecision(3) << "prompt quality (raw -> prompts): IoU " << q.raw.mean_iou << " -> "
        << q.prompts.mean_iou << ", centre jitter " << q.raw.jitter_rms_px << " -> " << q.prompts.jitter_rms_px
        << " px, size jitter " << q.raw.size_jitter_pct << " -> " << q.prompts.size_jitter_pct << " %, miss rate "
        << q.raw.miss_rate << " -> " << q.prompts.miss_rate << ", false prompts " << q.raw.false_prompt_rate << " -> "
-       << q.prompts.false_prompt_rate << "; detector misses bridged " << q.bridging_rate;
+       << q.prompts.false_prompt_rate << "; detector misses bridged " << q.bridging_rate << " (IoU "
+       << q.bridged_iou << "); paired IoU " << q.paired_iou_raw << " -> " << q.paired_iou_prompts;
     pq_line = os.str();
   }
   j["rss_mib"] = ordered_json{{"start", r4(f.rss_start)}, {"at_10pct", r4(f.rss_p10)}, {"at_50pct", r4(f.rss_p50)},

@@ -58,8 +58,13 @@ void StrapdownEstimator::tryAlign() {
   const double std_norm = stats.accel_norm_std;
   if (std_norm > options_.max_alignment_accel_std || stats.mean_accel.norm() < 1e-3) {
     std::ostringstream os;
-    os << "levelling refused: platform moving (accel norm std " << std_norm << " > "
-       << options_.max_alignment_accel_std << " m/s^2)";
+    if (stats.mean_accel.norm() < 1e-3) {
+      os << "levelling refused: the accelerometer reads " << stats.mean_accel.norm()
+         << " m/s^2 (gravity is missing: a dead sensor or an IMU stream of zeros?)";
+    } else {
+      os << "levelling refused: platform moving (accel norm std " << std_norm << " > "
+         << options_.max_alignment_accel_std << " m/s^2)";
+    }
     message_ = os.str();
     return;
   }

@@ -74,6 +74,7 @@ Status PromptQualityAccumulator::addFrame(const std::vector<GroundTruthBox>& tru
     ++last_.matched;
     last_.mean_iou += o;
     last_.matched_object_ids.push_back(objects[i]->object_id);
+    last_.matched_ious.push_back(o);
     center_sum_ += std::hypot(ex, ey);
 
     ObjectHistory* hist = nullptr;
@@ -104,7 +105,17 @@ Status PromptQualityAccumulator::addFrame(const std::vector<GroundTruthBox>& tru
     hist->last_track_id = p.track_id;
   }
   if (last_.matched > 0) last_.mean_iou /= last_.matched;
-  std::sort(last_.matched_object_ids.begin(), last_.matched_object_ids.end());
+  {
+    std::vector<std::pair<int, double>> byId;
+    for (std::size_t m = 0; m < last_.matched_object_ids.size(); ++m) {
+      byId.emplace_back(last_.matched_object_ids[m], last_.matched_ious[m]);
+    }
+    std::sort(byId.begin(), byId.end());
+    for (std::size_t m = 0; m < byId.size(); ++m) {
+      last_.matched_object_ids[m] = byId[m].first;
+      last_.matched_ious[m] = byId[m].second;
+    }
+  }
   ++frame_;
   return Status::Ok();
 }
@@ -156,11 +167,26 @@ Status PromptQualityComparison::addFrame(const std::vector<GroundTruthBox>& trut
   prompts_ = std::move(prompts_try);
   const std::vector<int>& r = raw_.lastFrame().matched_object_ids;
   const std::vector<int>& p = prompts_.lastFrame().matched_object_ids;
+  const auto iouOf = [](const PromptFrameQuality& f, int id) {
+    const auto it = std::lower_bound(f.matched_object_ids.begin(), f.matched_object_ids.end(), id);
+    return f.matched_ious[static_cast<std::size_t>(it - f.matched_object_ids.begin())];
+  };
   last_missed_ = last_bridged_ = 0;
   for (const GroundTruthBox& g : truth) {
-    if (!g.visible || std::binary_search(r.begin(), r.end(), g.object_id)) continue;
+    if (!g.visible) continue;
+    const bool by_raw = std::binary_search(r.begin(), r.end(), g.object_id);
+    const bool by_prompt = std::binary_search(p.begin(), p.end(), g.object_id);
+    if (by_raw && by_prompt) {
+      ++paired_;
+      paired_raw_sum_ += iouOf(raw_.lastFrame(), g.object_id);
+      paired_prompt_sum_ += iouOf(prompts_.lastFrame(), g.object_id);
+    }
+    if (by_raw) continue;
     ++last_missed_;
-    if (std::binary_search(p.begin(), p.end(), g.object_id)) ++last_bridged_;
+    if (by_prompt) {
+      ++last_bridged_;
+      bridged_iou_sum_ += iouOf(prompts_.lastFrame(), g.object_id);
+    }
   }
   missed_ += last_missed_;
   bridged_ += last_bridged_;
@@ -174,6 +200,12 @@ PromptQualityComparisonResult PromptQualityComparison::result() const {
   out.detector_missed = missed_;
   out.bridged = bridged_;
   if (missed_ > 0) out.bridging_rate = static_cast<double>(bridged_) / missed_;
+  out.paired_object_frames = paired_;
+  if (paired_ > 0) {
+    out.paired_iou_raw = paired_raw_sum_ / paired_;
+    out.paired_iou_prompts = paired_prompt_sum_ / paired_;
+  }
+  if (bridged_ > 0) out.bridged_iou = bridged_iou_sum_ / bridged_;
   return out;
 }
 

@@ -83,6 +83,7 @@ struct PromptFrameQuality {
   int unmatched = 0;  ///< counted prompts matched to no visible object
   double mean_iou = 0.0;  ///< over the matched objects (0 when none)
   std::vector<int> matched_object_ids;  ///< ascending
+  std::vector<double> matched_ious;     ///< IoU of each, in the order of matched_object_ids
 };
 
 /// Accumulates frames one at a time (frames must be added in order and
@@ -122,6 +123,15 @@ struct PromptQualityComparisonResult {
   int detector_missed = 0;   ///< visible object-frames no detection matched
   int bridged = 0;           ///< of them, matched by a prompt
   double bridging_rate = 0.0;  ///< bridged / detector_missed, in [0, 1] (0 when nothing was missed)
+  /// Paired accuracy: over the object-frames matched by a detection AND a
+  /// prompt, the mean IoU of each (the two means above are over different
+  /// object-frames: prompts also cover bridged, mostly hidden objects).
+  int paired_object_frames = 0;
+  double paired_iou_raw = 0.0;
+  double paired_iou_prompts = 0.0;
+  /// Mean IoU of the prompts on the bridged object-frames, against the
+  /// amodal box (0 when none): what bridging costs in accuracy.
+  double bridged_iou = 0.0;
 };
 
 class STAGVIO_EXPORT PromptQualityComparison {
@@ -139,6 +149,8 @@ class STAGVIO_EXPORT PromptQualityComparison {
  private:
   PromptQualityAccumulator raw_, prompts_;
   int missed_ = 0, bridged_ = 0, last_missed_ = 0, last_bridged_ = 0;
+  int paired_ = 0;
+  double paired_raw_sum_ = 0.0, paired_prompt_sum_ = 0.0, bridged_iou_sum_ = 0.0;
 };
 
 /// Detections as the prompts of the "w/o stabilization" ablation: each a

@@ -117,7 +117,11 @@ bool stillOver(const std::deque<ImuSample>& imu_buffer, const Window& w, const S
   }
   *stats = staticImuStats(s);  // shared with StrapdownEstimator
   std::ostringstream os;
-  if (stats->accel_norm_std > io.max_alignment_accel_std || stats->mean_accel.norm() < 1e-3) {
+  if (stats->mean_accel.norm() < 1e-3) {
+    // No specific force at all: not a platform at rest, a sensor reading zeros.
+    os << "still start refused: the accelerometer reads " << stats->mean_accel.norm()
+       << " m/s^2 (gravity is missing: a dead sensor or an IMU stream of zeros?)";
+  } else if (stats->accel_norm_std > io.max_alignment_accel_std) {
     os << "still start refused: platform moving (accel norm std " << stats->accel_norm_std << " > "
        << io.max_alignment_accel_std << " m/s^2)";
   } else if (stats->gyro_std > io.max_alignment_gyro_std) {

@@ -208,6 +208,13 @@ TEST(StrapdownEstimator, RefusesToLevelWhileMovingAndSaysWhy) {
   const estimation::EstimatorOutput out = est.addFrame(300'000'000, {});
   EXPECT_EQ(out.status, estimation::EstimatorStatus::kInitializing);
   EXPECT_NE(out.message.find("moving"), std::string::npos) << out.message;
+  // An accelerometer reading zeros is no moving platform: the message says what is wrong.
+  estimation::StrapdownEstimator dead(o);
+  for (const ImuSample& s : imuSeries(0, 60, 5'000'000, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()))
+    ASSERT_TRUE(dead.addImu(s).ok());
+  const estimation::EstimatorOutput zero = dead.addFrame(300'000'000, {});
+  EXPECT_EQ(zero.status, estimation::EstimatorStatus::kInitializing);
+  EXPECT_NE(zero.message.find("gravity is missing"), std::string::npos) << zero.message;
 }
 
 }  // namespace

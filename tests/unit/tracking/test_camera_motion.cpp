@@ -376,6 +376,30 @@ TEST(PromptQuality, SizeJitterFalsePromptsAndBridging) {
   EXPECT_EQ(cmp.result().raw.visible_object_frames, 6);
 }
 
+TEST(PromptQuality, PairedIouScoresBothSidesOnTheSameObjectFramesAndBridgingOnItsOwn) {
+  PromptQualityComparison cmp;
+  // Frames 0-1: detection IoU 0.5 (half the width), prompt exact; frame 2:
+  // no detection, the prompt shifted by a quarter width (IoU 0.6).
+  const Box truth{100, 100, 40, 40};
+  for (int i = 0; i < 3; ++i) {
+    Detections d;
+    if (i < 2) d.push_back({Box{90, 100, 20, 40}, 0.9f, 0});
+    Prompt p;
+    p.track_id = 1;
+    p.box = i < 2 ? truth : Box{110, 100, 40, 40};
+    p.status = TrackStatus::kConfirmed;
+    ASSERT_TRUE(cmp.addFrame({{7, truth, true}}, d, {p}).ok());
+  }
+  const PromptQualityComparisonResult r = cmp.result();
+  EXPECT_EQ(r.paired_object_frames, 2);
+  EXPECT_NEAR(r.paired_iou_raw, 0.5, 1e-12);
+  EXPECT_NEAR(r.paired_iou_prompts, 1.0, 1e-12);
+  EXPECT_NEAR(r.bridged_iou, 30.0 * 40.0 / (50.0 * 40.0), 1e-12);
+  // The unpaired means mix in the bridged frame on the prompts' side only.
+  EXPECT_NEAR(r.prompts.mean_iou, (1.0 + 1.0 + 0.6) / 3.0, 1e-12);
+  EXPECT_NEAR(r.raw.mean_iou, 0.5, 1e-12);
+}
+
 TEST(PromptQuality, ReadsTheSimulatorsGroundTruthBoxes) {
   const std::string path =
       (std::filesystem::temp_directory_path() / ("stagvio_gt_boxes_" + std::to_string(::getpid()) + ".csv")).string();
