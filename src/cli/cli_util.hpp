@@ -120,11 +120,23 @@ inline void refuseInsideInput(const std::string& option, const std::string& out,
   }
 }
 
-/// True for a --visualize target that is a video file (.avi / .mp4, any case).
-inline bool isVideoPath(const std::string& path) {
+/// The file name's extension in lower case (".avi" for "v.AVI").
+inline std::string lowerExtension(const std::string& path) {
   std::string ext = fs::path(path).extension().string();
   for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext;
+}
+
+/// True for a --visualize target that is a video file (.avi / .mp4, any case).
+inline bool isVideoPath(const std::string& path) {
+  const std::string ext = lowerExtension(path);
   return ext == ".avi" || ext == ".mp4";
+}
+
+/// True for "<digits>.png", the name of a frame's image or overlay.
+inline bool isStampPng(const std::string& name) {
+  return name.size() > 4 && name.compare(name.size() - 4, 4, ".png") == 0 &&
+         name.find_first_not_of("0123456789") == name.size() - 4;
 }
 
 /// ".partial-<pid>": temporary names of two processes never meet.

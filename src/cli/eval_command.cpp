@@ -19,6 +19,9 @@ namespace stagvio::cli {
 
 namespace {
 
+// The files --plot writes.
+constexpr const char* kPlotFiles[] = {"trajectories.png", "ate_over_time.png", "ate_distribution.png"};
+
 struct EvalArgs {
   std::string gt_path;
   std::vector<std::string> est_paths;
@@ -99,22 +102,16 @@ int runEval(const EvalArgs& args) {
   // Every output path is checked before any work (docs/failure_behaviour.md):
   // none may be an input (--json g.csv with --gt g.csv replaced the truth).
   {
-    std::vector<std::pair<std::string, std::string>> inputs = {{"--gt", args.gt_path}, {"--gt-times", args.gt_times}};
-    for (const std::string& e : args.est_paths) inputs.emplace_back("--est", e);
-    for (const std::string& e : args.est_times) inputs.emplace_back("--est-times", e);
-    for (const auto& [opt_name, out] : {std::pair<const char*, const std::string&>{"--json", args.json_path},
-                                        std::pair<const char*, const std::string&>{"--markdown", args.markdown_path}}) {
-      if (out.empty()) continue;
-      for (const auto& [in_name, in] : inputs) {
-        std::error_code ec;
-        if (!in.empty() && std::filesystem::equivalent(out, in, ec)) {
-          throw InvalidArgumentError(std::string(opt_name) + " " + out + " is the " + in_name +
-                                     " input: it would be replaced; write the results elsewhere");
-        }
-      }
+    // The plot folder's files are outputs too: none may be an input or the JSON/Markdown.
+    std::vector<NamedPath> outputs = {{"--json", args.json_path}, {"--markdown", args.markdown_path}, {"--plot", args.plot_dir}};
+    if (!args.plot_dir.empty()) {
+      for (const char* f : kPlotFiles) outputs.push_back({"--plot", (std::filesystem::path(args.plot_dir) / f).string()});
     }
+    std::vector<NamedPath> inputs = {{"--gt", args.gt_path}, {"--gt-times", args.gt_times}};
+    for (const std::string& e : args.est_paths) inputs.push_back({"--est", e});
+    for (const std::string& e : args.est_times) inputs.push_back({"--est-times", e});
+    refuseOutputCollisions(outputs, inputs);
   }
-  refuseOutputCollisions({{"--json", args.json_path}, {"--markdown", args.markdown_path}, {"--plot", args.plot_dir}}, {});
   if (!args.json_path.empty()) checkOutputFile("--json", args.json_path);
   if (!args.markdown_path.empty()) checkOutputFile("--markdown", args.markdown_path);
   if (!args.plot_dir.empty()) checkOutputDir("--plot", args.plot_dir);
@@ -159,9 +156,9 @@ int runEval(const EvalArgs& args) {
     std::filesystem::create_directories(args.plot_dir, ec);
     if (ec) throw IoError(args.plot_dir + ": cannot create the plot directory (" + ec.message() + ")");
     const std::filesystem::path dir(args.plot_dir);
-    eval::plotTrajectoriesTopDown(gt, results, (dir / "trajectories.png").string());
-    eval::plotErrorOverTime(results, (dir / "ate_over_time.png").string());
-    eval::plotErrorDistribution(results, (dir / "ate_distribution.png").string());
+    eval::plotTrajectoriesTopDown(gt, results, (dir / kPlotFiles[0]).string());
+    eval::plotErrorOverTime(results, (dir / kPlotFiles[1]).string());
+    eval::plotErrorDistribution(results, (dir / kPlotFiles[2]).string());
   }
   std::ostringstream summary;
   summary << "stagvio eval: " << results.size() << " estimate(s) against " << args.gt_path << " (" << gt.size()

@@ -68,7 +68,7 @@ int runPrompts(const PromptsArgs& a) {
   const Config config = loadConfig(a.config);
   refuseOutputCollisions({{"--json", a.json}, {"--prompts-csv", a.prompts_csv}},
                          {{"--config", a.config}, {"--detections", a.detections},
-                          {"the config's replay file", config.replay_detections_file}, {"--video", a.input.video}});
+                          {"config's replay file", config.replay_detections_file}, {"--video", a.input.video}});
   for (const std::string* in : {&a.input.images, &a.input.dataset}) {
     for (const std::string* out : {&a.json, &a.prompts_csv}) {
       if (!in->empty() && !out->empty()) refuseInsideInput(out == &a.json ? "--json" : "--prompts-csv", *out, *in);

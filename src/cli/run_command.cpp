@@ -62,13 +62,8 @@ void applyMode(const std::string& mode, Config* c) {
 void checkOverlayFolder(const std::string& dir) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) return;
-  static const auto isOverlay = [](const fs::directory_entry& e) {
-    const std::string n = e.path().filename().string();
-    return e.is_regular_file() && n.size() > 4 && n.compare(n.size() - 4, 4, ".png") == 0 &&
-           n.find_first_not_of("0123456789") == n.size() - 4;
-  };
   for (const auto& e : fs::directory_iterator(dir, ec)) {
-    if (!isOverlay(e)) {
+    if (!e.is_regular_file() || !isStampPng(e.path().filename().string())) {
       throw IoError("--visualize: " + dir + " holds " + e.path().filename().string() +
                     ", which is not an overlay; the folder is replaced as a whole, so choose a new or empty one");
     }
@@ -157,6 +152,11 @@ int runDataset(const RunArgs& a) {
   checkOutputs(a);
   std::unique_ptr<dataset::IDataset> ds;
   const Config config = loadRunConfig(a, &ds);
+  if (config.detector_type == "replay") {
+    std::vector<NamedPath> outputs;
+    for (const char* f : kRunOutputs) outputs.push_back({"--out", (fs::path(a.out) / f).string()});
+    refuseOutputCollisions(outputs, {{"config's replay file", config.replay_detections_file}});
+  }
   for (const std::string& w : config.warnings) std::cerr << "stagvio run: warning: " << config.source_path << ": " << w << '\n';
   std::unique_ptr<IPipeline> pipeline = makePipeline(a, config, *ds);
   if (a.init_from_gt && !ds->hasGroundTruth()) {

@@ -13,7 +13,6 @@ namespace stagvio::cli {
 namespace fs = std::filesystem;
 
 Visualizer::Visualizer(const std::string& target) : target_(target) {
-  const std::string ext = fs::path(target).extension().string();
   video_ = isVideoPath(target);
   if (!video_) {
     folder_ = std::make_unique<StagedFolder>(target);
@@ -22,9 +21,7 @@ Visualizer::Visualizer(const std::string& target) : target_(target) {
   std::error_code ec;
   fs::create_directories(fs::absolute(target).parent_path(), ec);
   if (ec) throw IoError("--visualize: cannot create " + target + ": " + ec.message());
-  std::string lower = ext;
-  for (char& c : lower) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  video_tmp_ = target + partialSuffix() + lower;  // OpenCV picks the container by extension
+  video_tmp_ = target + partialSuffix() + lowerExtension(target);  // OpenCV picks the container by extension
 }
 
 void Visualizer::write(const cv::Mat& bgr, Timestamp stamp) {
@@ -36,7 +33,7 @@ void Visualizer::write(const cv::Mat& bgr, Timestamp stamp) {
     return;
   }
   if (!writer_.isOpened()) {
-    const int fourcc = fs::path(target_).extension() != ".mp4" && fs::path(target_).extension() != ".MP4" ? cv::VideoWriter::fourcc('M', 'J', 'P', 'G')
+    const int fourcc = lowerExtension(target_) == ".avi" ? cv::VideoWriter::fourcc('M', 'J', 'P', 'G')
                                                                 : cv::VideoWriter::fourcc('m', 'p', '4', 'v');
     if (!writer_.open(video_tmp_, fourcc, 20.0, bgr.size())) {
       throw IoError("--visualize: OpenCV cannot open a video writer for " + target_ + " (try a folder instead)");

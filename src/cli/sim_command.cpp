@@ -54,10 +54,7 @@ bool isSimFile(const fs::path& rel) {
     const std::string tail = r.substr(std::strlen(cam));
     if (tail == "data.csv" || tail == "sensor.yaml") return true;
     for (const char* dir : {"data/", "instances/"}) {
-      if (tail.rfind(dir, 0) != 0) continue;
-      const std::string name = tail.substr(std::strlen(dir));
-      return name.size() > 4 && name.compare(name.size() - 4, 4, ".png") == 0 &&
-             name.find_first_not_of("0123456789") == name.size() - 4;
+      if (tail.rfind(dir, 0) == 0) return isStampPng(tail.substr(std::strlen(dir)));
     }
   }
   return false;

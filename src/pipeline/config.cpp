@@ -233,6 +233,9 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
     readCameraFile(top, "cam0_calib", base_dir, false, &c.camera);
   } else {
     readCameraIntrinsics(top, &c.camera);
+    if (c.camera.model_type == "PINHOLE" && cameraGiven(top) && !top.has("distortion_parameters")) {
+      c.warnings.push_back("the distortion is not given (distortion_parameters): none is used (k1 = k2 = p1 = p2 = 0)");
+    }
   }
 
   // Extrinsics, camera-to-body.

@@ -443,12 +443,7 @@ void refuseDuplicateKeys(const std::string& content, const std::string& source) 
 
 // OpenCV's YAML reader has no anchors or aliases; it fails on them with an
 // indentation or syntax message that does not say so.
-std::string anchorHint(const std::string& text, bool from_memory) {
-  std::string content = text;
-  if (!from_memory) {
-    std::ifstream in(text);
-    content.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  }
+std::string anchorHint(const std::string& content) {
   std::istringstream lines(content);
   std::string line;
   while (std::getline(lines, line)) {
@@ -464,12 +459,17 @@ std::string anchorHint(const std::string& text, bool from_memory) {
 
 cv::FileStorage openConfigYaml(const std::string& text, bool from_memory, const std::string& source) {
   const char* empty_hint = ": the config is empty (expected a YAML map such as the files in config/; see docs/configuration.md)";
+  // The text once, for the checks OpenCV's reader does not make.
+  std::string content;
   if (from_memory) {
-    std::istringstream in(text);
-    if (isBlankYaml(in)) throw ConfigError(source + empty_hint);
+    content = text;
   } else {
     std::ifstream in(text);
     if (!in) throw ConfigError(source + ": cannot open the file");
+    content.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  {
+    std::istringstream in(content);
     if (isBlankYaml(in)) throw ConfigError(source + empty_hint);
   }
   cv::FileStorage fs;
@@ -480,19 +480,14 @@ cv::FileStorage openConfigYaml(const std::string& text, bool from_memory, const 
   } catch (const cv::Exception& e) {
     std::string where = lineOf(e.func);
     if (where.empty()) where = lineOf(e.err);
-    throw ConfigError(source + ": invalid YAML: " + (where.empty() ? e.err : where) + anchorHint(text, from_memory));
+    throw ConfigError(source + ": invalid YAML: " + (where.empty() ? e.err : where) + anchorHint(content));
   } catch (const std::exception& e) {
     // OpenCV's YAML parser throws std::length_error on some invalid bytes
     // ("unexpected error", exit 2; found by fuzz_config).
     throw ConfigError(source + ": invalid YAML (invalid bytes?): " + e.what());
   }
   if (!fs.isOpened()) throw ConfigError(source + ": cannot open or parse the file");
-  if (from_memory) {
-    refuseDuplicateKeys(text, source);
-  } else {
-    std::ifstream in(text);
-    refuseDuplicateKeys(std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()), source);
-  }
+  refuseDuplicateKeys(content, source);
   return fs;
 }
 

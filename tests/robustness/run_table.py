@@ -820,6 +820,28 @@ def s_config_conflicting_extrinsics(d):
     seq, out = copy_base(d), sentinel_out(d)
     return run_cmd(seq, out, "--config", cfg), [seq, out, cfg]
 
+
+def s_eval_plot_file_is_the_est(d):
+    gt, _ = _traj_files(d)
+    pl = os.path.join(d, "pl")
+    os.makedirs(pl)
+    est = os.path.join(pl, "trajectories.png")
+    shutil.copy(gt, est)
+    return [ARGS.stagvio, "eval", "--gt", gt, "--est", est, "--est-format", "tum", "--plot", pl], [gt, est]
+
+
+def s_run_out_file_is_the_configs_replay_file(d):
+    seq = copy_base(d)
+    o = os.path.join(d, "o")
+    os.makedirs(o)
+    det = os.path.join(o, "diagnostics.csv")
+    shutil.copy(os.path.join(seq, "mav0", "stagvio", "detections.csv"), det)
+    text = open(os.path.join(BASE, "config.yaml")).read().replace("replay: { file: mav0/stagvio/detections.csv }",
+                                                                "replay: { file: %s }" % det)
+    cfg = os.path.join(d, "cfg.yaml")
+    open(cfg, "w").write(text)
+    return run_cmd(seq, o, "--config", cfg), [seq, o, cfg]
+
 CLI_PARSE_ERROR = 105  # CLI11's exit code for a rejected option value
 E = 1  # a stagvio::Error
 
@@ -926,6 +948,10 @@ CASES = [
     ("config_absurd_imu_noise", s_config_absurd_imu_noise, E, r"error: .*cfg.yaml: key 'acc_n': must be in \[1e-6, 10\]"),
     ("config_duplicate_in_a_flow_map", s_config_duplicate_in_flow_map, E,
      r"error: .*cfg.yaml: key 'stagvio.estimator.type' is given twice"),
+    ("eval_plot_file_is_the_est", s_eval_plot_file_is_the_est, E,
+     r"error: --plot .*pl/trajectories.png is the --est input"),
+    ("run_out_file_is_the_configs_replay_file", s_run_out_file_is_the_configs_replay_file, E,
+     r"error: --out .*o/diagnostics.csv is the config's replay file input"),
     ("config_conflicting_extrinsics", s_config_conflicting_extrinsics, E,
      r"error: .*cfg.yaml: key 'extrinsic(Rotation|Translation)': differs from body_T_cam0's"),
 ]

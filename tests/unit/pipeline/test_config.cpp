@@ -161,6 +161,16 @@ TEST(Config, ImplausibleImuNoiseDistortionGapsAndConflictingExtrinsicsAreErrors)
   EXPECT_NE(e.find("key 'distortion_parameters.p2': missing"), std::string::npos) << e;
   e = errorOf(edited("   p2: -1.578e-04\n", "   p2: -1.578e-04\n   k3: 0.5\n"));
   EXPECT_NE(e.find("distortion_parameters.k3"), std::string::npos) << e;
+  // The whole block left out: no distortion, said as a calibration default.
+  {
+    std::string yaml = kVinsMono;
+    const auto d0 = yaml.find("distortion_parameters:");
+    yaml.erase(d0, yaml.find("projection_parameters:") - d0);
+    const Config c = parseConfig(yaml, "test.yaml");
+    ASSERT_EQ(c.warnings.size(), 1u);
+    EXPECT_NE(c.warnings[0].find("the distortion is not given"), std::string::npos) << c.warnings[0];
+    EXPECT_EQ(c.camera.distortion[0], 0.0);
+  }
   e = errorOf(edited("   p2: -1.578e-04", "   p2: 50.0"));
   EXPECT_NE(e.find("key 'distortion_parameters.p2': must be in [-0.1, 0.1]"), std::string::npos) << e;
   // body_T_cam0 beside the VINS pair: they must agree.
