@@ -748,12 +748,18 @@ def s_eval_json_and_markdown_one_file(d):
             os.path.join(d, "r.out")], [gt]
 
 
-def s_run_out_file_is_the_detections(d):
+def _out_holding_detections(d):
+    """A sequence, and an --out folder whose diagnostics.csv holds its detections."""
     seq = copy_base(d)
     o = os.path.join(d, "o")
     os.makedirs(o)
     det = os.path.join(o, "diagnostics.csv")
     shutil.copy(os.path.join(seq, "mav0", "stagvio", "detections.csv"), det)
+    return seq, o, det
+
+
+def s_run_out_file_is_the_detections(d):
+    seq, o, det = _out_holding_detections(d)
     return run_cmd(seq, o, "--detections", det), [seq, o]
 
 
@@ -831,11 +837,7 @@ def s_eval_plot_file_is_the_est(d):
 
 
 def s_run_out_file_is_the_configs_replay_file(d):
-    seq = copy_base(d)
-    o = os.path.join(d, "o")
-    os.makedirs(o)
-    det = os.path.join(o, "diagnostics.csv")
-    shutil.copy(os.path.join(seq, "mav0", "stagvio", "detections.csv"), det)
+    seq, o, det = _out_holding_detections(d)
     text = open(os.path.join(BASE, "config.yaml")).read().replace("replay: { file: mav0/stagvio/detections.csv }",
                                                                 "replay: { file: %s }" % det)
     cfg = os.path.join(d, "cfg.yaml")
