@@ -210,9 +210,15 @@ inline void refuseOutputCollisions(const std::vector<NamedPath>& outputs, const 
     if (o.path.empty()) continue;
     refuseInsideDataset(o.option, o.path);
     for (const NamedPath& i : inputs) {
-      if (!i.path.empty() && samePath(o.path, i.path)) {
+      if (i.path.empty()) continue;
+      std::error_code ec;
+      if (samePath(o.path, i.path)) {
         throw IoError(o.option + " " + o.path + " is the " + i.option + " input: it would be replaced; write the " +
                       "results elsewhere");
+      }
+      if (fs::is_directory(i.path, ec) && isInside(o.path, i.path)) {
+        throw IoError(o.option + " " + o.path + " is inside the " + i.option + " input " + i.path +
+                      "; write the results elsewhere");
       }
     }
     for (std::size_t m = k + 1; m < outputs.size(); ++m) {
@@ -362,10 +368,17 @@ class StagedFiles {
     std::error_code ec;
     for (const auto& f : files_) fs::remove(f.tmp, ec);
   }
-  /// The temporary path to write `final_path`'s content to.
-  std::string add(const fs::path& final_path) {
+  /// The temporary path to write `final_path`'s content to; with
+  /// `keep_extension` the extension stays last ("a.partial-<pid>.png": image
+  /// writers pick the format by it).
+  std::string add(const fs::path& final_path, bool keep_extension = false) {
     fs::path tmp = final_path;
-    tmp += partialSuffix();
+    if (keep_extension) {
+      tmp.replace_extension();
+      tmp += partialSuffix() + final_path.extension().string();
+    } else {
+      tmp += partialSuffix();
+    }
     files_.push_back({final_path, tmp});
     return tmp.string();
   }

@@ -67,10 +67,14 @@ int runDemo(const DemoArgs& args) {
   Pipeline pipeline(config.camera, config.pipeline, std::move(stages));
 
   std::ofstream csv;
+  StagedFiles staged;  // renamed into place at the end: a hard link is replaced, not written through
   if (!args.csv_path.empty()) {
     checkOutputFile("--csv", args.csv_path);
-    refuseOutputCollisions({{"--csv", args.csv_path}}, {{"--config", args.config_path}});
-    csv.open(args.csv_path);
+    std::vector<NamedPath> inputs = {{"--config", args.config_path}};
+    if (config.detector_type == "replay") inputs.push_back({"config's replay file", config.replay_detections_file});
+    for (const std::string& f : config.calibration_files) inputs.push_back({"config's camera file", f});
+    refuseOutputCollisions({{"--csv", args.csv_path}}, inputs);
+    csv.open(staged.add(args.csv_path));
     if (!csv) throw IoError("cannot write " + args.csv_path);
     csv << diagnosticsCsvHeader() << '\n';
   }
@@ -123,6 +127,11 @@ int runDemo(const DemoArgs& args) {
   std::cout << "inputs: images accepted=" << st.images_accepted << " rejected=" << st.images_rejected
             << " failed=" << st.images_failed << " imu accepted=" << st.imu_accepted
             << " rejected=" << st.imu_rejected << '\n';
+  if (csv.is_open()) {
+    csv.close();
+    if (!csv) throw IoError("--csv: cannot write " + args.csv_path + " (disk full?)");
+    staged.commit();
+  }
   return 0;
 }
 

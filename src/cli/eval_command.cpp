@@ -156,9 +156,12 @@ int runEval(const EvalArgs& args) {
     std::filesystem::create_directories(args.plot_dir, ec);
     if (ec) throw IoError(args.plot_dir + ": cannot create the plot directory (" + ec.message() + ")");
     const std::filesystem::path dir(args.plot_dir);
-    eval::plotTrajectoriesTopDown(gt, results, (dir / kPlotFiles[0]).string());
-    eval::plotErrorOverTime(results, (dir / kPlotFiles[1]).string());
-    eval::plotErrorDistribution(results, (dir / kPlotFiles[2]).string());
+    // Written under temporary names and renamed: a hard link in the folder is replaced, not written through.
+    StagedFiles staged;
+    eval::plotTrajectoriesTopDown(gt, results, staged.add(dir / kPlotFiles[0], true));
+    eval::plotErrorOverTime(results, staged.add(dir / kPlotFiles[1], true));
+    eval::plotErrorDistribution(results, staged.add(dir / kPlotFiles[2], true));
+    staged.commit();
   }
   std::ostringstream summary;
   summary << "stagvio eval: " << results.size() << " estimate(s) against " << args.gt_path << " (" << gt.size()

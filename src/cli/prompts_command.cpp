@@ -221,7 +221,8 @@ int runPrompts(const PromptsArgs& a) {
               << " % (gaps " << num(100.0 * q.bridging_rate, 1) << " %)\n";
   }
   if (!a.prompts_csv.empty()) {
-    std::ofstream csv(a.prompts_csv);
+    StagedFiles staged;  // renamed into place: a hard link is replaced, not written through
+    std::ofstream csv(staged.add(a.prompts_csv));
     csv << "#frame,variant,track_id,status,cx [px],cy [px],w [px],h [px]\n";
     for (const Variant& x : v)
       for (int i = 0; i < n; ++i)
@@ -232,7 +233,9 @@ int runPrompts(const PromptsArgs& a) {
       for (const tracking::GroundTruthBox& g : ref.frames[static_cast<std::size_t>(i)])
         csv << i << ",reference," << g.object_id << ",reference," << num(g.box.cx, 2) << ',' << num(g.box.cy, 2) << ','
             << num(g.box.w, 2) << ',' << num(g.box.h, 2) << '\n';
+    csv.close();
     if (!csv) throw IoError("--prompts-csv: cannot write '" + a.prompts_csv + "'");
+    staged.commit();
   }
   if (!a.json.empty()) {
     const fs::path out_path(a.json);

@@ -152,10 +152,18 @@ int runDataset(const RunArgs& a) {
   checkOutputs(a);
   std::unique_ptr<dataset::IDataset> ds;
   const Config config = loadRunConfig(a, &ds);
-  if (config.detector_type == "replay") {
+  {
+    // The inputs the config names: its camera files, replay file, instance images.
     std::vector<NamedPath> outputs;
     for (const char* f : kRunOutputs) outputs.push_back({"--out", (fs::path(a.out) / f).string()});
-    refuseOutputCollisions(outputs, {{"config's replay file", config.replay_detections_file}});
+    if (!a.visualize.empty()) outputs.push_back({"--visualize", a.visualize});
+    std::vector<NamedPath> inputs;
+    for (const std::string& f : config.calibration_files) inputs.push_back({"config's camera file", f});
+    if (config.detector_type == "replay") inputs.push_back({"config's replay file", config.replay_detections_file});
+    if (config.segmenter_type == "oracle" || config.segmenter_type == "sam_like") {
+      inputs.push_back({"config's instances_dir", config.oracle_instances_dir});
+    }
+    refuseOutputCollisions(outputs, inputs);
   }
   for (const std::string& w : config.warnings) std::cerr << "stagvio run: warning: " << config.source_path << ": " << w << '\n';
   std::unique_ptr<IPipeline> pipeline = makePipeline(a, config, *ds);

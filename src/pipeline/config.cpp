@@ -124,8 +124,8 @@ void readCameraIntrinsics(OptionsReader& r, CameraOptions* cam) {
 // A VINS-Fusion camera file (`cam0_calib: cam0_pinhole.yaml`), relative to
 // the config's folder. `required`: the file must give a whole camera (a file
 // without any camera key would otherwise leave the defaults in place).
-void readCameraFile(OptionsReader& top, const char* key, const std::string& base_dir, bool required,
-                    CameraOptions* cam) {
+std::string readCameraFile(OptionsReader& top, const char* key, const std::string& base_dir, bool required,
+                           CameraOptions* cam) {
   std::string calib;
   top.readString(key, &calib);
   const std::string calib_path = (!calib.empty() && calib[0] == '/') ? calib : base_dir + "/" + calib;
@@ -141,6 +141,7 @@ void readCameraFile(OptionsReader& top, const char* key, const std::string& base
                                          "' needs image_width, image_height and projection_parameters");
   }
   readCameraIntrinsics(cr, cam);
+  return calib_path;
 }
 
 // VINS-Mono / VINS-Fusion keys stagvio does not read (a near miss of one of
@@ -212,7 +213,7 @@ void readSecondCamera(OptionsReader& top, const std::string& base_dir, Config* c
     top.fail("body_T_cam1", "missing: num_of_cam: 2 needs cam1's camera-to-body transform (4x4 !!opencv-matrix)");
   }
   SecondCameraConfig cam1;
-  readCameraFile(top, "cam1_calib", base_dir, true, &cam1.camera);
+  c->calibration_files.push_back(readCameraFile(top, "cam1_calib", base_dir, true, &cam1.camera));
   readBodyTransform(top, "body_T_cam1", &cam1.T_body_cam);
   c->cam1 = std::move(cam1);
 }
@@ -230,7 +231,7 @@ Config parseRoot(const cv::FileNode& root, const std::string& source, const std:
 
   // Intrinsics: inline (VINS-Mono) or in a separate file (VINS-Fusion).
   if (top.has("cam0_calib")) {
-    readCameraFile(top, "cam0_calib", base_dir, false, &c.camera);
+    c.calibration_files.push_back(readCameraFile(top, "cam0_calib", base_dir, false, &c.camera));
   } else {
     readCameraIntrinsics(top, &c.camera);
     if (c.camera.model_type == "PINHOLE" && cameraGiven(top) && !top.has("distortion_parameters")) {

@@ -844,6 +844,36 @@ def s_run_out_file_is_the_configs_replay_file(d):
     open(cfg, "w").write(text)
     return run_cmd(seq, o, "--config", cfg), [seq, o, cfg]
 
+
+def s_eval_plot_hard_link_into_a_dataset(d):
+    gt, _ = _traj_files(d)
+    seq = copy_base(d)
+    pl = os.path.join(d, "pl")
+    os.makedirs(pl)
+    img = os.path.join(seq, "mav0", "cam0", "data", sorted(os.listdir(os.path.join(seq, "mav0", "cam0", "data")))[0])
+    os.link(img, os.path.join(pl, "trajectories.png"))
+    return [ARGS.stagvio, "eval", "--gt", gt, "--est", gt, "--plot", pl, "--quiet"], [seq]
+
+
+def s_run_out_holds_the_configs_camera_file(d):
+    seq = copy_base(d)
+    o = os.path.join(d, "o")
+    os.makedirs(o)
+    # The intrinsics in a camera file that happens to be named like an output.
+    cfg_lines = rows(os.path.join(BASE, "config.yaml"))
+    cam_keys = ("model_type", "camera_name", "image_width", "image_height", "distortion_parameters",
+                "projection_parameters")
+    cam, rest, inside = ["%YAML:1.0"], [], False
+    for l in cfg_lines[1:]:
+        top = not l.startswith(" ")
+        if top:
+            inside = l.split(":")[0] in cam_keys
+        (cam if inside else rest).append(l)
+    set_rows(os.path.join(o, "summary.json"), cam)
+    cfg = os.path.join(o, "cfg.yaml")
+    set_rows(cfg, [cfg_lines[0], "cam0_calib: \"summary.json\""] + rest)
+    return run_cmd(seq, os.path.join(d, "o"), "--config", cfg), [seq, o]
+
 CLI_PARSE_ERROR = 105  # CLI11's exit code for a rejected option value
 E = 1  # a stagvio::Error
 
@@ -954,6 +984,9 @@ CASES = [
      r"error: --plot .*pl/trajectories.png is the --est input"),
     ("run_out_file_is_the_configs_replay_file", s_run_out_file_is_the_configs_replay_file, E,
      r"error: --out .*o/diagnostics.csv is the config's replay file input"),
+    ("eval_plot_hard_link_into_a_dataset", s_eval_plot_hard_link_into_a_dataset, 0, r"stagvio eval: 1 estimate"),
+    ("run_out_holds_the_configs_camera_file", s_run_out_holds_the_configs_camera_file, E,
+     r"error: --out .*o/summary.json is the config's camera file input"),
     ("config_conflicting_extrinsics", s_config_conflicting_extrinsics, E,
      r"error: .*cfg.yaml: key 'extrinsic(Rotation|Translation)': differs from body_T_cam0's"),
 ]

@@ -135,6 +135,9 @@ struct STAGVIO_EXPORT Config {
   std::string source_yaml;
 
   std::string source_path;  ///< file it was loaded from, for messages
+  /// The camera files it read (cam0_calib, cam1_calib), as opened: inputs
+  /// that no output may replace.
+  std::vector<std::string> calibration_files;
 
   /// What loading left at a default or ignored that a run should say: a
   /// calibration item not given (the camera-IMU extrinsic, the IMU noise)
